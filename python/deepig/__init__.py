@@ -14,12 +14,17 @@ from deepig._core import (
     render_rgb,
     write_video,
 )
+from deepig.adapters.gym import register_envs as _register_gym_envs
 from deepig.config import CONFIG_FIELDS, config_dict, make_config
 from deepig.envs import DeepIGParallelEnv, parallel_env
 from deepig.policy import Policy
 from deepig.torch_compat import policy_to_torch
 from deepig.train import TABLE_I, Trainer, read_learning_curve, train
 from deepig.vector import VecEnv
+
+# gymnasium.make("deepig/DeepIG-v0") (single robot); the RL-library adapters live in
+# deepig.adapters and import their libraries only when imported themselves.
+_register_gym_envs()
 
 __version__ = "0.1.0"
 

@@ -31,6 +31,13 @@ find_package(Threads REQUIRED)
 
 # Warnings are errors in our own code only (third-party targets are SYSTEM includes).
 set(DEEPIG_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
+# GCC 12 reports false "(may be) used uninitialized" errors inside its own AVX-512
+# intrinsics headers (GCC bug 105593, fixed in GCC 13) when Eigen is built with
+# -march=native on an AVX-512 machine; the diagnostic is emitted in our translation
+# units, so it cannot be scoped to the system header.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  list(APPEND DEEPIG_WARNINGS -Wno-uninitialized -Wno-maybe-uninitialized)
+endif()
 
 file(GLOB_RECURSE DEEPIG_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cpp/deepig/*.cc)
 list(FILTER DEEPIG_CORE_SOURCES EXCLUDE REGEX "_test\\.cc$")

@@ -223,6 +223,27 @@ void InitA3c(py::module_& mod) {
       },
       py::arg("policy"), py::arg("config"), py::arg("seeds"), py::arg("greedy") = true,
       py::arg("action_seed") = 0, "Runs one episode per seed; AUCs and collisions.");
+  mod.def(
+      "evaluate_policy_episodes",
+      [](const PyPolicy& policy, const Config& config, const std::vector<uint64_t>& seeds,
+         bool greedy, uint64_t action_seed, int num_threads, const py::object& entropy_gp) {
+        config.Validate();
+        if (seeds.empty()) throw py::value_error("seeds: give at least one seed");
+        if (num_threads < 1) throw py::value_error("num_threads must be >= 1");
+        gp::Hyper h;
+        const gp::Hyper* hp = HyperFrom(entropy_gp, "entropy_gp", &h);
+        EpisodeBatch e;
+        {
+          py::gil_scoped_release release;
+          e = a3c::EvaluateEpisodes(policy.policy(), config, seeds, greedy, action_seed,
+                                    num_threads, hp);
+        }
+        return EpisodeBatchToDict(e);
+      },
+      py::arg("policy"), py::arg("config"), py::arg("seeds"), py::arg("greedy") = true,
+      py::arg("action_seed") = 0, py::arg("num_threads") = 1, py::arg("entropy_gp") = py::none(),
+      "Runs one episode per seed in C++ (batched forwards, num_threads threads); the same "
+      "arrays as Planner.evaluate: nrmse, auc, collisions, coverage, cover_step[, entropy].");
 
   mod.def(
       "load_checkpoint",

@@ -203,36 +203,19 @@ void InitPlan(py::module_& mod) {
             if (seeds.empty()) throw py::value_error("evaluate needs at least one seed");
             if (num_threads < 1) throw py::value_error("num_threads must be >= 1");
             gp::Hyper h;
-            const gp::Hyper* hp = nullptr;
-            if (!entropy_gp.is_none()) {
-              const auto t = entropy_gp.cast<std::tuple<double, double, double>>();
-              h = gp::Hyper{std::get<0>(t), std::get<1>(t), std::get<2>(t)};
-              h.Validate();
-              hp = &h;
-            }
+            const gp::Hyper* hp = HyperFrom(entropy_gp, "entropy_gp", &h);
             plan::Evaluation e;
             {
               py::gil_scoped_release release;
               e = plan::Evaluate(p.config(), p.proto(), seeds, num_threads, hp);
             }
-            const py::ssize_t b = e.num_episodes, w = e.nt + 1;
-            auto arr = [](const auto& v, std::vector<py::ssize_t> shape) {
-              using T = typename std::decay_t<decltype(v)>::value_type;
-              py::array_t<T> a(shape);
-              std::copy(v.begin(), v.end(), a.mutable_data());
-              return a;
-            };
-            py::dict d;
-            d["nrmse"] = arr(e.nrmse, {b, w});
-            d["auc"] = arr(e.auc, {b});
-            d["collisions"] = arr(e.collisions, {b});
-            d["coverage"] = arr(e.coverage, {b});
-            if (hp) d["entropy"] = arr(e.entropy, {b, w});
+            py::dict d = EpisodeBatchToDict(e);
             return d;
           },
           py::arg("seeds"), py::arg("num_threads") = 1, py::arg("entropy_gp") = py::none(),
           "Runs one episode per seed in C++ (in parallel); returns nrmse (B, nt+1), auc (B,), "
-          "collisions (B,), coverage (B,) and, with entropy_gp=(l, sf, sn), entropy (B, nt+1).");
+          "collisions (B,), coverage (B,), cover_step (B,: first step with every cell measured, "
+          "-1 if never) and, with entropy_gp=(l, sf, sn), entropy (B, nt+1).");
 }
 
 }  // namespace deepig::bindings

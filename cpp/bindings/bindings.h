@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "deepig/env/episode_recorder.h"
+#include "deepig/gp/kernel.h"
 #include "deepig/nn/actor_critic.h"
 
 namespace deepig::bindings {
@@ -21,6 +23,7 @@ void InitNn(py::module_& mod);
 void InitGp(py::module_& mod);
 void InitPlan(py::module_& mod);
 void InitA3c(py::module_& mod);
+void InitDistributed(py::module_& mod);
 
 // Converts an array-like of actions to int32 after checking its shape, dtype (integers,
 // or floats that hold integers) and every value (0..3). Raises TypeError / ValueError
@@ -49,6 +52,14 @@ uint64_t SeedFrom(const py::handle& h);
 // The actor-critic for observations of in_height x in_width (ValueError outside
 // [1, 4096]).
 nn::ActorCriticConfig NetConfigFrom(py::ssize_t in_height, py::ssize_t in_width);
+
+// Optional GP hyperparameters: None gives nullptr; a (lengthscale, sigma_f, sigma_n)
+// tuple is validated (ValueError naming `name`) into *storage, which is returned.
+const gp::Hyper* HyperFrom(const py::object& obj, const char* name, gp::Hyper* storage);
+
+// An EpisodeBatch as a dict of numpy arrays: nrmse (B, nt+1), auc, collisions,
+// coverage, cover_step (B,), and entropy (B, nt+1) when recorded.
+py::dict EpisodeBatchToDict(const EpisodeBatch& batch);
 
 }  // namespace deepig::bindings
 

@@ -4,7 +4,7 @@ A fast C++ core (``deepig._core``) with a PettingZoo parallel environment
 (:func:`parallel_env`) and a batched numpy API (:class:`VecEnv`).
 """
 
-from deepig import gp, planners
+from deepig import datasets, gp, planners
 from deepig._core import (
     NUM_ACTIONS,
     Config,
@@ -17,7 +17,9 @@ from deepig._core import (
 from deepig.adapters.gym import register_envs as _register_gym_envs
 from deepig.config import CONFIG_FIELDS, config_dict, make_config
 from deepig.envs import DeepIGParallelEnv, parallel_env
+from deepig.evaluate import Evaluation, MethodResult, evaluate
 from deepig.policy import Policy
+from deepig.pretrained import pretrained
 from deepig.torch_compat import policy_to_torch
 from deepig.train import TABLE_I, Trainer, read_learning_curve, train
 from deepig.vector import VecEnv
@@ -30,6 +32,11 @@ __version__ = "0.1.0"
 
 __all__ = [
     "CONFIG_FIELDS",
+    "Evaluation",
+    "MethodResult",
+    "evaluate",
+    "pretrained",
+    "datasets",
     "gp",
     "planners",
     "TABLE_I",

@@ -268,6 +268,74 @@ class Trainer:
     @property
     def wall_seconds(self) -> float: ...
 
+class GradientWorker:
+    """MR-A3C basic units and a local network: one rollout's clipped gradient."""
+
+    def __init__(
+        self,
+        config: Config,
+        *,
+        index: int = 0,
+        seed: int = 0,
+        units: int = 4,
+        tmax: int = 20,
+        gamma: float = 0.7,
+        gae_lambda: float = 1.0,
+        value_coef: float = 0.5,
+        entropy_coef: float = 0.01,
+        max_grad_norm: float = 50.0,
+    ) -> None: ...
+    def set_params(self, params: npt.ArrayLike) -> None: ...
+    def rollout(self) -> tuple[np.ndarray, int, int, float]: ...
+    @property
+    def params(self) -> np.ndarray: ...
+    @property
+    def num_params(self) -> int: ...
+    @property
+    def units(self) -> int: ...
+    @property
+    def robots(self) -> int: ...
+    @property
+    def last_grad_norm(self) -> float: ...
+
+class ParameterServer:
+    """MR-A3C's global network, shared Adam and counters (the trainer's checkpoints)."""
+
+    def __init__(
+        self,
+        in_height: int = 42,
+        in_width: int = 42,
+        *,
+        seed: int = 0,
+        lr: float = 1e-4,
+        beta1: float = 0.9,
+        beta2: float = 0.999,
+        eps: float = 1e-8,
+        metadata: str = "",
+    ) -> None: ...
+    def apply(self, grad: npt.ArrayLike, agent_steps: int = 0, episodes: int = 0) -> int: ...
+    def params(self) -> np.ndarray: ...
+    def save(self, path: str) -> None: ...
+    def resume(self, path: str) -> None: ...
+    @property
+    def num_params(self) -> int: ...
+    @property
+    def in_height(self) -> int: ...
+    @property
+    def in_width(self) -> int: ...
+    @property
+    def updates(self) -> int: ...
+    @property
+    def env_steps(self) -> int: ...
+    @property
+    def episodes(self) -> int: ...
+    @property
+    def metadata(self) -> str: ...
+    @property
+    def wall_seconds(self) -> float: ...
+    @wall_seconds.setter
+    def wall_seconds(self, value: float) -> None: ...
+
 def evaluate_policy(
     policy: Policy,
     config: Config,
@@ -275,6 +343,15 @@ def evaluate_policy(
     greedy: bool = True,
     action_seed: int = 0,
 ) -> dict[str, Any]: ...
+def evaluate_policy_episodes(
+    policy: Policy,
+    config: Config,
+    seeds: Sequence[int],
+    greedy: bool = True,
+    action_seed: int = 0,
+    num_threads: int = 1,
+    entropy_gp: Optional[tuple[float, float, float]] = None,
+) -> dict[str, np.ndarray]: ...
 def load_checkpoint(path: str) -> dict[str, Any]: ...
 def save_policy_checkpoint(
     path: str, params: npt.ArrayLike, in_height: int = 42, in_width: int = 42, metadata: str = ""

@@ -1,4 +1,4 @@
-"""The ``deepig`` command line: ``deepig train ...``, ``deepig demo``."""
+"""The ``deepig`` command line: ``deepig train|evaluate|reproduce|plot-curve|baselines|demo``."""
 
 from __future__ import annotations
 
@@ -106,14 +106,66 @@ def _baselines(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate(args: argparse.Namespace) -> int:
+    from deepig import plots
+    from deepig.evaluate import evaluate
+
+    config: dict = {}
+    if args.estimator:
+        config["estimator"] = args.estimator
+    if args.noise_std is not None:
+        config["noise_std"] = args.noise_std
+    if args.rows:
+        config["rows"] = config["cols"] = args.rows
+    print(
+        f"evaluating {len(args.methods)} method(s) on {args.episodes} episodes of "
+        f"{args.task}, N={args.robots} (seeds {args.seed}..{args.seed + args.episodes - 1})",
+        flush=True,
+    )
+    ev = evaluate(
+        args.methods,
+        task=args.task,
+        robots=args.robots,
+        episodes=args.episodes,
+        seed=args.seed,
+        entropy=True if args.entropy else None,
+        greedy=not args.sample,
+        num_threads=args.threads,
+        progress=True,
+        **config,
+    )
+    print(ev.table(args.reference))
+    if args.out is not None:
+        path = ev.save(args.out / "evaluation.json")
+        figs = [plots.plot_nrmse(ev, args.out / "nrmse.png")]
+        figs.append(plots.plot_auc_bars(ev, args.out / "auc.png"))
+        if any(m.entropy is not None for m in ev):
+            figs.append(plots.plot_entropy(ev, args.out / "entropy.png"))
+        (args.out / "table.md").write_text(ev.table(args.reference) + "\n")
+        print(f"wrote {path} (+ _summary.csv, _curves.csv), table.md, "
+              + ", ".join(f.name for f in figs))
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from deepig.experiments import reproduce
+
+    text = reproduce(args.out, only=args.only, episodes=args.episodes, seed=args.seed,
+                     num_threads=args.threads)
+    print(text)
+    print(f"wrote {args.out}/RESULTS.md and the figures beside it")
+    return 0
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Entry point of the ``deepig`` command."""
+    from deepig.datasets import TASKS
     from deepig.planners import NAMES as PLANNER_NAMES
 
     p = argparse.ArgumentParser(prog="deepig", description="DeepIG command line")
     sub = p.add_subparsers(dest="command", required=True)
     t = sub.add_parser("train", help="train an MR-A3C agent")
-    t.add_argument("--task", default="boxes", choices=["boxes", "gaussian", "gp"])
+    t.add_argument("--task", default="boxes", choices=list(TASKS))
     t.add_argument("--robots", type=int, default=1)
     t.add_argument("--minutes", type=float, default=None)
     t.add_argument("--agent-steps", type=int, default=None)
@@ -148,8 +200,37 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     b.add_argument("--episodes", type=int, default=1000)
     b.add_argument("--robots", type=int, default=1)
     b.add_argument("--seed", type=int, default=1_000_000_007)
-    d = sub.add_parser("demo", help="render a random-walk episode (the main job)")
+    from deepig.evaluate import DEFAULT_SEED
+    from deepig.experiments import EXPERIMENTS
+
+    e = sub.add_parser("evaluate", help="Monte Carlo comparison of policies and planners")
+    e.add_argument(
+        "--methods",
+        nargs="+",
+        default=["random", "smart_random", "meander"],
+        help="planner names, checkpoint paths, or pretrained:NAME",
+    )
+    e.add_argument("--task", default="boxes", choices=list(TASKS))
+    e.add_argument("--robots", type=int, default=1)
+    e.add_argument("--episodes", type=int, default=1000)
+    e.add_argument("--seed", type=int, default=DEFAULT_SEED)
+    e.add_argument("--estimator", choices=["mean", "gp"], default=None)
+    e.add_argument("--noise-std", type=float, default=None)
+    e.add_argument("--rows", type=int, default=None, help="grid side (rows = cols)")
+    e.add_argument("--entropy", action="store_true", help="record the GP posterior entropy")
+    e.add_argument("--sample", action="store_true", help="sample policy actions (not greedy)")
+    e.add_argument("--threads", type=int, default=None)
+    e.add_argument("--reference", default="meander", help="the table's ratio column")
+    e.add_argument("--out", type=Path, default=None)
+    r = sub.add_parser("reproduce", help="the paper's experiments from the shipped agents")
+    r.add_argument("--only", nargs="+", choices=list(EXPERIMENTS), default=None)
+    r.add_argument("--episodes", type=int, default=1000)
+    r.add_argument("--seed", type=int, default=DEFAULT_SEED)
+    r.add_argument("--threads", type=int, default=None)
+    r.add_argument("--out", type=Path, default=Path("results/paper"))
+    d = sub.add_parser("demo", help="the headline comparison with the shipped agents")
     d.add_argument("--out", type=Path, default=Path("results/demo"))
+    d.add_argument("--episodes", type=int, default=200)
     args = p.parse_args(argv)
     if args.command == "train":
         if args.minutes is None and args.agent_steps is None:
@@ -159,9 +240,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return _plot_curve(args)
     if args.command == "baselines":
         return _baselines(args)
+    if args.command == "evaluate":
+        return _evaluate(args)
+    if args.command == "reproduce":
+        return _reproduce(args)
     from deepig.demo import run
 
-    run(args.out)
+    run(args.out, episodes=args.episodes)
     return 0
 
 

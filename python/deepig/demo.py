@@ -1,57 +1,54 @@
-"""The main job until the evaluation work replaces it: one episode of random-walk robots.
+"""The main job (``make demo``): the headline comparison with the shipped agents.
 
-Renders every step (ground truth, estimate, robots with trails, and the NRMSE curve
-beside them) to a GIF, and prints the episode's NRMSE area (AUC = sum of e_t, t=1..nt).
+One robot on boxes and on Gaussian fields: the shipped DeepIG agents against random,
+smart random, meander and the oracle, every method on the same ``--episodes`` seeded
+episodes (paper Sec. V-B). Writes the table (``RESULTS.md``), the NRMSE figures, the
+JSON/CSV results, and a picture and animation of one DeepIG episode into ``--out``, and
+prints the table.
 
-    python -m deepig.demo --out results/demo --robots 3 --seed 0
+    python -m deepig.demo --out results/demo --episodes 200
 """
 
 from __future__ import annotations
 
 import argparse
+import time
 from pathlib import Path
 from typing import Optional, Sequence
 
-import numpy as np
+from deepig import plots
+from deepig.experiments import headline
+from deepig.pretrained import agent_name, available
 
-from deepig.envs import parallel_env
-from deepig.video import save_gif
 
+def run(out: Path, episodes: int = 200, seed: Optional[int] = None) -> str:
+    """Runs the headline comparison into ``out``; returns the Markdown it wrote."""
+    from deepig.evaluate import DEFAULT_SEED
 
-def run(out: Path, robots: int = 3, seed: int = 0, generator: str = "boxes") -> float:
-    """Runs one random-walk episode, writes ``random_walk.gif`` and ``.png``; returns the AUC."""
-    env = parallel_env(render_mode="rgb_array", num_robots=robots, generator=generator)
-    env.reset(seed=seed)
-    rng = np.random.default_rng(seed)
-    frames = [env.render()]
-    while env.agents:
-        env.step({a: int(rng.integers(4)) for a in env.agents})
-        frames.append(env.render())
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    gif = save_gif(frames, out / "random_walk.gif", fps=10)
-    from PIL import Image
-
-    Image.fromarray(frames[-1]).save(out / "random_walk.png")
-    auc = env.world.auc
-    print(f"wrote {gif} ({len(frames)} frames) and {out / 'random_walk.png'}")
-    print(
-        f"random walk, {robots} robot(s), {generator}, seed {seed}: "
-        f"NRMSE area (AUC over {env.world.t} steps) = {auc:.2f}, final NRMSE = "
-        f"{env.world.nrmse:.3f}, coverage = {env.world.coverage:.0%}, "
-        f"collisions = {env.world.collisions}"
-    )
-    return auc
+    start = time.perf_counter()
+    text = headline(out, episodes=episodes, seed=DEFAULT_SEED if seed is None else seed)
+    agent = agent_name("boxes", 1)
+    method = f"pretrained:{agent}" if agent in available() else "meander"
+    pic = plots.plot_episode(method, out / "episode.png", seed=0, task="boxes",
+                             animation=out / "episode.gif")
+    text += f"\n### One episode ({method}, boxes, seed 0)\n\n![episode]({pic.name})\n"
+    (out / "RESULTS.md").write_text(text)
+    print(text)
+    print(f"wrote {out}/RESULTS.md, figures, JSON/CSV and episode.gif "
+          f"in {time.perf_counter() - start:.0f} s")
+    return text
 
 
 def main(argv: Optional[Sequence[str]] = None) -> None:
     """Command-line entry point."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--out", type=Path, default=Path("results/demo"))
-    p.add_argument("--robots", type=int, default=3)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--generator", default="boxes", choices=["boxes", "gaussian", "gp"])
+    p.add_argument("--episodes", type=int, default=200)
+    p.add_argument("--seed", type=int, default=None)
     args = p.parse_args(argv)
-    run(args.out, robots=args.robots, seed=args.seed, generator=args.generator)
+    run(args.out, episodes=args.episodes, seed=args.seed)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Mapping, Optional, Union
+from typing import Any, Mapping, Optional, Sequence, Union
+
+import numpy as np
 
 PathLike = Union[str, Path]
 
@@ -41,6 +43,224 @@ def plot_learning_curves(
         ax.axhline(value, ls="--", color=f"C{i + 3}", label=label)
     ax.set_xlabel("wall time (min)" if x == "wall_seconds" else "agent-steps")
     ax.set_ylabel("AUC of NRMSE (held-out seeds)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, out: PathLike) -> Path:
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    _pyplot().close(fig)
+    return out
+
+
+def plot_nrmse(
+    evaluation: Any,
+    out: PathLike,
+    methods: Optional[Sequence[str]] = None,
+    title: Optional[str] = None,
+    band: bool = True,
+) -> Path:
+    """NRMSE against time, mean ± 1 standard deviation per method (paper Figs. 6c-d,
+    7a-b, 8b, 9b), from a :class:`deepig.Evaluation`."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for i, name in enumerate(methods or evaluation.names):
+        m = evaluation[name]
+        mean, std = m.nrmse_mean, m.nrmse_std
+        t = np.arange(mean.shape[0])
+        ax.plot(t, mean, color=f"C{i}", label=f"{name} (AUC {m.auc_mean:.1f})")
+        if band:
+            ax.fill_between(t, mean - std, mean + std, color=f"C{i}", alpha=0.15)
+    ax.set_xlabel("time step t")
+    ax.set_ylabel("NRMSE $e_t$")
+    ax.set_ylim(bottom=0)
+    ax.set_title(title or _title(evaluation))
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def plot_entropy(
+    evaluation: Any,
+    out: PathLike,
+    methods: Optional[Sequence[str]] = None,
+    title: Optional[str] = None,
+) -> Path:
+    """GP posterior entropy against time, mean ± 1 std per method (paper Fig. 7c).
+
+    ValueError when the evaluation recorded no entropy (``evaluate(..., entropy=True)``).
+    """
+    names = [n for n in (methods or evaluation.names) if evaluation[n].entropy is not None]
+    if not names:
+        raise ValueError("evaluation: no method has an entropy curve; use entropy=True")
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for i, name in enumerate(names):
+        m = evaluation[name]
+        mean, std = m.entropy_mean, m.entropy_std
+        t = np.arange(mean.shape[0])
+        ax.plot(t, mean, color=f"C{i}", label=name)
+        ax.fill_between(t, mean - std, mean + std, color=f"C{i}", alpha=0.15)
+    ax.set_xlabel("time step t")
+    ax.set_ylabel("GP posterior entropy (nats)")
+    ax.set_title(title or _title(evaluation, "posterior entropy"))
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def plot_auc_bars(evaluation: Any, out: PathLike, title: Optional[str] = None) -> Path:
+    """Mean AUC with 95% confidence intervals, one bar per method."""
+    plt = _pyplot()
+    names = evaluation.names
+    means = [evaluation[n].auc_mean for n in names]
+    lo = [evaluation[n].auc_mean - evaluation[n].auc_ci95[0] for n in names]
+    fig, ax = plt.subplots(figsize=(max(4.0, 1.1 * len(names) + 1.5), 3.6))
+    ax.bar(names, means, yerr=lo, capsize=4, color=[f"C{i}" for i in range(len(names))])
+    for i, v in enumerate(means):
+        ax.text(i, v, f"{v:.1f}", ha="center", va="bottom", fontsize=8)
+    ax.set_ylabel("AUC of NRMSE (lower is better)")
+    ax.set_title(title or _title(evaluation))
+    ax.tick_params(axis="x", rotation=20)
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def _title(evaluation: Any, what: str = "NRMSE") -> str:
+    return (
+        f"{what}: {evaluation.task}, N={evaluation.robots}, {evaluation.episodes} episodes"
+    )
+
+
+def record_episode(
+    method: Any, seed: int = 0, task: str = "boxes", robots: int = 1, **config: Any
+) -> tuple[Any, list[np.ndarray]]:
+    """Runs one episode with ``method`` (as in :func:`deepig.evaluate`) on a World.
+
+    Returns ``(world, frames)``: the finished :class:`deepig.World` (field, estimate,
+    position history, NRMSE history) and the rendered RGB frames, one per step.
+    """
+    from deepig import _core
+    from deepig.config import make_config
+    from deepig.datasets import task_fields
+    from deepig.evaluate import _policy_config, _resolve
+    from deepig.planners import Planner
+
+    _, agent = _resolve(method)
+    kwargs = {**task_fields(task), "num_robots": int(robots), **config}
+    cfg = make_config(**kwargs) if isinstance(agent, Planner) else _policy_config(agent, kwargs)
+    world = _core.World(cfg)
+    world.reset(int(seed))
+    if isinstance(agent, Planner):
+        state = agent.initial_state(world)
+    else:
+        state = agent.initial_state(world.num_robots)
+    frames = [_core.render_rgb(world, 32, True)]
+    while not world.truncated:
+        actions, state = agent.act(world.observations(), state, greedy=True)
+        world.step(np.asarray(actions, dtype=np.int32))
+        frames.append(_core.render_rgb(world, 32, True))
+    return world, frames
+
+
+def plot_episode(
+    method: Any,
+    out: PathLike,
+    seed: int = 0,
+    task: str = "boxes",
+    robots: int = 1,
+    animation: Optional[PathLike] = None,
+    **config: Any,
+) -> Path:
+    """One episode as a picture: ground truth, the final estimate, and the robots' paths
+    over the truth; with ``animation`` (``.gif``, or a video suffix) also every step."""
+    world, frames = record_episode(method, seed, task, robots, **config)
+    cfg = world.config
+    truth = np.asarray(world.field)
+    estimate = np.asarray(world.estimate).reshape(cfg.rows, cfg.cols)
+    hist = np.asarray(world.position_history).reshape(-1, cfg.num_robots, 2)
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4.2), constrained_layout=True)
+    vmin, vmax = min(truth.min(), cfg.phi), max(truth.max(), 0.0)
+    for ax, img, name in zip(axes, (truth, estimate, truth), ("ground truth", "estimate", "")):
+        im = ax.imshow(img, cmap="viridis", vmin=vmin, vmax=vmax, origin="upper")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.set_title(name, fontsize=10)
+    axes[1].set_title(f"estimate, t={world.t}, NRMSE {world.nrmse:.3f}", fontsize=10)
+    for m in range(cfg.num_robots):
+        ys, xs = hist[:, m, 0], hist[:, m, 1]
+        axes[2].plot(xs, ys, "-", color=f"C{m + 1}", lw=1.5, alpha=0.9)
+        axes[2].plot(xs[0], ys[0], "o", color=f"C{m + 1}", ms=7)
+        axes[2].plot(xs[-1], ys[-1], "s", color=f"C{m + 1}", ms=7)
+    axes[2].set_title(f"paths (o start, s end), AUC {world.auc:.1f}", fontsize=10)
+    fig.colorbar(im, ax=axes, shrink=0.8)
+    if animation is not None:
+        from deepig.video import save_gif, save_video
+
+        anim = Path(animation)
+        (save_gif if anim.suffix == ".gif" else save_video)(frames, anim, fps=10)
+    return _save(fig, out)
+
+
+def plot_auc_vs_time(
+    curves: Mapping[str, Mapping[str, Sequence[float]]],
+    out: PathLike,
+    references: Optional[Mapping[str, float]] = None,
+    title: str = "AUC on held-out seeds against training wall time",
+) -> Path:
+    """Greedy evaluation AUC (lower is better) against training wall time, one line per learner.
+
+    ``curves`` maps a learner's name to columns ``wall_seconds`` and ``mean_auc`` (and
+    optionally ``std_auc``, drawn as a band); ``references`` draws horizontal lines (e.g.
+    the meander's AUC on the same seeds). Writes ``out`` (PNG) and returns its path.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    if not curves:
+        raise ValueError("curves must name at least one learner")
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for name, cols in curves.items():
+        for key in ("wall_seconds", "mean_auc"):
+            if key not in cols:
+                raise ValueError(f"curves[{name!r}] has no {key!r} column")
+        t = np.asarray(cols["wall_seconds"], float) / 60.0
+        auc = np.asarray(cols["mean_auc"], float)
+        if t.shape != auc.shape:
+            raise ValueError(f"curves[{name!r}]: wall_seconds and mean_auc differ in length")
+        (line,) = ax.plot(t, auc, marker="o", markersize=3, label=name)
+        if "std_auc" in cols:
+            std = np.asarray(cols["std_auc"], float)
+            ax.fill_between(t, auc - std, auc + std, color=line.get_color(), alpha=0.15)
+    for i, (name, value) in enumerate((references or {}).items()):
+        color = f"C{len(curves) + i}"
+        label = f"{name} ({value:.1f})"
+        ax.axhline(value, color=color, linestyle="--", linewidth=1, label=label)
+    ax.set_xlabel("training wall time [min] (evaluation excluded)")
+    ax.set_ylabel("AUC = sum of NRMSE over the episode (lower is better)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend()

@@ -11,6 +11,7 @@ from typing import Any, Callable, Optional, Union
 
 from deepig import _core
 from deepig.config import config_dict, make_config
+from deepig.datasets import task_fields
 from deepig.policy import Policy
 
 #: Table I of the paper (and the spec's MR-A3C section).
@@ -69,7 +70,8 @@ class Trainer:
     """MR-A3C on a DeepIG task; ``train()`` returns the trained :class:`Policy`.
 
     Args:
-        task: the field generator (``boxes``, ``gaussian``, ``gp`` or ``dataset``).
+        task: a task of :data:`deepig.datasets.TASKS` (``boxes``, ``gaussian``, ``gp``,
+            ``terrain``).
         robots: robots per environment (N).
         threads: worker threads; units: basic units (environments) per thread.
         minutes / agent_steps: the budget of one ``train()`` call (either or both).
@@ -106,7 +108,7 @@ class Trainer:
             raise ValueError("give a budget: minutes=... and/or agent_steps=...")
         env_kwargs = {k: v for k, v in options.items() if k not in _TRAINER_OPTIONS}
         hyper = {k: v for k, v in options.items() if k in _TRAINER_OPTIONS}
-        self.env_config = make_config(generator=task, num_robots=robots, **env_kwargs)
+        self.env_config = make_config(**task_fields(task), num_robots=robots, **env_kwargs)
         self.out = Path(out) if out is not None else None
         trainer_options: dict[str, Any] = {**TABLE_I, **hyper}
         if "units_per_thread" not in hyper:

@@ -9,6 +9,8 @@
 
 #include "deepig/a3c/policy.h"
 #include "deepig/env/config.h"
+#include "deepig/env/episode_recorder.h"
+#include "deepig/gp/kernel.h"
 
 namespace deepig::a3c {
 
@@ -21,8 +23,24 @@ struct EvalResult {
   double collisions_per_episode = 0.0;
 };
 
-// Runs one episode per seed (World::Reset(seed)). greedy: argmax actions; otherwise
-// sampled with a stream seeded by `action_seed`.
+// Runs one episode per seed (World::Reset(seed)) and records every metric of
+// EpisodeBatch (with entropy_gp, the GP posterior entropy too). Episodes run in
+// batches of kEvalBatch, one batched forward per step for all their robots, the
+// batches spread over num_threads threads. greedy: argmax actions; otherwise each
+// episode samples from its own stream, seeded from its world seed and `action_seed`,
+// so results never depend on the thread count. Throws std::invalid_argument for a
+// config the policy cannot read (observation size), bad hyperparameters or
+// num_threads < 1.
+EpisodeBatch EvaluateEpisodes(const Policy& policy, const Config& env,
+                              const std::vector<uint64_t>& seeds, bool greedy,
+                              uint64_t action_seed = 0, int num_threads = 1,
+                              const gp::Hyper* entropy_gp = nullptr);
+inline constexpr int kEvalBatch = 32;
+
+// The action stream seed of the episode with world seed `world_seed`.
+uint64_t EpisodeActionSeed(uint64_t world_seed, uint64_t action_seed);
+
+// EvaluateEpisodes on one thread, summarised (the trainer's learning-curve rows).
 EvalResult Evaluate(const Policy& policy, const Config& env, const std::vector<uint64_t>& seeds,
                     bool greedy, uint64_t action_seed = 0);
 

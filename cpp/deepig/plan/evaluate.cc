@@ -1,9 +1,8 @@
 #include "deepig/plan/evaluate.h"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
-
-#include "deepig/gp/grid_gp.h"
 
 namespace deepig::plan {
 
@@ -23,54 +22,26 @@ Evaluation Evaluate(const Config& config, const Planner& prototype,
   if (entropy_gp) entropy_gp->Validate();
   const int b = static_cast<int>(seeds.size());
   const int nt = config.nt;
-  const size_t width = static_cast<size_t>(nt) + 1;
   Evaluation out;
-  out.num_episodes = b;
-  out.nt = nt;
-  out.nrmse.assign(static_cast<size_t>(b) * width, 0.0);
-  out.auc.assign(static_cast<size_t>(b), 0.0);
-  out.collisions.assign(static_cast<size_t>(b), 0);
-  out.coverage.assign(static_cast<size_t>(b), 0.0);
-  if (entropy_gp) out.entropy.assign(static_cast<size_t>(b) * width, 0.0);
+  out.Allocate(b, nt, entropy_gp != nullptr);
 
   ThreadPool pool(std::min(num_threads, b));
   pool.ParallelFor(b, [&](int begin, int end) {
     World world(config);
     std::unique_ptr<Planner> planner = prototype.Clone();
-    std::unique_ptr<gp::GridGp> gp;
-    if (entropy_gp) {
-      gp = std::make_unique<gp::GridGp>(config.rows, config.cols, *entropy_gp,
-                                        static_cast<int>(width) * config.num_robots);
-    }
+    EpisodeRecorder recorder(config, entropy_gp);
     std::vector<int> actions(static_cast<size_t>(config.num_robots));
     for (int i = begin; i < end; ++i) {
       world.Reset(seeds[i]);
       planner->Seed(PlannerSeed(seeds[i], prototype.options().seed));
       planner->Reset(world);
-      double* ent = entropy_gp ? out.entropy.data() + static_cast<size_t>(i) * width : nullptr;
-      auto record_entropy = [&](int t) {
-        const int n = world.num_robots();
-        const auto& hist = world.position_history();
-        for (int m = 0; m < n; ++m) {
-          const Cell& p = hist[static_cast<size_t>(t) * n + m];
-          gp->Add(p.row * config.cols + p.col, world.measurements()[m]);
-        }
-        ent[t] = gp->Entropy();
-      };
-      if (gp) {
-        gp->Reset();
-        record_entropy(0);
-      }
+      recorder.Begin(world);
       for (int t = 1; t <= nt; ++t) {
         planner->Act(world, actions.data());
         world.Step(actions.data());
-        if (gp) record_entropy(t);
+        recorder.Step(world);
       }
-      std::copy(world.nrmse_history().begin(), world.nrmse_history().end(),
-                out.nrmse.begin() + static_cast<std::ptrdiff_t>(static_cast<size_t>(i) * width));
-      out.auc[i] = world.auc();
-      out.collisions[i] = world.collisions();
-      out.coverage[i] = world.coverage();
+      recorder.Finish(world, i, &out);
     }
   });
   return out;

@@ -7,21 +7,16 @@
 #include <vector>
 
 #include "deepig/common/thread_pool.h"
+#include "deepig/env/episode_recorder.h"
 #include "deepig/env/vec_env.h"
 #include "deepig/gp/kernel.h"
 #include "deepig/plan/planner.h"
 
 namespace deepig::plan {
 
-struct Evaluation {
-  int num_episodes = 0;
-  int nt = 0;
-  std::vector<double> nrmse;        // num_episodes x (nt + 1): e_t for t = 0..nt
-  std::vector<double> auc;          // num_episodes: sum_{t=1..nt} e_t
-  std::vector<int32_t> collisions;  // num_episodes: robot-steps with a collision
-  std::vector<double> coverage;     // num_episodes: measured fraction at the end
-  std::vector<double> entropy;      // num_episodes x (nt + 1), only with entropy_gp
-};
+// Per-episode NRMSE curves, AUC, collisions, coverage, cover steps and (with an
+// entropy GP) posterior entropy: see deepig/env/episode_recorder.h.
+using Evaluation = EpisodeBatch;
 
 // Runs one episode per seed: episode i is World(config).Reset(seeds[i]) driven by a
 // fresh clone of `prototype` reseeded with PlannerSeed(seeds[i], prototype seed), for

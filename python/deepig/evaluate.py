@@ -1,0 +1,465 @@
+"""Monte Carlo evaluation: every method on the same seeded episodes (paper Sec. V).
+
+:func:`evaluate` runs learned policies and planners on the same fields and start
+positions (episode ``i`` is ``deepig.World(config).reset(seed + i)`` for every method),
+in parallel in C++, and returns an :class:`Evaluation`: per method the per-step NRMSE
+curves, the AUC (mean, standard deviation, 95% confidence interval), the GP posterior
+entropy curve (when asked for, or whenever a GP is involved), the collision rate and
+the steps until every cell was measured. It saves to JSON (everything) and CSV
+(summary and mean curves) and loads back; :mod:`deepig.plots` draws it.
+
+How a method is named in ``methods``:
+
+* a planner name (:data:`deepig.planners.NAMES`), or a :class:`deepig.planners.Planner`;
+* a :class:`deepig.Policy`, a checkpoint path (``.ckpt``), or ``"pretrained:NAME"``
+  for an agent shipped with the package (:func:`deepig.pretrained`).
+
+``methods`` is a list (labels are the names above, or ``policy.metadata["name"]``) or a
+``{label: method}`` dict. The task's config (``task``, ``robots`` and any
+:data:`deepig.CONFIG_FIELDS`) is the same for every method, including the estimator
+that defines the NRMSE (``estimator="gp"`` scores every method with the GP mean, as in
+paper Sec. V-C); a policy only brings its own observation settings (``render``, and
+the observation size, from its training config).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Optional, Sequence, Union
+
+import numpy as np
+
+from deepig import _core
+from deepig import gp as _gp
+from deepig.config import config_dict, make_config
+from deepig.datasets import task_fields
+
+#: Seeds of the final evaluations: episode i uses DEFAULT_SEED + i. Far from the
+#: trainer's learning-curve seeds (1_000_000_007 + i) and from training streams.
+DEFAULT_SEED = 3_000_000_019
+
+#: The z value of a two-sided 95% normal confidence interval.
+_Z95 = 1.959963984540054
+
+_ARRAYS = ("nrmse", "auc", "collisions", "coverage", "cover_step", "entropy")
+
+
+@dataclass
+class MethodResult:
+    """One method's episodes. Arrays are indexed by episode (and step ``t = 0..nt``)."""
+
+    name: str
+    kind: str  # "planner" or "policy"
+    nrmse: np.ndarray  # (episodes, nt + 1)
+    auc: np.ndarray  # (episodes,)
+    collisions: np.ndarray  # (episodes,) robot-steps with a collision
+    coverage: np.ndarray  # (episodes,) measured fraction at the end
+    cover_step: np.ndarray  # (episodes,) first t with every cell measured, -1 if never
+    entropy: Optional[np.ndarray] = None  # (episodes, nt + 1) GP posterior entropy
+    info: dict[str, Any] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    @property
+    def episodes(self) -> int:
+        """Number of episodes."""
+        return int(self.auc.shape[0])
+
+    @property
+    def auc_mean(self) -> float:
+        """Mean AUC (sum of e_t, t = 1..nt; lower is better)."""
+        return float(np.mean(self.auc))
+
+    @property
+    def auc_std(self) -> float:
+        """Standard deviation of the AUC over episodes (ddof = 1)."""
+        return float(np.std(self.auc, ddof=1)) if self.episodes > 1 else 0.0
+
+    @property
+    def auc_ci95(self) -> tuple[float, float]:
+        """95% normal confidence interval of the mean AUC (mean ± 1.96 std / sqrt(n))."""
+        half = _Z95 * self.auc_std / math.sqrt(self.episodes)
+        return self.auc_mean - half, self.auc_mean + half
+
+    @property
+    def collision_rate(self) -> float:
+        """Share of episodes with at least one collision."""
+        return float(np.mean(self.collisions > 0))
+
+    @property
+    def collisions_per_episode(self) -> float:
+        """Mean number of robot-steps with a collision per episode."""
+        return float(np.mean(self.collisions))
+
+    @property
+    def covered_share(self) -> float:
+        """Share of episodes in which every cell was measured."""
+        return float(np.mean(self.cover_step >= 0))
+
+    @property
+    def cover_steps_mean(self) -> float:
+        """Mean steps until every cell was measured, over the episodes that got there."""
+        done = self.cover_step[self.cover_step >= 0]
+        return float(np.mean(done)) if done.size else float("nan")
+
+    @property
+    def nrmse_mean(self) -> np.ndarray:
+        """Mean NRMSE at t = 0..nt."""
+        return self.nrmse.mean(axis=0)
+
+    @property
+    def nrmse_std(self) -> np.ndarray:
+        """Standard deviation of the NRMSE at t = 0..nt."""
+        return self.nrmse.std(axis=0)
+
+    @property
+    def entropy_mean(self) -> Optional[np.ndarray]:
+        """Mean GP posterior entropy at t = 0..nt (None when not recorded)."""
+        return None if self.entropy is None else self.entropy.mean(axis=0)
+
+    @property
+    def entropy_std(self) -> Optional[np.ndarray]:
+        """Standard deviation of the posterior entropy at t = 0..nt."""
+        return None if self.entropy is None else self.entropy.std(axis=0)
+
+    def summary(self) -> dict[str, Any]:
+        """The scalar results as a flat dict."""
+        lo, hi = self.auc_ci95
+        return {
+            "method": self.name,
+            "kind": self.kind,
+            "episodes": self.episodes,
+            "auc_mean": self.auc_mean,
+            "auc_std": self.auc_std,
+            "auc_ci95_low": lo,
+            "auc_ci95_high": hi,
+            "collision_rate": self.collision_rate,
+            "collisions_per_episode": self.collisions_per_episode,
+            "covered_share": self.covered_share,
+            "cover_steps_mean": self.cover_steps_mean,
+            "final_nrmse_mean": float(self.nrmse_mean[-1]),
+            "seconds": self.seconds,
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """Everything, JSON-ready."""
+        out: dict[str, Any] = {"name": self.name, "kind": self.kind, "info": self.info}
+        out["seconds"] = self.seconds
+        for key in _ARRAYS:
+            value = getattr(self, key)
+            out[key] = None if value is None else np.asarray(value).tolist()
+        return out
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> MethodResult:
+        """Inverse of :meth:`to_dict`."""
+        dtypes = {"collisions": np.int32, "cover_step": np.int32}
+        arrays = {
+            k: (None if d.get(k) is None else np.asarray(d[k], dtype=dtypes.get(k, np.float64)))
+            for k in _ARRAYS
+        }
+        return cls(
+            name=d["name"],
+            kind=d["kind"],
+            info=dict(d.get("info", {})),
+            seconds=float(d.get("seconds", 0.0)),
+            **arrays,
+        )
+
+
+@dataclass
+class Evaluation:
+    """The results of :func:`evaluate`: one :class:`MethodResult` per method."""
+
+    task: str
+    robots: int
+    episodes: int
+    seed: int
+    greedy: bool
+    config: dict[str, Any]
+    methods: dict[str, MethodResult]
+    entropy_gp: Optional[tuple[float, float, float]] = None
+
+    def __getitem__(self, name: str) -> MethodResult:
+        return self.methods[name]
+
+    def __iter__(self):  # noqa: D105
+        return iter(self.methods.values())
+
+    @property
+    def names(self) -> list[str]:
+        """Method labels, in evaluation order."""
+        return list(self.methods)
+
+    def ratio(self, method: str, reference: str) -> float:
+        """``AUC(method) / AUC(reference)`` (paper: DeepIG / meander)."""
+        return self.methods[method].auc_mean / self.methods[reference].auc_mean
+
+    def table(self, reference: Optional[str] = "meander") -> str:
+        """A Markdown table: AUC, CI, ratio to ``reference``, collisions, cover steps."""
+        ref = reference if reference in self.methods else None
+        head = "| method | AUC mean ± std | 95% CI |"
+        rule = "|---|---:|---:|"
+        if ref:
+            head += f" / {ref} |"
+            rule += "---:|"
+        head += " collision rate | collisions/episode | steps to map all (covered) |"
+        rule += "---:|---:|---:|"
+        lines = [head, rule]
+        for m in self.methods.values():
+            lo, hi = m.auc_ci95
+            row = f"| {m.name} | {m.auc_mean:.1f} ± {m.auc_std:.1f} | [{lo:.1f}, {hi:.1f}] |"
+            if ref:
+                row += f" {self.ratio(m.name, ref):.2f} |"
+            cover = (
+                f"{m.cover_steps_mean:.1f} ({100 * m.covered_share:.0f}%)"
+                if m.covered_share > 0
+                else "never (0%)"
+            )
+            row += (
+                f" {100 * m.collision_rate:.1f}% | {m.collisions_per_episode:.3f} | {cover} |"
+            )
+            lines.append(row)
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Everything, JSON-ready."""
+        return {
+            "format": "deepig-evaluation-1",
+            "task": self.task,
+            "robots": self.robots,
+            "episodes": self.episodes,
+            "seed": self.seed,
+            "greedy": self.greedy,
+            "config": self.config,
+            "entropy_gp": list(self.entropy_gp) if self.entropy_gp else None,
+            "methods": [m.to_dict() for m in self.methods.values()],
+        }
+
+    def save(self, path: Union[str, Path]) -> Path:
+        """Writes the JSON file ``path`` (every array) and, beside it, ``<stem>_summary.csv``
+        (one row per method) and ``<stem>_curves.csv`` (mean and std of NRMSE and entropy
+        per step). Returns ``path``."""
+        import csv
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        tmp.write_text(json.dumps(self.to_dict()))
+        os.replace(tmp, path)
+        rows = [m.summary() for m in self.methods.values()]
+        with open(path.with_name(path.stem + "_summary.csv"), "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        with open(path.with_name(path.stem + "_curves.csv"), "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["method", "t", "nrmse_mean", "nrmse_std", "entropy_mean", "entropy_std"])
+            for m in self.methods.values():
+                em, es = m.entropy_mean, m.entropy_std
+                for t, (mu, sd) in enumerate(zip(m.nrmse_mean, m.nrmse_std)):
+                    w.writerow(
+                        [m.name, t, f"{mu:.6g}", f"{sd:.6g}"]
+                        + (["", ""] if em is None else [f"{em[t]:.6g}", f"{es[t]:.6g}"])
+                    )
+        return path
+
+    @classmethod
+    def load(cls, path: Union[str, Path]) -> Evaluation:
+        """Reads a file written by :meth:`save` (ValueError if it is not one)."""
+        try:
+            d = json.loads(Path(path).read_text())
+        except json.JSONDecodeError as e:
+            raise ValueError(f"{path}: not an evaluation file ({e})") from None
+        if not isinstance(d, dict) or d.get("format") != "deepig-evaluation-1":
+            raise ValueError(f"{path}: not a deepig evaluation file")
+        methods = [MethodResult.from_dict(m) for m in d["methods"]]
+        gp_h = d.get("entropy_gp")
+        return cls(
+            task=d["task"],
+            robots=int(d["robots"]),
+            episodes=int(d["episodes"]),
+            seed=int(d["seed"]),
+            greedy=bool(d["greedy"]),
+            config=dict(d["config"]),
+            methods={m.name: m for m in methods},
+            entropy_gp=tuple(gp_h) if gp_h else None,
+        )
+
+
+def _resolve(method: Any) -> tuple[str, Any]:
+    """(default label, Planner or Policy) for one entry of ``methods``."""
+    from deepig.planners import NAMES, Planner, make
+    from deepig.policy import Policy
+
+    if isinstance(method, Planner):
+        return method.name, method
+    if isinstance(method, Policy):
+        return str(method.metadata.get("name", "DeepIG")), method
+    if isinstance(method, (str, Path)):
+        text = str(method)
+        if text in NAMES:
+            return text, make(text, seed=0)
+        if text.startswith("pretrained:"):
+            from deepig.pretrained import load_named
+
+            policy = load_named(text.split(":", 1)[1])
+            return str(policy.metadata.get("name", text)), policy
+        if text.endswith(".ckpt") or Path(text).is_file():
+            policy = Policy.load(text)
+            return str(policy.metadata.get("name", Path(text).parent.name or text)), policy
+        raise ValueError(
+            f"methods: unknown method {text!r}; give a planner name ({', '.join(NAMES)}), "
+            "a deepig.Policy, a checkpoint path or 'pretrained:NAME'"
+        )
+    raise TypeError(
+        f"methods: cannot evaluate a {type(method).__name__}; give a planner name, a "
+        "deepig.planners.Planner, a deepig.Policy, a checkpoint path or 'pretrained:NAME'"
+    )
+
+
+def _policy_config(policy: Any, task_kwargs: dict[str, Any]) -> _core.Config:
+    """The task's config with the policy's observation settings."""
+    env = dict(policy.metadata.get("env", {}))
+    kwargs = dict(task_kwargs)
+    kwargs["obs_height"] = policy.in_height
+    kwargs["obs_width"] = policy.in_width
+    render = env.get("render", "measurements")
+    if render == "estimate" and kwargs.get("estimator", "mean") != "gp":
+        raise ValueError(
+            "methods: this policy observes the GP estimate (render='estimate'); evaluate it "
+            "with estimator='gp'"
+        )
+    kwargs["render"] = render
+    return make_config(**kwargs)
+
+
+def evaluate(
+    methods: Union[Sequence[Any], Mapping[str, Any]],
+    task: str = "boxes",
+    robots: int = 1,
+    episodes: int = 1000,
+    seed: int = DEFAULT_SEED,
+    entropy: Optional[bool] = None,
+    greedy: bool = True,
+    num_threads: Optional[int] = None,
+    progress: bool = False,
+    **config: Any,
+) -> Evaluation:
+    """Runs every method on the same ``episodes`` seeded episodes of a task.
+
+    Args:
+        methods: a list of methods or a ``{label: method}`` dict (module doc).
+        task: a task of :data:`deepig.datasets.TASKS` (boxes, gaussian, gp, terrain).
+        robots: robots per episode (N).
+        episodes: how many episodes; episode ``i`` is ``World(config).reset(seed + i)``.
+        seed: the first episode's seed.
+        entropy: record the GP posterior entropy after every step for every method, with
+            one set of hyperparameters (the task's est_* ones with ``estimator="gp"``,
+            else fitted on fresh fields of the task). Default: when a GP is involved
+            (``estimator="gp"`` or a GP planner among the methods).
+        greedy: policies take their most probable action (else they sample, each
+            episode from its own seeded stream).
+        num_threads: C++ threads (default: every core).
+        progress: print one line per method as it finishes.
+        **config: any :data:`deepig.CONFIG_FIELDS` (``rows``, ``noise_std``, ...).
+
+    Returns:
+        an :class:`Evaluation`.
+    """
+    if isinstance(robots, bool) or not isinstance(robots, (int, np.integer)) or robots < 1:
+        raise ValueError(f"robots must be a positive integer, got {robots!r}")
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    if int(seed) + int(episodes) > 2**64:
+        raise ValueError("seed + episodes must stay below 2**64")
+    if num_threads is None:
+        num_threads = os.cpu_count() or 1
+    if isinstance(num_threads, bool) or not isinstance(num_threads, int) or num_threads < 1:
+        raise ValueError(f"num_threads must be a positive integer, got {num_threads!r}")
+    if isinstance(methods, Mapping):
+        items = [(str(k), v) for k, v in methods.items()]
+        resolved = [(label, _resolve(m)[1]) for label, m in items]
+    else:
+        resolved = [_resolve(m) for m in methods]
+    if not resolved:
+        raise ValueError("methods: give at least one method")
+    labels = [label for label, _ in resolved]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"methods: labels must be unique, got {labels}; pass a dict")
+
+    task_kwargs = {**task_fields(task), "num_robots": int(robots), **config}
+    base = make_config(**task_kwargs)
+    # Fix the estimator's hyperparameters once, so every method sees the same ones.
+    for name in ("est_lengthscale", "est_sigma_f", "est_sigma_n"):
+        if base.estimator == "gp":
+            task_kwargs[name] = getattr(base, name)
+    from deepig.planners import Planner
+
+    if entropy is None:
+        entropy = base.estimator == "gp" or any(
+            isinstance(m, Planner) and m.name in ("gp_entropy", "gp_mi") for _, m in resolved
+        )
+    entropy_gp: Optional[tuple[float, float, float]] = None
+    if entropy:
+        if base.estimator == "gp":
+            entropy_gp = (base.est_lengthscale, base.est_sigma_f, base.est_sigma_n)
+        else:
+            hyper = _gp.fit(_gp.sample_config_fields(base, 32, _gp.DEFAULT_FIT_SEED))
+            entropy_gp = tuple(float(v) for v in hyper)  # type: ignore[assignment]
+    seeds = [int(seed) + i for i in range(int(episodes))]
+
+    results: dict[str, MethodResult] = {}
+    for label, method in resolved:
+        start = time.perf_counter()
+        if isinstance(method, Planner):
+            cfg = base
+            core = method.core(cfg)
+            out = core.evaluate(seeds, int(num_threads), entropy_gp)
+            kind, info = "planner", {"planner": method.name, "options": method.options}
+        else:
+            cfg = _policy_config(method, task_kwargs)
+            out = _core.evaluate_policy_episodes(
+                method.core, cfg, seeds, greedy, 0, int(num_threads), entropy_gp
+            )
+            kind = "policy"
+            info = {k: v for k, v in method.metadata.items() if k in _POLICY_INFO}
+        results[label] = MethodResult(
+            name=label,
+            kind=kind,
+            nrmse=np.asarray(out["nrmse"]),
+            auc=np.asarray(out["auc"]),
+            collisions=np.asarray(out["collisions"]),
+            coverage=np.asarray(out["coverage"]),
+            cover_step=np.asarray(out["cover_step"]),
+            entropy=np.asarray(out["entropy"]) if "entropy" in out else None,
+            info=info,
+            seconds=time.perf_counter() - start,
+        )
+        if progress:
+            r = results[label]
+            print(
+                f"  {label}: AUC {r.auc_mean:.1f} ± {r.auc_std:.1f} "
+                f"({r.episodes} episodes, {r.seconds:.1f} s)",
+                flush=True,
+            )
+    return Evaluation(
+        task=task,
+        robots=int(robots),
+        episodes=int(episodes),
+        seed=int(seed),
+        greedy=greedy,
+        config=config_dict(base),
+        methods=results,
+        entropy_gp=entropy_gp,
+    )
+
+
+#: Policy metadata carried into the results (how the agent was trained).
+_POLICY_INFO = ("name", "task", "robots", "env_steps", "updates", "wall_seconds", "trained_on")

@@ -1,0 +1,68 @@
+"""Copies a finished training run (runs/pretrained/NAME) into the package's agents.
+
+    python tools/publish_pretrained.py boxes-n1 [--runs runs/pretrained]
+
+Writes python/deepig/agents/NAME.ckpt (policy only: the optimiser state stays behind),
+NAME.json (training config, budget, machine) and NAME_curve.csv.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import shutil
+from pathlib import Path
+
+import deepig
+from deepig.pretrained import AGENTS_DIR
+
+
+def publish(name: str, runs: Path) -> Path:
+    """Publishes one run; returns the checkpoint written."""
+    run = runs / name
+    policy = deepig.Policy.load(run / "checkpoint.ckpt")
+    meta = json.loads((run / "config.json").read_text())
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    trained_on = f"{cpu}, {meta['trainer']['threads']} threads ({platform.machine()})"
+    record = {
+        "name": name,
+        "task": meta["task"],
+        "robots": meta["robots"],
+        "estimator": meta["env"]["estimator"],
+        "env": meta["env"],
+        "trainer": meta["trainer"],
+        "env_steps": int(policy.metadata["env_steps"]),
+        "updates": int(policy.metadata["updates"]),
+        "wall_seconds": float(policy.metadata["wall_seconds"]),
+        "trained_on": trained_on,
+        "command": f"bash tools/train_pretrained.sh {name}",
+    }
+    policy.metadata = {**meta, **record}
+    AGENTS_DIR.mkdir(parents=True, exist_ok=True)
+    out = policy.save(AGENTS_DIR / f"{name}.ckpt")
+    (AGENTS_DIR / f"{name}.json").write_text(json.dumps(record, indent=2) + "\n")
+    shutil.copyfile(run / "learning_curve.csv", AGENTS_DIR / f"{name}_curve.csv")
+    return out
+
+
+def main() -> None:
+    """Command-line entry point."""
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("names", nargs="+")
+    p.add_argument("--runs", type=Path, default=Path("runs/pretrained"))
+    args = p.parse_args()
+    for name in args.names:
+        out = publish(name, args.runs)
+        print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB)")
+
+
+if __name__ == "__main__":
+    main()

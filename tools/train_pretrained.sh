@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Trains the agents shipped in python/deepig/pretrained/ (issue 5), one after the other,
+# at the lowest CPU priority, into runs/pretrained/<name>/. Re-running skips the agents
+# whose run finished and resumes an interrupted one from its checkpoint.
+# Budgets are agent-steps (not minutes) so a busy machine slows a run down but does not
+# shorten it. Usage: bash tools/train_pretrained.sh [name ...]   (default: all, in order)
+set -uo pipefail
+cd "$(dirname "$0")/.."
+OUT=runs/pretrained
+COMMON=(--threads 2 --units 8 --eval-interval 30 --eval-episodes 50 --checkpoint-minutes 3)
+
+declare -A ARGS=(
+  [boxes-n1]="--task boxes --robots 1 --agent-steps 4000000"
+  [gaussian-n1]="--task gaussian --robots 1 --agent-steps 3000000"
+  [boxes-n2]="--task boxes --robots 2 --agent-steps 3000000"
+  [boxes-n1-gp]="--task boxes --robots 1 --estimator gp --agent-steps 1500000"
+  [gaussian-n1-gp]="--task gaussian --robots 1 --estimator gp --agent-steps 1500000"
+  [boxes-n3]="--task boxes --robots 3 --agent-steps 3000000"
+  [boxes-n4]="--task boxes --robots 4 --agent-steps 3000000"
+  [terrain-n1]="--task terrain --robots 1 --agent-steps 2000000"
+)
+ORDER=(boxes-n1 gaussian-n1 boxes-n2 boxes-n1-gp gaussian-n1-gp boxes-n3 boxes-n4 terrain-n1)
+[ $# -gt 0 ] && ORDER=("$@")
+
+for name in "${ORDER[@]}"; do
+  dir=$OUT/$name
+  if [ -f "$dir/DONE" ]; then echo "$name: done already"; continue; fi
+  mkdir -p "$OUT"
+  args=${ARGS[$name]}
+  resume=()
+  if [ -f "$dir/checkpoint.ckpt" ]; then
+    # --agent-steps is the budget of one call: resume with what is left of the total.
+    total=${args##*--agent-steps }
+    done_steps=$(python -c "import deepig._core as c; print(c.load_checkpoint('$dir/checkpoint.ckpt')['env_steps'])")
+    args="${args% --agent-steps *} --agent-steps $((total > done_steps ? total - done_steps : 1))"
+    resume=(--resume "$dir/checkpoint.ckpt")
+  fi
+  echo "$(date -u +%FT%TZ) $name: training ($args)"
+  # shellcheck disable=SC2086
+  if nice -n 19 python -m deepig.cli train $args "${COMMON[@]}" --out "$dir" \
+      "${resume[@]}" >"$dir.log" 2>&1; then
+    touch "$dir/DONE"
+    echo "$(date -u +%FT%TZ) $name: finished"
+  else
+    echo "$(date -u +%FT%TZ) $name: FAILED (see $dir.log)"
+  fi
+done

@@ -19,6 +19,7 @@ from deepig.config import CONFIG_FIELDS, config_dict, make_config
 from deepig.envs import DeepIGParallelEnv, parallel_env
 from deepig.evaluate import Evaluation, MethodResult, evaluate
 from deepig.policy import Policy
+from deepig.pretrained import available as pretrained_agents
 from deepig.pretrained import pretrained
 from deepig.torch_compat import policy_to_torch
 from deepig.train import TABLE_I, Trainer, read_learning_curve, train
@@ -36,6 +37,7 @@ __all__ = [
     "MethodResult",
     "evaluate",
     "pretrained",
+    "pretrained_agents",
     "datasets",
     "gp",
     "planners",

@@ -24,4 +24,5 @@ PYBIND11_MODULE(_core, m) {
   deepig::bindings::InitGp(m);
   deepig::bindings::InitPlan(m);
   deepig::bindings::InitA3c(m);
+  deepig::bindings::InitDistributed(m);
 }

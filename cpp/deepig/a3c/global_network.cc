@@ -68,4 +68,41 @@ void GlobalNetwork::Restore(const State& s) {
   }
 }
 
+Checkpoint GlobalNetwork::MakeCheckpoint(const nn::ActorCriticConfig& net, double wall_seconds,
+                                         const std::string& metadata) const {
+  const State s = Snapshot();
+  Checkpoint ck;
+  ck.net = net;
+  ck.params = s.params;
+  ck.has_optimizer = true;
+  ck.adam_m = s.m;
+  ck.adam_v = s.v;
+  ck.adam_steps = s.steps;
+  ck.updates = updates_.load();
+  ck.env_steps = env_steps_.load();
+  ck.episodes = episodes_.load();
+  ck.wall_seconds = wall_seconds;
+  ck.metadata = metadata;
+  return ck;
+}
+
+void GlobalNetwork::RestoreCheckpoint(const Checkpoint& ck, const nn::ActorCriticConfig& net) {
+  RequireNetwork(ck, net);
+  State s;
+  s.params = ck.params;
+  if (ck.has_optimizer) {
+    s.m = ck.adam_m;
+    s.v = ck.adam_v;
+    s.steps = ck.adam_steps;
+  } else {
+    s.m.assign(ck.params.size(), 0.0f);
+    s.v.assign(ck.params.size(), 0.0f);
+    s.steps.assign(layout_.params().size(), 0);
+  }
+  Restore(s);
+  updates_.store(ck.updates);
+  env_steps_.store(ck.env_steps);
+  episodes_.store(ck.episodes);
+}
+
 }  // namespace deepig::a3c

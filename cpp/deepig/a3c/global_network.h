@@ -13,8 +13,10 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <vector>
 
+#include "deepig/a3c/checkpoint.h"
 #include "deepig/nn/actor_critic.h"
 #include "deepig/nn/adam.h"
 
@@ -47,6 +49,15 @@ class GlobalNetwork {
   State Snapshot() const;
   // Restores a snapshot of the same layout (sizes checked by the caller).
   void Restore(const State& state);
+
+  // A checkpoint of the parameters, the optimiser state and the counters (the trainer's
+  // and the parameter server's checkpoints alike).
+  Checkpoint MakeCheckpoint(const nn::ActorCriticConfig& net, double wall_seconds,
+                            const std::string& metadata) const;
+  // Restores parameters, optimiser state (zero moments and steps when the checkpoint has
+  // none) and counters from a checkpoint of this network (std::invalid_argument for
+  // another architecture).
+  void RestoreCheckpoint(const Checkpoint& checkpoint, const nn::ActorCriticConfig& net);
 
  private:
   nn::ActorCriticLayout layout_;

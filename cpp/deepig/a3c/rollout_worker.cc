@@ -1,137 +1,18 @@
 #include "deepig/a3c/rollout_worker.h"
 
-#include <algorithm>
-
-#include "deepig/a3c/policy.h"
-#include "deepig/nn/a3c_loss.h"
-#include "deepig/nn/adam.h"
-
 namespace deepig::a3c {
 
-namespace {
-
-nn::ActorCriticConfig NetFor(const Config& env) {
-  nn::ActorCriticConfig net;
-  net.in_height = env.obs_height;
-  net.in_width = env.obs_width;
-  return net;
-}
-
-}  // namespace
-
 RolloutWorker::RolloutWorker(const TrainerConfig& config, GlobalNetwork* global, int index)
-    : config_(config),
-      global_(global),
-      model_(NetFor(config.env)),
-      units_(config.units_per_thread),
-      robots_(config.env.num_robots),
-      batch_(units_ * robots_),
-      hidden_(model_.hidden()),
-      actions_(model_.actions()),
-      plane_(static_cast<size_t>(config.env.obs_height) * config.env.obs_width) {
-  uint64_t s = config.seed * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(index) + 1;
-  rng_.Seed(SplitMix64(&s));
-  for (int u = 0; u < units_; ++u) {
-    Config c = config.env;
-    uint64_t us =
-        config.seed + 0x5851F42D4C957F2DULL * (static_cast<uint64_t>(index) * 65537 + u + 1);
-    c.seed = SplitMix64(&us);
-    worlds_.push_back(std::make_unique<World>(c));
-  }
-  for (int t = 0; t < config.tmax; ++t) caches_.push_back(model_.NewCache(batch_));
-  bootstrap_cache_ = model_.NewCache(batch_);
-  const size_t b = static_cast<size_t>(batch_), tm = static_cast<size_t>(config.tmax);
-  params_.resize(model_.num_params());
-  grads_.resize(model_.num_params());
-  obs_.resize(b * plane_);
-  h_.assign(b * hidden_, 0.0f);
-  c_.assign(b * hidden_, 0.0f);
-  h_next_.resize(b * hidden_);
-  c_next_.resize(b * hidden_);
-  dh_.resize(b * hidden_);
-  dc_.resize(b * hidden_);
-  dh_prev_.resize(b * hidden_);
-  dc_prev_.resize(b * hidden_);
-  values_.resize(tm * b);
-  log_probs_.resize(tm * b * actions_);
-  rewards_.resize(tm * b);
-  dvalues_.resize(tm * b);
-  dlogits_.resize(tm * b * actions_);
-  actions_taken_.resize(tm * b);
-  bootstrap_.resize(b);
-  scratch_value_.resize(b);
-  ResetEpisodes();
-}
-
-void RolloutWorker::ResetEpisodes() {
-  for (auto& w : worlds_) w->Reset();
-  std::fill(h_.begin(), h_.end(), 0.0f);
-  std::fill(c_.begin(), c_.end(), 0.0f);
-}
+    : global_(global), worker_(config, index) {}
 
 int RolloutWorker::RunRollout() {
-  global_->CopyParams(params_.data());
-  const size_t b = static_cast<size_t>(batch_);
-  int steps = 0;
-  bool done = false;
-  std::vector<float> step_logp(b * actions_);
-  for (int t = 0; t < config_.tmax; ++t) {
-    for (int u = 0; u < units_; ++u) {
-      worlds_[u]->RenderObservations(obs_.data() + static_cast<size_t>(u) * robots_ * plane_);
-    }
-    float* value_t = values_.data() + t * b;
-    float* logp_t = log_probs_.data() + t * b * actions_;
-    model_.Forward(params_.data(), batch_, obs_.data(), h_.data(), c_.data(), value_t, logp_t,
-                   h_next_.data(), c_next_.data(), caches_[t].get());
-    int* act_t = actions_taken_.data() + t * b;
-    for (size_t k = 0; k < b; ++k) {
-      act_t[k] = ChooseAction(logp_t + k * actions_, actions_, /*greedy=*/false, &rng_);
-    }
-    float* rew_t = rewards_.data() + t * b;
-    for (int u = 0; u < units_; ++u) {
-      World& w = *worlds_[u];
-      w.Step(act_t + u * robots_);
-      std::copy(w.rewards().begin(), w.rewards().end(), rew_t + u * robots_);
-    }
-    h_.swap(h_next_);
-    c_.swap(c_next_);
-    ++steps;
-    // Every unit of a worker starts together, so all truncate together.
-    if (worlds_[0]->truncated()) {
-      done = true;
-      break;
-    }
-  }
-  if (done) {
-    std::fill(bootstrap_.begin(), bootstrap_.end(), 0.0f);
-  } else {
-    for (int u = 0; u < units_; ++u) {
-      worlds_[u]->RenderObservations(obs_.data() + static_cast<size_t>(u) * robots_ * plane_);
-    }
-    model_.Forward(params_.data(), batch_, obs_.data(), h_.data(), c_.data(), bootstrap_.data(),
-                   step_logp.data(), h_next_.data(), c_next_.data(), bootstrap_cache_.get());
-  }
-  last_loss_ = nn::A3cLoss<float>(steps, batch_, actions_, values_.data(), log_probs_.data(),
-                                  actions_taken_.data(), rewards_.data(), bootstrap_.data(),
-                                  config_.hyper, dvalues_.data(), dlogits_.data());
-  std::fill(grads_.begin(), grads_.end(), 0.0f);
-  std::fill(dh_.begin(), dh_.end(), 0.0f);
-  std::fill(dc_.begin(), dc_.end(), 0.0f);
-  for (int t = steps - 1; t >= 0; --t) {
-    model_.Backward(params_.data(), *caches_[t], dvalues_.data() + t * b,
-                    dlogits_.data() + t * b * actions_, dh_.data(), dc_.data(), grads_.data(),
-                    dh_prev_.data(), dc_prev_.data());
-    dh_.swap(dh_prev_);
-    dc_.swap(dc_prev_);
-  }
-  nn::ClipGradNorm<float>(grads_.data(), grads_.size(), static_cast<float>(config_.max_grad_norm));
-  global_->ApplyGradients(grads_.data());
-  global_->env_steps().fetch_add(static_cast<int64_t>(steps) * batch_, std::memory_order_relaxed);
-  if (done) {
-    global_->episodes().fetch_add(units_, std::memory_order_relaxed);
-    ResetEpisodes();
-  }
-  return steps * batch_;
+  global_->CopyParams(worker_.mutable_params());
+  const RolloutResult r = worker_.Rollout();
+  last_loss_ = r.loss;
+  global_->ApplyGradients(worker_.grads().data());
+  global_->env_steps().fetch_add(r.agent_steps, std::memory_order_relaxed);
+  if (r.episodes > 0) global_->episodes().fetch_add(r.episodes, std::memory_order_relaxed);
+  return r.agent_steps;
 }
 
 void RolloutWorker::Run(const std::atomic<bool>* stop) {

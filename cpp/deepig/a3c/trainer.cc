@@ -35,22 +35,7 @@ Trainer::~Trainer() = default;
 
 void Trainer::Resume(const std::string& path) {
   const Checkpoint ck = LoadCheckpoint(path);
-  RequireNetwork(ck, net_);
-  GlobalNetwork::State s;
-  s.params = ck.params;
-  if (ck.has_optimizer) {
-    s.m = ck.adam_m;
-    s.v = ck.adam_v;
-    s.steps = ck.adam_steps;
-  } else {
-    s.m.assign(ck.params.size(), 0.0f);
-    s.v.assign(ck.params.size(), 0.0f);
-    s.steps.assign(global_->layout().params().size(), 0);
-  }
-  global_->Restore(s);
-  global_->updates().store(ck.updates);
-  global_->env_steps().store(ck.env_steps);
-  global_->episodes().store(ck.episodes);
+  global_->RestoreCheckpoint(ck, net_);
   wall_offset_ = ck.wall_seconds;
 }
 
@@ -61,20 +46,7 @@ std::vector<float> Trainer::params() const {
 }
 
 Checkpoint Trainer::MakeCheckpoint() const {
-  const GlobalNetwork::State s = global_->Snapshot();
-  Checkpoint ck;
-  ck.net = net_;
-  ck.params = s.params;
-  ck.has_optimizer = true;
-  ck.adam_m = s.m;
-  ck.adam_v = s.v;
-  ck.adam_steps = s.steps;
-  ck.updates = global_->updates().load();
-  ck.env_steps = global_->env_steps().load();
-  ck.episodes = global_->episodes().load();
-  ck.wall_seconds = wall_offset_;
-  ck.metadata = config_.metadata;
-  return ck;
+  return global_->MakeCheckpoint(net_, wall_offset_, config_.metadata);
 }
 
 CurveRow Trainer::EvaluateNow(double wall) {

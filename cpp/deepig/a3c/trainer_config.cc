@@ -20,21 +20,30 @@ void RequireInRange(const std::string& field, double v, double lo, double hi) {
 
 }  // namespace
 
-void TrainerConfig::Validate() const {
+void TrainerConfig::ValidateRollout() const {
   env.Validate();
+  if (env.obs_height < 1 || env.obs_width < 1) Fail("env", "observation size must be positive");
   RequireInRange("gamma", hyper.gamma, 0.0, 1.0);
   RequireInRange("gae_lambda", hyper.gae_lambda, 0.0, 1.0);
   RequireInRange("value_coef", hyper.value_coef, 0.0, 1e6);
   RequireInRange("entropy_coef", hyper.entropy_coef, 0.0, 1e6);
+  if (!(max_grad_norm > 0) || !std::isfinite(max_grad_norm)) Fail("max_grad_norm", "must be > 0");
+  if (tmax < 1 || tmax > 10000) Fail("tmax", "must be in [1, 10000]");
+  if (units_per_thread < 1 || units_per_thread > 4096)
+    Fail("units_per_thread", "must be in [1, 4096]");
+}
+
+void ValidateAdam(const nn::AdamConfig& adam) {
   if (!(adam.lr > 0) || !std::isfinite(adam.lr)) Fail("lr", "must be > 0");
   RequireInRange("beta1", adam.beta1, 0.0, 0.999999);
   RequireInRange("beta2", adam.beta2, 0.0, 0.999999999);
   if (!(adam.eps > 0) || !std::isfinite(adam.eps)) Fail("eps", "must be > 0");
-  if (!(max_grad_norm > 0) || !std::isfinite(max_grad_norm)) Fail("max_grad_norm", "must be > 0");
-  if (tmax < 1 || tmax > 10000) Fail("tmax", "must be in [1, 10000]");
+}
+
+void TrainerConfig::Validate() const {
+  ValidateRollout();
+  ValidateAdam(adam);
   if (threads < 1 || threads > 256) Fail("threads", "must be in [1, 256]");
-  if (units_per_thread < 1 || units_per_thread > 4096)
-    Fail("units_per_thread", "must be in [1, 4096]");
   if (!(max_seconds >= 0) || !std::isfinite(max_seconds)) Fail("max_seconds", "must be >= 0");
   if (max_agent_steps < 0) Fail("max_agent_steps", "must be >= 0");
   if (max_seconds == 0 && max_agent_steps == 0) {
@@ -43,7 +52,6 @@ void TrainerConfig::Validate() const {
   if (!(eval_interval_seconds > 0)) Fail("eval_interval_seconds", "must be > 0");
   if (eval_episodes < 0 || eval_episodes > 100000) Fail("eval_episodes", "must be in [0, 100000]");
   if (!(checkpoint_interval_seconds > 0)) Fail("checkpoint_interval_seconds", "must be > 0");
-  if (env.obs_height < 1 || env.obs_width < 1) Fail("env", "observation size must be positive");
 }
 
 }  // namespace deepig::a3c

@@ -38,7 +38,13 @@ struct TrainerConfig {
 
   // Throws std::invalid_argument naming the offending option.
   void Validate() const;
+  // The options a rollout uses (env, hyper, max_grad_norm, tmax, units_per_thread);
+  // part of Validate().
+  void ValidateRollout() const;
 };
+
+// Throws std::invalid_argument naming lr, beta1, beta2 or eps when out of range.
+void ValidateAdam(const nn::AdamConfig& adam);
 
 }  // namespace deepig::a3c
 

@@ -1,0 +1,198 @@
+// Bindings of distributed MR-A3C's two halves (python/deepig/distributed.py runs them in
+// Ray actors): GradientWorker (basic units + local network: a rollout's clipped gradient
+// for given parameters) and ParameterServer (global network + shared Adam + counters +
+// the trainer's checkpoints). The GIL is released in rollout, apply, save and resume.
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+
+#include "bindings/bindings.h"
+#include "deepig/a3c/gradient_worker.h"
+#include "deepig/a3c/parameter_server.h"
+
+namespace deepig::bindings {
+
+namespace {
+
+using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
+
+// A 1-D float array of exactly `expected` finite values; ValueError naming `name`.
+FloatArray FlatVector(const py::handle& obj, size_t expected, const char* name) {
+  FloatArray a = FloatArray::ensure(obj);
+  if (!a) {
+    PyErr_Clear();
+    throw py::value_error(std::string(name) + " must be a 1-D float32 array");
+  }
+  if (a.ndim() != 1) {
+    throw py::value_error(std::string(name) + " must be 1-D, got shape " +
+                          ShapeString(std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim())));
+  }
+  if (static_cast<size_t>(a.size()) != expected) {
+    throw py::value_error(std::string(name) + " has " + std::to_string(a.size()) +
+                          " values; the network has " + std::to_string(expected) + " parameters");
+  }
+  const float* p = a.data();
+  if (!std::all_of(p, p + a.size(), [](float v) { return std::isfinite(v); })) {
+    throw py::value_error(std::string(name) + " contains NaN or infinite values");
+  }
+  return a;
+}
+
+int64_t NonNegative(int64_t v, const char* name) {
+  if (v < 0) throw py::value_error(std::string(name) + " must be >= 0, got " + std::to_string(v));
+  return v;
+}
+
+py::array_t<float> ToArray(const std::vector<float>& v) {
+  py::array_t<float> a(static_cast<py::ssize_t>(v.size()));
+  std::copy(v.begin(), v.end(), a.mutable_data());
+  return a;
+}
+
+// One Python object drives one C++ worker; calls from several Python threads are
+// serialised (the C++ worker is single-threaded).
+class PyGradientWorker {
+ public:
+  PyGradientWorker(const Config& env, int index, const py::handle& seed, int units, int tmax,
+                   double gamma, double gae_lambda, double value_coef, double entropy_coef,
+                   double max_grad_norm) {
+    if (index < 0) throw py::value_error("index must be >= 0, got " + std::to_string(index));
+    a3c::TrainerConfig c;
+    c.env = env;
+    c.seed = SeedFrom(seed);
+    c.units_per_thread = units;
+    c.tmax = tmax;
+    c.hyper.gamma = gamma;
+    c.hyper.gae_lambda = gae_lambda;
+    c.hyper.value_coef = value_coef;
+    c.hyper.entropy_coef = entropy_coef;
+    c.max_grad_norm = max_grad_norm;
+    worker_ = std::make_unique<a3c::GradientWorker>(c, index);
+  }
+
+  void SetParams(const py::handle& params) {
+    const FloatArray a = FlatVector(params, worker_->num_params(), "params");
+    py::gil_scoped_release release;
+    std::lock_guard<std::mutex> lock(mu_);
+    worker_->SetParams(a.data());
+    has_params_ = true;
+  }
+
+  py::tuple Rollout() {
+    py::array_t<float> grad(static_cast<py::ssize_t>(worker_->num_params()));
+    float* out = grad.mutable_data();
+    a3c::RolloutResult r;
+    {
+      py::gil_scoped_release release;
+      std::lock_guard<std::mutex> lock(mu_);
+      if (!has_params_) throw std::invalid_argument("call set_params(params) before rollout()");
+      r = worker_->Rollout();
+      std::copy(worker_->grads().begin(), worker_->grads().end(), out);
+      last_grad_norm_ = r.grad_norm;
+    }
+    return py::make_tuple(grad, r.agent_steps, r.episodes, r.loss);
+  }
+
+  py::array_t<float> Params() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return ToArray(worker_->params());
+  }
+  size_t num_params() const { return worker_->num_params(); }
+  int units() const { return worker_->units(); }
+  int robots() const { return worker_->robots(); }
+  double last_grad_norm() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return last_grad_norm_;
+  }
+
+ private:
+  std::unique_ptr<a3c::GradientWorker> worker_;
+  std::mutex mu_;
+  bool has_params_ = false;
+  double last_grad_norm_ = 0.0;
+};
+
+}  // namespace
+
+void InitDistributed(py::module_& mod) {
+  py::class_<PyGradientWorker>(
+      mod, "GradientWorker",
+      "MR-A3C basic units and a local network: one rollout's clipped gradient for given "
+      "parameters (the same loss, BPTT and clipping as the trainer's threads).")
+      .def(py::init<const Config&, int, const py::handle&, int, int, double, double, double, double,
+                    double>(),
+           py::arg("config"), py::kw_only(), py::arg("index") = 0, py::arg("seed") = 0,
+           py::arg("units") = 4, py::arg("tmax") = 20, py::arg("gamma") = 0.7,
+           py::arg("gae_lambda") = 1.0, py::arg("value_coef") = 0.5, py::arg("entropy_coef") = 0.01,
+           py::arg("max_grad_norm") = 50.0,
+           "index and seed pick the random streams (index i = the trainer's thread i).")
+      .def("set_params", &PyGradientWorker::SetParams, py::arg("params"),
+           "Copies flat float32 parameters into the local network.")
+      .def("rollout", &PyGradientWorker::Rollout,
+           "(grad float32 (num_params,), agent_steps, episodes finished, loss) of one rollout.")
+      .def_property_readonly("params", &PyGradientWorker::Params)
+      .def_property_readonly("num_params", &PyGradientWorker::num_params)
+      .def_property_readonly("units", &PyGradientWorker::units)
+      .def_property_readonly("robots", &PyGradientWorker::robots)
+      .def_property_readonly("last_grad_norm", &PyGradientWorker::last_grad_norm,
+                             "The last rollout's gradient norm before clipping.");
+
+  py::class_<a3c::ParameterServer>(
+      mod, "ParameterServer",
+      "MR-A3C's global network, shared Adam and counters; checkpoints in the trainer's format.")
+      .def(py::init([](py::ssize_t in_height, py::ssize_t in_width, const py::handle& seed,
+                       double lr, double beta1, double beta2, double eps,
+                       const std::string& metadata) {
+             nn::AdamConfig adam;
+             adam.lr = lr;
+             adam.beta1 = beta1;
+             adam.beta2 = beta2;
+             adam.eps = eps;
+             return std::make_unique<a3c::ParameterServer>(NetConfigFrom(in_height, in_width), adam,
+                                                           SeedFrom(seed), metadata);
+           }),
+           py::arg("in_height") = 42, py::arg("in_width") = 42, py::kw_only(), py::arg("seed") = 0,
+           py::arg("lr") = 1e-4, py::arg("beta1") = 0.9, py::arg("beta2") = 0.999,
+           py::arg("eps") = 1e-8, py::arg("metadata") = "")
+      .def(
+          "apply",
+          [](a3c::ParameterServer& s, const py::handle& grad, int64_t agent_steps,
+             int64_t episodes) {
+            const FloatArray g = FlatVector(grad, s.num_params(), "grad");
+            NonNegative(agent_steps, "agent_steps");
+            NonNegative(episodes, "episodes");
+            py::gil_scoped_release release;
+            return s.Apply(g.data(), agent_steps, episodes);
+          },
+          py::arg("grad"), py::arg("agent_steps") = 0, py::arg("episodes") = 0,
+          "One shared-Adam step; returns the update count.")
+      .def("params", [](const a3c::ParameterServer& s) { return ToArray(s.Params()); })
+      .def("save", &a3c::ParameterServer::Save, py::arg("path"),
+           py::call_guard<py::gil_scoped_release>(), "Atomic, checksummed checkpoint.")
+      .def("resume", &a3c::ParameterServer::Resume, py::arg("path"),
+           py::call_guard<py::gil_scoped_release>(),
+           "Network, Adam state, counters and wall time from a checkpoint.")
+      .def_property_readonly("num_params", &a3c::ParameterServer::num_params)
+      .def_property_readonly("in_height",
+                             [](const a3c::ParameterServer& s) { return s.net().in_height; })
+      .def_property_readonly("in_width",
+                             [](const a3c::ParameterServer& s) { return s.net().in_width; })
+      .def_property_readonly("updates", &a3c::ParameterServer::updates)
+      .def_property_readonly("env_steps", &a3c::ParameterServer::env_steps)
+      .def_property_readonly("episodes", &a3c::ParameterServer::episodes)
+      .def_property_readonly("metadata", &a3c::ParameterServer::metadata)
+      .def_property(
+          "wall_seconds", &a3c::ParameterServer::wall_seconds,
+          [](a3c::ParameterServer& s, double v) {
+            if (!std::isfinite(v) || v < 0) throw py::value_error("wall_seconds must be >= 0");
+            s.set_wall_seconds(v);
+          },
+          "Training wall time over every run (stored in checkpoints).");
+}
+
+}  // namespace deepig::bindings

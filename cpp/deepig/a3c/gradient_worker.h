@@ -1,0 +1,77 @@
+// The compute half of an MR-A3C worker (paper Fig. 5): K basic units (one environment
+// with its N robots each; every robot keeps its own LSTM state and produces its own A3C
+// loss) stepped in lockstep with one batched forward of all K x N robots per step, and a
+// local copy of the actor-critic. One Rollout() runs tmax steps (or up to the episodes'
+// end) with the local parameters, backpropagates the sum of the robots' losses through
+// time and clips the gradient's global L2 norm to max_grad_norm; it applies nothing.
+//
+// RolloutWorker (the trainer's threads) pulls the local parameters from the
+// GlobalNetwork, calls Rollout() and applies grads() with the shared Adam; the
+// distributed trainer (python/deepig/distributed.py) does the same across processes, with
+// a ParameterServer in another process. Both therefore compute the same loss, BPTT and
+// clipping. Not thread-safe: one thread drives one worker.
+#ifndef DEEPIG_A3C_GRADIENT_WORKER_H_
+#define DEEPIG_A3C_GRADIENT_WORKER_H_
+
+#include <memory>
+#include <vector>
+
+#include "deepig/a3c/trainer_config.h"
+#include "deepig/common/rng.h"
+#include "deepig/env/world.h"
+#include "deepig/nn/actor_critic.h"
+
+namespace deepig::a3c {
+
+struct RolloutResult {
+  int agent_steps = 0;     // steps x units x robots
+  int episodes = 0;        // episodes that ended in this rollout (all units end together)
+  double loss = 0.0;       // the summed A3C loss of every robot
+  double grad_norm = 0.0;  // global L2 norm of the gradient before clipping
+};
+
+class GradientWorker {
+ public:
+  // The rollout options of `config` are validated (TrainerConfig::ValidateRollout);
+  // `index` picks the worker's random streams (its environments' seeds and its action
+  // sampling), exactly as the trainer's thread of that index. The local parameters start
+  // at zero: set them before the first rollout.
+  GradientWorker(const TrainerConfig& config, int index);
+
+  const nn::ActorCriticLayout& layout() const { return model_.layout(); }
+  size_t num_params() const { return model_.num_params(); }
+  int units() const { return units_; }
+  int robots() const { return robots_; }
+
+  // The local copy the next rollout uses (num_params values).
+  float* mutable_params() { return params_.data(); }
+  const std::vector<float>& params() const { return params_; }
+  void SetParams(const float* params);
+
+  // One rollout and its clipped gradient (left in grads()). At an episode's end every
+  // unit is reset (new fields, zero LSTM state) for the next rollout; otherwise the
+  // LSTM state carries over (detached).
+  RolloutResult Rollout();
+  const std::vector<float>& grads() const { return grads_; }
+
+ private:
+  void ResetEpisodes();
+
+  TrainerConfig config_;
+  nn::ActorCritic<float> model_;
+  Rng rng_;
+  int units_, robots_, batch_, hidden_, actions_;
+  size_t plane_;
+  std::vector<std::unique_ptr<World>> worlds_;
+  std::vector<std::unique_ptr<nn::ActorCriticCache<float>>> caches_;  // one per step
+  std::unique_ptr<nn::ActorCriticCache<float>> bootstrap_cache_;
+  std::vector<float> params_, grads_;
+  std::vector<float> obs_, h_, c_, h_next_, c_next_;
+  std::vector<float> values_, log_probs_, rewards_, bootstrap_, dvalues_, dlogits_;
+  std::vector<float> dh_, dc_, dh_prev_, dc_prev_, step_logp_;
+  std::vector<int> actions_taken_;
+};
+
+}  // namespace deepig::a3c
+
+#endif  // DEEPIG_A3C_GRADIENT_WORKER_H_

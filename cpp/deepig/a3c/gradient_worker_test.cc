@@ -1,0 +1,178 @@
+// The gradient worker computes exactly the trainer's update: pulling parameters,
+// Rollout() and applying grads() with the shared Adam reproduces RolloutWorker's
+// RunRollout() rollout after rollout (over episode ends), with the same counters.
+// Also: gradient clipping, determinism in (seed, index, params), dependence on the
+// parameters, and validation of the rollout options.
+#include "deepig/a3c/gradient_worker.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "deepig/a3c/global_network.h"
+#include "deepig/a3c/parameter_server.h"
+#include "deepig/a3c/rollout_worker.h"
+
+namespace deepig::a3c {
+namespace {
+
+TrainerConfig Small(int robots) {
+  TrainerConfig c;
+  c.env.rows = 6;
+  c.env.cols = 6;
+  c.env.num_robots = robots;
+  c.env.nt = 12;  // rollouts of 5, 5 and 2 steps per episode
+  c.env.obs_height = 8;
+  c.env.obs_width = 8;
+  c.units_per_thread = 2;
+  c.tmax = 5;
+  c.seed = 7;
+  return c;
+}
+
+nn::ActorCriticConfig NetOf(const TrainerConfig& c) {
+  nn::ActorCriticConfig net;
+  net.in_height = c.env.obs_height;
+  net.in_width = c.env.obs_width;
+  return net;
+}
+
+double Norm(const std::vector<float>& v) {
+  double s = 0.0;
+  for (float x : v) s += static_cast<double>(x) * x;
+  return std::sqrt(s);
+}
+
+double MaxAbsDiff(const std::vector<float>& a, const std::vector<float>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double d = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) d = std::max(d, std::fabs(double{a[i]} - b[i]));
+  return d;
+}
+
+// Eigen's vectorised kernels peel loops by the buffers' alignment, so two workers at
+// different heap addresses agree to float rounding, not bit for bit.
+constexpr double kParamTol = 1e-6;
+
+TEST(GradientWorkerTest, ReproducesTheTrainersUpdates) {
+  for (int robots : {1, 2}) {
+    SCOPED_TRACE(robots);
+    TrainerConfig c = Small(robots);
+    c.max_grad_norm = 0.5;  // small enough that clipping is active
+    const nn::ActorCriticConfig net = NetOf(c);
+    ParameterServer server(net, c.adam, c.seed);
+    GlobalNetwork global(nn::ActorCriticLayout(net), server.Params(), c.adam);
+    RolloutWorker trainer_worker(c, &global, /*index=*/1);
+    GradientWorker worker(c, /*index=*/1);
+    std::vector<float> trainer_params(global.num_params());
+    for (int i = 0; i < 7; ++i) {
+      SCOPED_TRACE(i);
+      const int steps = trainer_worker.RunRollout();
+      global.CopyParams(trainer_params.data());
+
+      worker.SetParams(server.Params().data());
+      const RolloutResult r = worker.Rollout();
+      server.Apply(worker.grads().data(), r.agent_steps, r.episodes);
+
+      EXPECT_EQ(r.agent_steps, steps);
+      EXPECT_NEAR(r.loss, trainer_worker.last_loss(), 1e-4 * (1.0 + std::fabs(r.loss)));
+      EXPECT_LT(MaxAbsDiff(server.Params(), trainer_params), kParamTol);
+      EXPECT_EQ(server.updates(), global.updates().load());
+      EXPECT_EQ(server.env_steps(), global.env_steps().load());
+      EXPECT_EQ(server.episodes(), global.episodes().load());
+    }
+    // 7 rollouts of 5, 5, 2, 5, 5, 2, 5 steps: two episodes of each unit ended.
+    EXPECT_EQ(server.episodes(), 2 * c.units_per_thread);
+    EXPECT_EQ(server.env_steps(), 29 * c.units_per_thread * robots);
+  }
+}
+
+TEST(GradientWorkerTest, RolloutLengthsFollowTmaxAndTheEpisodeEnd) {
+  const TrainerConfig c = Small(2);
+  ParameterServer server(NetOf(c), c.adam, c.seed);
+  GradientWorker worker(c, 0);
+  worker.SetParams(server.Params().data());
+  const int per_step = c.units_per_thread * c.env.num_robots;
+  const int expected_steps[] = {5, 5, 2, 5};
+  const int expected_episodes[] = {0, 0, 2, 0};
+  for (int i = 0; i < 4; ++i) {
+    const RolloutResult r = worker.Rollout();
+    EXPECT_EQ(r.agent_steps, expected_steps[i] * per_step) << i;
+    EXPECT_EQ(r.episodes, expected_episodes[i]) << i;
+    EXPECT_TRUE(std::isfinite(r.loss));
+  }
+}
+
+TEST(GradientWorkerTest, ClipsTheGradientNorm) {
+  TrainerConfig c = Small(2);
+  c.max_grad_norm = 1e9;  // no clipping
+  ParameterServer server(NetOf(c), c.adam, c.seed);
+  GradientWorker free_worker(c, 0);
+  free_worker.SetParams(server.Params().data());
+  const RolloutResult free_r = free_worker.Rollout();
+  ASSERT_GT(free_r.grad_norm, 0.0);
+  EXPECT_NEAR(Norm(free_worker.grads()), free_r.grad_norm, 1e-4 * free_r.grad_norm);
+
+  c.max_grad_norm = free_r.grad_norm / 4;
+  GradientWorker clipped_worker(c, 0);
+  clipped_worker.SetParams(server.Params().data());
+  const RolloutResult clipped_r = clipped_worker.Rollout();
+  EXPECT_NEAR(clipped_r.grad_norm, free_r.grad_norm, 1e-4 * free_r.grad_norm);
+  EXPECT_NEAR(Norm(clipped_worker.grads()), c.max_grad_norm, 1e-4 * c.max_grad_norm);
+  // Clipping scales, it does not turn: the clipped gradient is the free one over 4.
+  for (size_t i = 0; i < free_worker.grads().size(); i += 997) {
+    EXPECT_NEAR(clipped_worker.grads()[i] * 4, free_worker.grads()[i],
+                1e-4 * (std::fabs(free_worker.grads()[i]) + 1e-6));
+  }
+}
+
+TEST(GradientWorkerTest, DeterministicInSeedIndexAndParams) {
+  const TrainerConfig c = Small(2);
+  ParameterServer server(NetOf(c), c.adam, c.seed);
+  const std::vector<float> p = server.Params();
+  GradientWorker a(c, 3), b(c, 3), other_index(c, 4), other_params(c, 3);
+  std::vector<float> q = p;
+  for (size_t i = 0; i < q.size(); i += 7) q[i] += 0.01f;
+  a.SetParams(p.data());
+  b.SetParams(p.data());
+  other_index.SetParams(p.data());
+  other_params.SetParams(q.data());
+  const RolloutResult ra = a.Rollout(), rb = b.Rollout();
+  other_index.Rollout();
+  other_params.Rollout();
+  EXPECT_EQ(ra.agent_steps, rb.agent_steps);
+  EXPECT_NEAR(ra.loss, rb.loss, 1e-5 * (1.0 + std::fabs(ra.loss)));
+  const double scale = Norm(a.grads());
+  ASSERT_GT(scale, 0.0);
+  EXPECT_LT(MaxAbsDiff(a.grads(), b.grads()), 1e-5 * scale);
+  EXPECT_GT(MaxAbsDiff(a.grads(), other_index.grads()), 1e-3 * scale);
+  EXPECT_GT(MaxAbsDiff(a.grads(), other_params.grads()), 1e-3 * scale);
+  EXPECT_EQ(a.params(), p);  // a rollout does not change the local parameters
+}
+
+TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
+  TrainerConfig c = Small(1);
+  c.tmax = 0;
+  EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  c = Small(1);
+  c.units_per_thread = 0;
+  EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  c = Small(1);
+  c.max_grad_norm = -1;
+  EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  c = Small(1);
+  c.hyper.gamma = 2;
+  EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  c = Small(1);
+  c.env.num_robots = 0;
+  EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  // A budget is the trainer's business, not a worker's.
+  c = Small(1);
+  c.max_seconds = 0;
+  c.max_agent_steps = 0;
+  EXPECT_NO_THROW(GradientWorker(c, 0));
+}
+
+}  // namespace
+}  // namespace deepig::a3c

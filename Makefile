@@ -35,11 +35,12 @@ cpp-test: deps
 cpp-tsan: deps
 	cmake -S . -B build/tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDEEPIG_BUILD_TESTS=ON \
 	  -DDEEPIG_SANITIZE=thread
-	cmake --build build/tsan -j $(JOBS) --target thread_pool_test vec_env_test trainer_test planner_test
+	cmake --build build/tsan -j $(JOBS) --target thread_pool_test vec_env_test trainer_test planner_test parameter_server_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/thread_pool_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/vec_env_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/trainer_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/planner_test
+	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/parameter_server_test
 
 lint: deps
 	$(PYTHON) -m ruff check python tests benchmarks

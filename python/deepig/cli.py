@@ -34,6 +34,10 @@ def _train(args: argparse.Namespace) -> int:
         options["noise_std"] = args.noise_std
     if args.rows:
         options["rows"] = options["cols"] = args.rows
+    if args.ray is not None:  # distributed MR-A3C (docs/distributed.md)
+        from deepig.distributed import cli_train
+
+        return cli_train(args, options)
     trainer = Trainer(
         task=args.task,
         robots=args.robots,
@@ -190,6 +194,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     for name in ("lr", "gamma", "gae-lambda", "entropy-coef", "value-coef", "max-grad-norm"):
         t.add_argument(f"--{name}", type=float, default=None)
     t.add_argument("--tmax", type=int, default=None)
+    t.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        default=None,
+        help="train on a Ray cluster: auto, ray://HOST:10001, or local (docs/distributed.md)",
+    )
+    t.add_argument("--workers", type=int, default=2, help="Ray worker actors (with --ray)")
     c = sub.add_parser("plot-curve", help="plot a run's learning curve with baseline lines")
     c.add_argument("run", type=Path, help="a training output directory")
     c.add_argument("--reference", nargs="*", default=["meander"])

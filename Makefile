@@ -35,15 +35,16 @@ cpp-test: deps
 cpp-tsan: deps
 	cmake -S . -B build/tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDEEPIG_BUILD_TESTS=ON \
 	  -DDEEPIG_SANITIZE=thread
-	cmake --build build/tsan -j $(JOBS) --target thread_pool_test vec_env_test trainer_test planner_test parameter_server_test
+	cmake --build build/tsan -j $(JOBS) --target thread_pool_test vec_env_test trainer_test planner_test parameter_server_test evaluator_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/thread_pool_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/vec_env_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/trainer_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/planner_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/parameter_server_test
+	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/evaluator_test
 
 lint: deps
-	$(PYTHON) -m ruff check python tests benchmarks
+	$(PYTHON) -m ruff check python tests benchmarks tools examples
 	clang-format --dry-run --Werror $$(find cpp -name '*.h' -o -name '*.cc')
 
 py-test: build

@@ -11,16 +11,19 @@ COMMON=(--threads 2 --units 8 --eval-interval 30 --eval-episodes 50 --checkpoint
 
 declare -A ARGS=(
   [boxes-n1]="--task boxes --robots 1 --agent-steps 4000000"
-  [gaussian-n1]="--task gaussian --robots 1 --agent-steps 3000000"
-  [boxes-n2]="--task boxes --robots 2 --agent-steps 3000000"
-  [boxes-n1-gp]="--task boxes --robots 1 --estimator gp --agent-steps 1500000"
-  [gaussian-n1-gp]="--task gaussian --robots 1 --estimator gp --agent-steps 1500000"
-  [boxes-n3]="--task boxes --robots 3 --agent-steps 3000000"
-  [boxes-n4]="--task boxes --robots 4 --agent-steps 3000000"
-  [terrain-n1]="--task terrain --robots 1 --agent-steps 2000000"
+  [gaussian-n1]="--task gaussian --robots 1 --agent-steps 2000000"
+  [boxes-n2]="--task boxes --robots 2 --agent-steps 2000000"
+  [boxes-n1-gp]="--task boxes --robots 1 --estimator gp --agent-steps 1000000"
+  [gaussian-n1-gp]="--task gaussian --robots 1 --estimator gp --agent-steps 1000000"
+  [boxes-n3]="--task boxes --robots 3 --agent-steps 1500000"
+  [boxes-n4]="--task boxes --robots 4 --agent-steps 1500000"
+  [terrain-n1]="--task terrain --robots 1 --agent-steps 1500000"
 )
 ORDER=(boxes-n1 gaussian-n1 boxes-n2 boxes-n1-gp gaussian-n1-gp boxes-n3 boxes-n4 terrain-n1)
 [ $# -gt 0 ] && ORDER=("$@")
+
+# One training at a time: wait for any run already going (e.g. an earlier queue's).
+while pgrep -f "deepig.cli train" >/dev/null; do sleep 20; done
 
 for name in "${ORDER[@]}"; do
   dir=$OUT/$name

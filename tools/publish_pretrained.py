@@ -15,7 +15,7 @@ import shutil
 from pathlib import Path
 
 import deepig
-from deepig.pretrained import AGENTS_DIR
+from deepig.shipped import AGENTS_DIR
 
 
 def publish(name: str, runs: Path) -> Path:

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Trains the agents shipped in python/deepig/pretrained/ (issue 5), one after the other,
+# Trains the agents shipped in python/deepig/agents/ (issue 5), one after the other,
 # at the lowest CPU priority, into runs/pretrained/<name>/. Re-running skips the agents
 # whose run finished and resumes an interrupted one from its checkpoint.
 # Budgets are agent-steps (not minutes) so a busy machine slows a run down but does not

@@ -19,8 +19,8 @@ from deepig.config import CONFIG_FIELDS, config_dict, make_config
 from deepig.envs import DeepIGParallelEnv, parallel_env
 from deepig.evaluate import Evaluation, MethodResult, evaluate
 from deepig.policy import Policy
-from deepig.pretrained import available as pretrained_agents
-from deepig.pretrained import pretrained
+from deepig.shipped import available as pretrained_agents
+from deepig.shipped import pretrained
 from deepig.torch_compat import policy_to_torch
 from deepig.train import TABLE_I, Trainer, read_learning_curve, train
 from deepig.vector import VecEnv

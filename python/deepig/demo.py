@@ -18,7 +18,7 @@ from typing import Optional, Sequence
 
 from deepig import plots
 from deepig.experiments import headline
-from deepig.pretrained import agent_name, available
+from deepig.shipped import agent_name, available
 
 
 def run(out: Path, episodes: int = 200, seed: Optional[int] = None) -> str:

@@ -305,7 +305,7 @@ def _resolve(method: Any) -> tuple[str, Any]:
         if text in NAMES:
             return text, make(text, seed=0)
         if text.startswith("pretrained:"):
-            from deepig.pretrained import load_named
+            from deepig.shipped import load_named
 
             policy = load_named(text.split(":", 1)[1])
             return str(policy.metadata.get("name", text)), policy

@@ -18,7 +18,7 @@ from typing import Any, Callable, Optional, Sequence
 
 from deepig import plots
 from deepig.evaluate import DEFAULT_SEED, Evaluation, evaluate
-from deepig.pretrained import agent_name, available, info, load_named
+from deepig.shipped import agent_name, available, info, load_named
 
 #: The paper's DeepIG / meander AUC ratios (Sec. V-B) and our targets (issue 5).
 PAPER_RATIO = {"boxes": 0.78, "gaussian": 0.85}
@@ -167,7 +167,7 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
         methods: dict[str, Any] = {"meander": "meander", "smart_random": "smart_random"}
         if agent:
             methods = {"DeepIG": load_named(agent), **methods}
-            from deepig.pretrained import curve_path
+            from deepig.shipped import curve_path
 
             curves[f"N={n}"] = curve_path(agent)
         ev = evaluate(methods, task="boxes", robots=n, episodes=episodes, seed=seed, **kw)

@@ -117,9 +117,9 @@ def ppo_config(
 
     The network: ``conv_filters`` (RLlib's ``[channels, kernel, stride]`` list, "same"
     padding) defaults to MR-A3C's trunk, 4 x [32, 3, 2] (42 -> 21 -> 11 -> 6 -> 3, 288
-    features; RLlib's own 42 x 42 default has 2.2 M parameters and trains about 5x
-    slower on two cores), followed by ``hiddens`` dense layers for the policy and value
-    heads.
+    features, 177 k parameters in all; RLlib's own ``DefaultModelConfig()`` for 42 x 42
+    has 1.15 M and took 25.9 s instead of 16.0 s for one default iteration on two busy
+    cores), followed by ``hiddens`` dense layers for the policy and value heads.
     """
     for name, value in (
         ("num_robots", num_robots),

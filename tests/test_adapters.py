@@ -91,6 +91,11 @@ def test_sb3_vec_env_spaces_seeds_and_lossless_uint8():
         np.testing.assert_array_equal(r, fr)
         assert not d.any()
     assert not np.array_equal(prev, o)
+    # SB3 stores the previous observation after stepping: it must survive one more step.
+    kept, snapshot = o, o.copy()
+    o2, *_ = env.step(rng.integers(0, 4, 6))
+    np.testing.assert_array_equal(kept, snapshot)
+    assert not np.array_equal(o2, snapshot)
 
 
 def test_sb3_vec_env_episode_end_infos_and_autoreset():

@@ -1,0 +1,58 @@
+"""The agents shipped in the package: load, verify, and be better than a random walk."""
+
+from __future__ import annotations
+
+import shutil
+
+import deepig
+import numpy as np
+import pytest
+from deepig import shipped as pt
+
+
+def test_the_package_ships_agents_with_their_records() -> None:
+    names = pt.available()
+    assert "boxes-n1" in names
+    for name in names:
+        info = pt.info(name)
+        assert info["name"] == name and info["env_steps"] > 0 and info["trained_on"]
+        curve = deepig.read_learning_curve(pt.curve_path(name))
+        assert len(curve["mean_auc"]) >= 2
+        policy = pt.load_named(name)
+        assert policy.metadata["task"] == info["task"]
+        assert policy.metadata["robots"] == info["robots"]
+        assert policy.metadata["env"]["estimator"] == info["estimator"]
+
+
+def test_pretrained_loads_by_task_and_beats_a_random_walk() -> None:
+    policy = deepig.pretrained("boxes", robots=1)
+    assert policy.metadata["name"] == "boxes-n1"
+    ev = deepig.evaluate({"agent": policy, "random": "random"}, episodes=50, seed=777)
+    # A trained agent, not a fresh network: clearly better than the random walk.
+    assert ev["agent"].auc_mean < 0.95 * ev["random"].auc_mean
+
+
+def test_a_corrupted_shipped_checkpoint_is_rejected(tmp_path) -> None:
+    src = pt.AGENTS_DIR / "boxes-n1.ckpt"
+    bad = tmp_path / "bad.ckpt"
+    shutil.copyfile(src, bad)
+    data = bytearray(bad.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    bad.write_bytes(bytes(data))
+    with pytest.raises(ValueError):
+        deepig.Policy.load(bad)
+    cut = tmp_path / "cut.ckpt"
+    cut.write_bytes(src.read_bytes()[:1000])
+    with pytest.raises(ValueError):
+        deepig.Policy.load(cut)
+    # The shipped file itself verifies and matches the learning curve's network size.
+    assert np.asarray(deepig.Policy.load(src).params).size == sum(
+        int(np.prod(s)) for _, s in deepig.nn_param_specs()
+    )
+
+
+def test_unknown_agents_name_what_ships() -> None:
+    with pytest.raises(ValueError, match="shipped agents: .*boxes-n1"):
+        deepig.pretrained("boxes", robots=9)
+    with pytest.raises(ValueError, match="estimator must be"):
+        deepig.pretrained("boxes", estimator="kalman")

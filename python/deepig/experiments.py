@@ -96,6 +96,8 @@ def headline(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: An
     trained = _trained(names) or ""
     missing = "\n".join(_missing(t) for t, a in zip(("boxes", "gaussian"), names) if a is None)
     parts += ["### Ratios\n", "\n".join(summary), "", trained, missing, ""]
+    parts.append("The oracle knows the field and plans 4 moves ahead (not deployable): its "
+                 "ratio shows how far below the meander an informed planner gets.\n")
     return "\n".join(p for p in parts if p is not None)
 
 
@@ -109,7 +111,7 @@ def model_based(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
     for task in ("boxes", "gaussian"):
         parts.append(_model_based_task(task, out, episodes, seed, names, **kw))
     parts.append(_trained(names))
-    return "\n".join(parts)
+    return "\n".join(parts) + "\n"
 
 
 def _model_based_task(
@@ -138,6 +140,8 @@ def _model_based_task(
                      f"({ev['MB-DeepIG'].auc_mean:.1f} vs {best_gp:.1f}).\n")
     else:
         lines.append(_missing(task, 1, "gp") + "\n")
+    if not deep:
+        lines.append(_missing(task) + "\n")
     lines.append(_links(figs, out))
     return "\n".join(lines) + "\n"
 
@@ -151,7 +155,7 @@ def real_data(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: A
         "The `terrain` task (`deepig.datasets`): random 80 x 80 windows of the USGS "
         "elevation raster that matplotlib ships, block-averaged onto the 10 x 10 grid.\n",
         body, _trained(names),
-    ])
+    ]) + "\n"
 
 
 def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: Any) -> str:

@@ -157,15 +157,16 @@ class ParameterServerActor:
 
     def push(
         self, index: int, grad: np.ndarray, agent_steps: int, episodes: int, loss: float
-    ) -> bool:
-        """Applies one worker's gradient; returns whether the worker should go on."""
+    ) -> Optional[np.ndarray]:
+        """Applies one worker's gradient; returns the fresh parameters for its next
+        rollout (a pull in the same round trip), or None once training has stopped."""
         if self.stopped:
-            return False
+            return None
         self.server.apply(grad, agent_steps, episodes)
         with self.lock:
             self.updates_by_worker[index] = self.updates_by_worker.get(index, 0) + 1
             self.last_loss[index] = float(loss)
-        return not self.stopped
+        return self.pull()
 
     # Driver side -------------------------------------------------------------------
     def _wall(self) -> float:
@@ -261,7 +262,11 @@ class ParameterServerActor:
 
 
 class WorkerActor:
-    """A Ray actor running one C++ GradientWorker: pull, rollout, push, in a loop."""
+    """A Ray actor running one C++ GradientWorker: pull, rollout, push, in a loop.
+
+    Each push returns the parameters after its update, so an update costs one round trip
+    to the server: the gradient goes up, the fresh parameters come back.
+    """
 
     def __init__(self, spec: dict[str, Any], index: int) -> None:
         """Registers with the server (which numbers this incarnation) and builds the units.
@@ -284,20 +289,35 @@ class WorkerActor:
         )
         self.rollouts = 0
 
-    def run(self) -> dict[str, int]:
-        """Rolls out until the server says stop; returns this incarnation's counts."""
+    def run(self) -> dict[str, Any]:
+        """Rolls out until the server says stop; returns this incarnation's counts.
+
+        ``rollout_seconds`` is the time in C++ rollouts, ``sync_seconds`` the time waiting
+        for pulls and pushes (Ray's transfer and the server's Adam step).
+        """
         import ray
 
-        while True:
-            params = ray.get(self.server.pull.remote())
-            if params is None:
-                break
+        rollout_seconds = sync_seconds = 0.0
+        t0 = time.perf_counter()
+        params = ray.get(self.server.pull.remote())
+        sync_seconds += time.perf_counter() - t0
+        while params is not None:
+            t1 = time.perf_counter()
             self.worker.set_params(params)
             grad, agent_steps, episodes, loss = self.worker.rollout()
+            t2 = time.perf_counter()
+            rollout_seconds += t2 - t1
             self.rollouts += 1
-            if not ray.get(self.server.push.remote(self.index, grad, agent_steps, episodes, loss)):
-                break
-        return {"index": self.index, "incarnation": self.incarnation, "rollouts": self.rollouts}
+            # The push returns the parameters after this update: the next rollout's pull.
+            params = ray.get(self.server.push.remote(self.index, grad, agent_steps, episodes, loss))
+            sync_seconds += time.perf_counter() - t2
+        return {
+            "index": self.index,
+            "incarnation": self.incarnation,
+            "rollouts": self.rollouts,
+            "rollout_seconds": rollout_seconds,
+            "sync_seconds": sync_seconds,
+        }
 
 
 class DistributedTrainer:
@@ -431,6 +451,8 @@ class DistributedTrainer:
         self.rows: list[dict[str, Any]] = []
         self.stats: dict[str, Any] = {}
         self.worker_failures = 0
+        #: What each worker's last incarnation returned (rollouts, rollout/sync seconds).
+        self.worker_results: list[dict[str, Any]] = []
 
     @property
     def checkpoint_path(self) -> Path:
@@ -515,9 +537,10 @@ class DistributedTrainer:
                 interrupted = True
             ray.get(self.server.stop.remote())
             done, pending = ray.wait(runs, num_returns=len(runs), timeout=60.0)
+            self.worker_results = []
             for ref in done:
                 try:
-                    ray.get(ref)
+                    self.worker_results.append(ray.get(ref))
                 except ray.exceptions.RayActorError:
                     pass  # it died while stopping; nothing of its work is lost
             result = ray.get(self.server.finish.remote())

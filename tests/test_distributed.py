@@ -132,6 +132,12 @@ def test_bad_input_is_a_value_error_naming_the_parameter(tmp_path):
         DistributedTrainer(minutes=1, resume=tmp_path / "missing.ckpt")
     with pytest.raises(ValueError, match="'tmax'"):
         DistributedTrainer(minutes=1, tmax=0)
+    with pytest.raises(ValueError, match="threads"):
+        DistributedTrainer(minutes=1, threads=4)
+    other = tmp_path / "16x16.ckpt"
+    _core.ParameterServer(16, 16).save(str(other))
+    with pytest.raises(ValueError, match="resume: checkpoint is for another architecture"):
+        DistributedTrainer(minutes=1, resume=other, **SMALL)
 
 
 # ----------------------------------------------------------------------------------
@@ -153,8 +159,9 @@ class _KillOneWorker:
     """Progress callback: kills worker 1 once both workers have pushed, then stops the
     run once the restarted worker has pushed again (or the budget ends it)."""
 
-    def __init__(self, ray: Any) -> None:
+    def __init__(self, ray: Any, no_restart: bool = False) -> None:
         self.ray = ray
+        self.no_restart = no_restart
         self.trainer: Any = None
         self.at_kill: dict[int, int] = {}
         self.total_at_kill = 0
@@ -167,7 +174,7 @@ class _KillOneWorker:
                 self.at_kill = dict(by_worker)
                 self.total_at_kill = p["updates"]
                 self.kill_time = time.monotonic()
-                self.ray.kill(self.trainer.workers[1], no_restart=False)
+                self.ray.kill(self.trainer.workers[1], no_restart=self.no_restart)
             return True
         restarted = p["incarnations"].get(1, 1) >= 2
         return not (restarted and by_worker[1] >= self.at_kill[1] + 5)
@@ -222,6 +229,33 @@ def test_a_killed_worker_is_restarted_and_training_goes_on(first_run):
     assert stats["updates_by_worker"][0] > killer.at_kill[0]
     assert stats["updates"] > killer.total_at_kill
     assert first_run["seconds"] < 36  # ended by the callback, not the 36 s ceiling
+
+
+def test_a_worker_that_cannot_be_restarted_is_replaced(local_ray):
+    from deepig.distributed import DistributedTrainer
+
+    killer = _KillOneWorker(local_ray, no_restart=True)
+    trainer = DistributedTrainer(
+        workers=2,
+        robots=1,
+        units=2,
+        minutes=0.5,  # a ceiling, as above
+        eval_interval=100.0,
+        eval_episodes=0,
+        max_restarts=0,
+        progress=killer,
+        **SMALL,
+    )
+    killer.trainer = trainer
+    start = time.monotonic()
+    trainer.train()
+    stats = trainer.stats
+    assert killer.at_kill, "the run ended before both workers had pushed"
+    assert trainer.worker_failures == 1  # the driver saw it die and started another
+    assert stats["incarnations"] == {0: 1, 1: 2}
+    assert stats["updates_by_worker"][1] >= killer.at_kill[1] + 5
+    assert stats["updates_by_worker"][0] > killer.at_kill[0]
+    assert time.monotonic() - start < 30
 
 
 def test_learning_curve_is_written_in_the_trainers_format(first_run):

@@ -331,7 +331,7 @@ class DistributedTrainer:
             ``robots`` robots) batched in one forward per step.
         task, robots, minutes / agent_steps, out, resume, eval_interval, eval_episodes,
             checkpoint_minutes, seed, progress, **options: as :class:`deepig.Trainer`
-            (``threads`` has no meaning here: one worker is one process).
+            (but no ``threads``: one worker is one process).
         worker_cpus: CPUs Ray reserves per worker (the server reserves none).
         max_restarts: how often Ray restarts one worker actor before the driver replaces
             it with a new one (at most ``max_replacements`` replacements in all).
@@ -381,24 +381,32 @@ class DistributedTrainer:
             raise ValueError(f"max_restarts must be an int >= -1, got {max_restarts!r}")
         if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**64:
             raise ValueError(f"seed must be an int in [0, 2**64), got {seed!r}")
-        options.pop("threads", None)  # one worker is one process; kept for CLI symmetry
-        unknown_hyper = {"units_per_thread", "eval_greedy"} & set(options)
-        if unknown_hyper:
-            raise ValueError(f"not supported by the distributed trainer: {sorted(unknown_hyper)}")
+        unsupported = {"threads", "units_per_thread", "eval_greedy"} & set(options)
+        if unsupported:
+            raise ValueError(
+                f"{', '.join(sorted(unsupported))}: not options of the distributed trainer "
+                "(a worker is one process: use workers= and units=)"
+            )
         hyper = {k: options.pop(k) for k in list(options) if k in TABLE_I}
         table = {**TABLE_I, **hyper}
         self.env_config = make_config(**_env_fields(task), num_robots=robots, **options)
-        if resume is not None and not Path(resume).is_file():
-            raise ValueError(f"resume: no checkpoint at {str(resume)!r}")
-        # Fail here, in the driver, on options that would make every worker fail.
+        # Fail here, in the driver, on options or a checkpoint that every actor would
+        # fail on (the server runs on the driver's node, so it reads the same path).
         _core.GradientWorker(
             self.env_config, units=units, **{k: table[k] for k in _ROLLOUT_OPTIONS}
         )
-        _core.ParameterServer(
+        probe = _core.ParameterServer(
             self.env_config.obs_height,
             self.env_config.obs_width,
             **{k: table[k] for k in _ADAM_OPTIONS},
         )
+        if resume is not None:
+            if not Path(resume).is_file():
+                raise ValueError(f"resume: no checkpoint at {str(resume)!r}")
+            try:
+                probe.resume(str(resume))
+            except ValueError as e:
+                raise ValueError(f"resume: {e}") from None
         self.address = address
         self.num_workers = workers
         self.out = Path(out) if out is not None else None

@@ -258,6 +258,26 @@ def test_a_worker_that_cannot_be_restarted_is_replaced(local_ray):
     assert time.monotonic() - start < 30
 
 
+def test_an_error_in_the_callback_saves_and_frees_the_cluster(local_ray, tmp_path):
+    from deepig.distributed import DistributedTrainer
+
+    def fail(p: dict[str, Any]) -> bool:
+        if p["updates"] >= 3:
+            raise RuntimeError("callback failed")
+        return True
+
+    trainer = DistributedTrainer(
+        workers=2, units=1, minutes=0.5, out=tmp_path, eval_episodes=0, progress=fail, **SMALL
+    )
+    with pytest.raises(RuntimeError, match="callback failed"):
+        trainer.train()
+    assert deepig.Policy.load(tmp_path / "checkpoint.ckpt").metadata["updates"] >= 3
+    deadline = time.monotonic() + 10
+    while local_ray.available_resources().get("CPU", 0) < 3 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert local_ray.available_resources().get("CPU", 0) == 3  # no actor left behind
+
+
 def test_learning_curve_is_written_in_the_trainers_format(first_run):
     path = first_run["out"] / "learning_curve.csv"
     assert path.read_text().splitlines()[0] == CURVE_HEADER

@@ -514,7 +514,12 @@ class DistributedTrainer:
         return options
 
     def train(self) -> Policy:
-        """Trains for the budget (Ctrl-C stops cleanly and saves); returns the policy."""
+        """Trains for the budget; returns the policy.
+
+        Ctrl-C, or an exception in the progress callback, stops the workers, writes the
+        final curve row and checkpoint, and is re-raised. The actors are killed at the end
+        (also after an error); a Ray instance started here is shut down.
+        """
         ray = _require_ray()
         started_ray = not ray.is_initialized()
         if started_ray:
@@ -522,6 +527,8 @@ class DistributedTrainer:
         if self.out is not None:
             self.out.mkdir(parents=True, exist_ok=True)
             (self.out / "config.json").write_text(json.dumps(self.metadata, indent=2))
+        self.server, self.workers = None, []
+        error: Optional[BaseException] = None
         try:
             cpus = float(ray.cluster_resources().get("CPU", 0))
             if cpus < self.num_workers * self.worker_cpus:
@@ -538,11 +545,10 @@ class DistributedTrainer:
                 actor, ref = self._new_worker(ray, i)
                 self.workers.append(actor)
                 runs.append(ref)
-            interrupted = False
             try:
                 self._drive(ray, runs)
-            except KeyboardInterrupt:
-                interrupted = True
+            except BaseException as e:  # Ctrl-C, a failing progress callback: save, re-raise
+                error = e
             ray.get(self.server.stop.remote())
             done, pending = ray.wait(runs, num_returns=len(runs), timeout=60.0)
             self.worker_results = []
@@ -555,10 +561,14 @@ class DistributedTrainer:
             self.stats = {k: v for k, v in result.items() if k not in ("params", "rows")}
             self.rows = result["rows"]
             params = result["params"]
-            for actor in self.workers:
-                ray.kill(actor, no_restart=True)
-            ray.kill(self.server, no_restart=True)
         finally:
+            # Also after an error: actors left behind would hold the session's CPUs.
+            for actor in [*self.workers, self.server]:
+                if actor is not None:
+                    try:
+                        ray.kill(actor, no_restart=True)
+                    except Exception:  # noqa: BLE001 - already gone
+                        pass
             if started_ray:
                 ray.shutdown()
         if self.out is not None:
@@ -572,8 +582,8 @@ class DistributedTrainer:
                     self.out / "learning_curve.png",
                     title=f"MR-A3C on Ray, {self.metadata['task']}",
                 )
-        if interrupted:
-            raise KeyboardInterrupt
+        if error is not None:
+            raise error
         env = self.env_config
         metadata = {**self.metadata, "updates": self.updates, "env_steps": self.agent_steps_done}
         return Policy(params, env.obs_height, env.obs_width, metadata)

@@ -642,7 +642,8 @@ class DistributedTrainer:
                     f"worker {i} is gone and {self.max_replacements} replacements are used up"
                 ) from error
             print(
-                f"worker {i} is gone ({type(error).__name__}); starting a replacement",
+                f"worker {i} is gone ({type(error).__name__ if error else 'its loop ended'}); "
+                "starting a replacement",
                 file=sys.stderr,
             )
             self.workers[i], runs[i] = self._new_worker(ray, i)

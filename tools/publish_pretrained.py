@@ -45,6 +45,16 @@ def publish(name: str, runs: Path) -> Path:
         "trained_on": trained_on,
         "command": f"bash tools/train_pretrained.sh {name}",
     }
+    warm = run / "warm_start.txt"
+    if warm.is_file():
+        # Started from another shipped agent's network and optimiser (its steps included).
+        source = warm.read_text().strip()
+        base = deepig.Policy.load(runs / source / "checkpoint.ckpt").metadata
+        record["warm_start"] = {
+            "from": source,
+            "env_steps": int(base["env_steps"]),
+            "wall_seconds": float(base["wall_seconds"]),
+        }
     policy.metadata = {**meta, **record}
     AGENTS_DIR.mkdir(parents=True, exist_ok=True)
     out = policy.save(AGENTS_DIR / f"{name}.ckpt")

@@ -19,7 +19,11 @@ declare -A ARGS=(
   [boxes-n4]="--task boxes --robots 4 --agent-steps 1500000"
   [terrain-n1]="--task terrain --robots 1 --agent-steps 1500000"
 )
-ORDER=(boxes-n1 gaussian-n1 boxes-n2 boxes-n1-gp gaussian-n1-gp boxes-n3 boxes-n4 terrain-n1)
+# Multi-robot agents start from the one-robot agent's network and optimiser (the same
+# parameter-shared network; 2M agent-steps from scratch at N = 2 gave a policy worse than
+# a random walk, see RESULTS.md): budget = agent-steps added on top of the warm start.
+declare -A WARM=([boxes-n2]=boxes-n1 [boxes-n3]=boxes-n1 [boxes-n4]=boxes-n1)
+ORDER=(boxes-n1 gaussian-n1 boxes-n1-gp gaussian-n1-gp boxes-n2 terrain-n1 boxes-n3 boxes-n4)
 [ $# -gt 0 ] && ORDER=("$@")
 
 # One training at a time: wait for any run already going (e.g. an earlier queue's).
@@ -31,13 +35,21 @@ for name in "${ORDER[@]}"; do
   mkdir -p "$OUT"
   args=${ARGS[$name]}
   resume=()
+  steps_of() { python -c "import deepig._core as c; print(c.load_checkpoint('$1')['env_steps'])"; }
+  total=${args##*--agent-steps }
+  warm=${WARM[$name]:-}
+  if [ -n "$warm" ]; then
+    total=$((total + $(steps_of "$OUT/$warm/checkpoint.ckpt")))
+  fi
   if [ -f "$dir/checkpoint.ckpt" ]; then
     # --agent-steps is the budget of one call: resume with what is left of the total.
-    total=${args##*--agent-steps }
-    done_steps=$(python -c "import deepig._core as c; print(c.load_checkpoint('$dir/checkpoint.ckpt')['env_steps'])")
+    done_steps=$(steps_of "$dir/checkpoint.ckpt")
     args="${args% --agent-steps *} --agent-steps $((total > done_steps ? total - done_steps : 1))"
     resume=(--resume "$dir/checkpoint.ckpt")
+  elif [ -n "$warm" ]; then
+    resume=(--resume "$OUT/$warm/checkpoint.ckpt")
   fi
+  if [ -n "$warm" ]; then mkdir -p "$dir" && echo "$warm" >"$dir/warm_start.txt"; fi
   echo "$(date -u +%FT%TZ) $name: training ($args)"
   # shellcheck disable=SC2086
   if nice -n 19 python -m deepig.cli train $args "${COMMON[@]}" --out "$dir" \

@@ -38,9 +38,16 @@ def _trained(names: Sequence[Optional[str]]) -> str:
         if name is None:
             continue
         i = info(name)
+        warm = i.get("warm_start")
+        extra = (
+            f"; warm-started from `{warm['from']}`, whose {warm['env_steps']:,} agent-steps "
+            f"({warm['wall_seconds'] / 60:.0f} min) are included"
+            if warm
+            else ""
+        )
         lines.append(
             f"- `{name}`: {i['env_steps']:,} agent-steps, {i['wall_seconds'] / 60:.0f} min of "
-            f"MR-A3C on {i['trained_on']} (paper: 12-48 h on 36 cores)"
+            f"MR-A3C on {i['trained_on']}{extra} (paper: 12-48 h on 36 cores)"
         )
     return "\n".join(lines)
 
@@ -160,11 +167,11 @@ def real_data(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: A
 
 def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: Any) -> str:
     """Experiment 4 (Sec. V-D): N = 1..4 robots on boxes; AUC and collision rate per N."""
-    rows = ["| N | DeepIG AUC | collision rate | collisions/episode | meander AUC | "
-            "smart_random AUC |", "|---:|---:|---:|---:|---:|---:|"]
+    rows = ["| N | DeepIG actions | DeepIG AUC | collision rate | collisions/episode | "
+            "meander AUC | smart_random AUC |", "|---:|---|---:|---:|---:|---:|---:|"]
     names: list[Optional[str]] = []
     curves: dict[str, Path] = {}
-    aucs: list[float] = []
+    aucs: dict[str, list[tuple[int, float, float]]] = {}
     for n in (1, 2, 3, 4):
         agent = _agent("boxes", n)
         names.append(agent)
@@ -177,18 +184,32 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
         ev = evaluate(methods, task="boxes", robots=n, episodes=episodes, seed=seed, **kw)
         ev.save(out / f"scalability_n{n}.json")
         if agent:
-            d = ev["DeepIG"]
-            aucs.append(d.auc_mean)
-            rows.append(f"| {n} | {d.auc_mean:.1f} ± {d.auc_std:.1f} | "
-                        f"{100 * d.collision_rate:.1f}% | {d.collisions_per_episode:.3f} | "
-                        f"{ev['meander'].auc_mean:.1f} | {ev['smart_random'].auc_mean:.1f} |")
+            # Greedy robots with identical observations (two on one cell) act identically
+            # forever; sampled actions break that symmetry, so both are reported.
+            sampled = evaluate({"DeepIG": methods["DeepIG"]}, task="boxes", robots=n,
+                               episodes=episodes, seed=seed, greedy=False, **kw)
+            sampled.save(out / f"scalability_n{n}_sampled.json")
+            for mode, d in (("greedy", ev["DeepIG"]), ("sampled", sampled["DeepIG"])):
+                aucs.setdefault(mode, []).append((n, d.auc_mean, d.collision_rate))
+                rows.append(f"| {n} | {mode} | {d.auc_mean:.1f} ± {d.auc_std:.1f} | "
+                            f"{100 * d.collision_rate:.1f}% | {d.collisions_per_episode:.3f} | "
+                            f"{ev['meander'].auc_mean:.1f} | "
+                            f"{ev['smart_random'].auc_mean:.1f} |")
         else:
-            rows.append(f"| {n} | no agent | | | {ev['meander'].auc_mean:.1f} | "
+            rows.append(f"| {n} | | no agent | | | {ev['meander'].auc_mean:.1f} | "
                         f"{ev['smart_random'].auc_mean:.1f} |")
     parts = ["## 4. Scalability: N = 1-4 robots on boxes (paper Sec. V-D)\n", "\n".join(rows), ""]
-    if len(aucs) >= 2:
-        falls = all(b < a for a, b in zip(aucs, aucs[1:]))
-        parts.append(f"AUC falls with every added robot: {'yes' if falls else '**no**'}.")
+    for mode, got in aucs.items():
+        line = f"- {mode} actions: "
+        if len(got) >= 2:
+            falls = all(b[1] < a[1] for a, b in zip(got, got[1:]))
+            line += f"AUC falls with every added robot (target): {'yes' if falls else '**no**'}"
+        four = [c for n, _, c in got if n == 4]
+        if four:
+            ok = "met" if four[0] <= 0.02 else "**missed**"
+            line += f"; collision rate at N = 4: {100 * four[0]:.1f}% (target <= 2%: {ok})"
+        parts.append(line + ".")
+    parts.append("")
     if curves:
         fig = plots.plot_learning_curves(curves, out / "scalability_learning_curves.png",
                                          title="MR-A3C learning curves, boxes",

@@ -11,7 +11,9 @@ so environment i replays seed 1000000007 + i, exactly the episodes
 MR-A3C evaluation). Both learners go through the same loop,
 ``deepig.planners.run_episodes``. The score is the AUC (sum of NRMSE over the episode's
 ``nt`` steps; lower is better). The meander and random planners on the same seeds give
-reference lines.
+reference lines. The learners are interleaved chunk by chunk, so load from elsewhere on
+the machine hits both alike; ``OMP_WAIT_POLICY=PASSIVE`` keeps PyTorch's threads from
+spin-waiting while other threads hold the cores.
 
 Writes ``<out>/compare_learners.csv`` and ``<out>/compare_learners.png`` and prints a table::
 
@@ -20,17 +22,23 @@ Writes ``<out>/compare_learners.csv`` and ``<out>/compare_learners.png`` and pri
 
 from __future__ import annotations
 
-import argparse
-import csv
 import os
-import sys
-import time
-from pathlib import Path
-from typing import Any, Callable, Optional
 
-import deepig
-import numpy as np
-from deepig.planners import run_episodes
+# PyTorch's OpenMP threads spin-wait by default; on a machine whose cores are also busy
+# (other users' jobs) that made one PPO iteration take 11 s instead of 0.9 s (measured
+# here). It must be set before torch loads.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import argparse  # noqa: E402
+import csv  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any, Callable, Optional  # noqa: E402
+
+import deepig  # noqa: E402
+import numpy as np  # noqa: E402
+from deepig.planners import run_episodes  # noqa: E402
 
 EVAL_SEED = 1_000_000_007
 

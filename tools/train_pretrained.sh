@@ -15,9 +15,9 @@ declare -A ARGS=(
   [boxes-n2]="--task boxes --robots 2 --agent-steps 2000000"
   [boxes-n1-gp]="--task boxes --robots 1 --estimator gp --agent-steps 1000000"
   [gaussian-n1-gp]="--task gaussian --robots 1 --estimator gp --agent-steps 1000000"
-  [boxes-n3]="--task boxes --robots 3 --agent-steps 1500000"
-  [boxes-n4]="--task boxes --robots 4 --agent-steps 1500000"
-  [terrain-n1]="--task terrain --robots 1 --agent-steps 1500000"
+  [boxes-n3]="--task boxes --robots 3 --agent-steps 1000000"
+  [boxes-n4]="--task boxes --robots 4 --agent-steps 1000000"
+  [terrain-n1]="--task terrain --robots 1 --agent-steps 1000000"
 )
 # Multi-robot agents start from the one-robot agent's network and optimiser (the same
 # parameter-shared network; 2M agent-steps from scratch at N = 2 gave a policy worse than

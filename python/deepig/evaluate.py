@@ -216,7 +216,7 @@ class Evaluation:
             if ref:
                 row += f" {self.ratio(m.name, ref):.2f} |"
             cover = (
-                f"{m.cover_steps_mean:.1f} ({100 * m.covered_share:.0f}%)"
+                f"{m.cover_steps_mean:.1f} ({_percent(m.covered_share)})"
                 if m.covered_share > 0
                 else "never (0%)"
             )
@@ -289,6 +289,12 @@ class Evaluation:
             methods={m.name: m for m in methods},
             entropy_gp=tuple(gp_h) if gp_h else None,
         )
+
+
+def _percent(share: float) -> str:
+    """A share as a percentage, with a decimal when it would round to 0 or 100."""
+    pct = 100 * share
+    return f"{pct:.1f}%" if 0 < pct < 1 or 99 < pct < 100 else f"{pct:.0f}%"
 
 
 def _resolve(method: Any) -> tuple[str, Any]:

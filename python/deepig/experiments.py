@@ -260,7 +260,7 @@ def time_to_map(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
         def cell(m: Any) -> str:
             if m.covered_share == 0:
                 return "never in nt steps"
-            return f"{m.cover_steps_mean:.1f} ({100 * m.covered_share:.0f}%)"
+            return f"{m.cover_steps_mean:.1f} ({100 * m.covered_share:.1f}%)"
 
         d = cell(ev["DeepIG"]) if agent else "no agent"
         rows.append(f"| {n} | {d} | {cell(ev['meander'])} | {PAPER_TIME_TO_MAP[n]} |")

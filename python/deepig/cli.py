@@ -8,6 +8,23 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 
+def trainer_kwargs(args: argparse.Namespace) -> dict:
+    """The ``deepig train`` options shared by the local and the Ray trainer."""
+    return dict(
+        task=args.task,
+        robots=args.robots,
+        units=args.units,
+        minutes=args.minutes,
+        agent_steps=args.agent_steps,
+        out=args.out,
+        resume=args.resume,
+        eval_interval=args.eval_interval,
+        eval_episodes=args.eval_episodes,
+        checkpoint_minutes=args.checkpoint_minutes,
+        seed=args.seed,
+    )
+
+
 def _train(args: argparse.Namespace) -> int:
     from deepig.train import Trainer
 
@@ -38,21 +55,7 @@ def _train(args: argparse.Namespace) -> int:
         from deepig.distributed import cli_train
 
         return cli_train(args, options)
-    trainer = Trainer(
-        task=args.task,
-        robots=args.robots,
-        threads=args.threads,
-        units=args.units,
-        minutes=args.minutes,
-        agent_steps=args.agent_steps,
-        out=args.out,
-        resume=args.resume,
-        eval_interval=args.eval_interval,
-        eval_episodes=args.eval_episodes,
-        checkpoint_minutes=args.checkpoint_minutes,
-        seed=args.seed,
-        **options,
-    )
+    trainer = Trainer(threads=args.threads, **trainer_kwargs(args), **options)
     try:
         trainer.train()
     except KeyboardInterrupt:

@@ -657,21 +657,10 @@ def train(**kwargs: Any) -> Policy:
 def cli_train(args: Any, options: dict[str, Any]) -> int:
     """``deepig train --ray ADDRESS --workers W ...`` (``--ray local``: a local instance)."""
     address = None if args.ray == "local" else args.ray
+    from deepig.cli import trainer_kwargs
+
     trainer = DistributedTrainer(
-        address=address,
-        workers=args.workers,
-        task=args.task,
-        robots=args.robots,
-        units=args.units,
-        minutes=args.minutes,
-        agent_steps=args.agent_steps,
-        out=args.out,
-        resume=args.resume,
-        eval_interval=args.eval_interval,
-        eval_episodes=args.eval_episodes,
-        checkpoint_minutes=args.checkpoint_minutes,
-        seed=args.seed,
-        **options,
+        address=address, workers=args.workers, **trainer_kwargs(args), **options
     )
     try:
         trainer.train()

@@ -403,8 +403,8 @@ def evaluate(
     task_kwargs = {**task_fields(task), "num_robots": int(robots), **config}
     base = make_config(**task_kwargs)
     # Fix the estimator's hyperparameters once, so every method sees the same ones.
-    for name in ("est_lengthscale", "est_sigma_f", "est_sigma_n"):
-        if base.estimator == "gp":
+    if base.estimator == "gp":
+        for name in ("est_lengthscale", "est_sigma_f", "est_sigma_n"):
             task_kwargs[name] = getattr(base, name)
     from deepig.planners import Planner
 

@@ -21,12 +21,9 @@ def plot_learning_curves(
 
     ``references`` draws horizontal lines (e.g. the meander's AUC on the same seeds).
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
     from deepig.train import read_learning_curve
+
+    plt = _pyplot()
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for label, path in curves.items():
@@ -47,11 +44,7 @@ def plot_learning_curves(
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def _pyplot():
@@ -235,13 +228,9 @@ def plot_auc_vs_time(
     optionally ``std_auc``, drawn as a band); ``references`` draws horizontal lines (e.g.
     the meander's AUC on the same seeds). Writes ``out`` (PNG) and returns its path.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
     if not curves:
         raise ValueError("curves must name at least one learner")
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for name, cols in curves.items():
         for key in ("wall_seconds", "mean_auc"):
@@ -265,8 +254,4 @@ def plot_auc_vs_time(
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(fig, out)

@@ -81,6 +81,7 @@ RolloutResult GradientWorker::Rollout() {
   const size_t b = static_cast<size_t>(batch_);
   int steps = 0;
   bool done = false;
+  model_.PackConv(params_.data(), &pack_);
   for (int t = 0; t < config_.tmax; ++t) {
     for (int u = 0; u < units_; ++u) {
       worlds_[u]->RenderObservations(obs_.data() + static_cast<size_t>(u) * robots_ * plane_);
@@ -88,7 +89,7 @@ RolloutResult GradientWorker::Rollout() {
     float* value_t = values_.data() + t * b;
     float* logp_t = log_probs_.data() + t * b * actions_;
     model_.Forward(params_.data(), batch_, obs_.data(), h_.data(), c_.data(), value_t, logp_t,
-                   h_next_.data(), c_next_.data(), caches_[t].get());
+                   h_next_.data(), c_next_.data(), caches_[t].get(), &pack_);
     int* act_t = actions_taken_.data() + t * b;
     for (size_t k = 0; k < b; ++k) {
       act_t[k] = ChooseAction(logp_t + k * actions_, actions_, /*greedy=*/false, &rng_);
@@ -115,7 +116,8 @@ RolloutResult GradientWorker::Rollout() {
       worlds_[u]->RenderObservations(obs_.data() + static_cast<size_t>(u) * robots_ * plane_);
     }
     model_.Forward(params_.data(), batch_, obs_.data(), h_.data(), c_.data(), bootstrap_.data(),
-                   step_logp_.data(), h_next_.data(), c_next_.data(), bootstrap_cache_.get());
+                   step_logp_.data(), h_next_.data(), c_next_.data(), bootstrap_cache_.get(),
+                   &pack_);
   }
   RolloutResult result;
   result.loss = nn::A3cLoss<float>(steps, batch_, actions_, values_.data(), log_probs_.data(),
@@ -127,7 +129,7 @@ RolloutResult GradientWorker::Rollout() {
   for (int t = steps - 1; t >= 0; --t) {
     model_.Backward(params_.data(), *caches_[t], dvalues_.data() + t * b,
                     dlogits_.data() + t * b * actions_, dh_.data(), dc_.data(), grads_.data(),
-                    dh_prev_.data(), dc_prev_.data());
+                    dh_prev_.data(), dc_prev_.data(), &pack_);
     dh_.swap(dh_prev_);
     dc_.swap(dc_prev_);
   }

@@ -24,6 +24,7 @@ Policy::Policy(const nn::ActorCriticConfig& net, std::vector<float> params)
                                 ") do not match the network (" +
                                 std::to_string(model_.num_params()) + ")");
   }
+  model_.PackConv(params_.data(), &pack_);
 }
 
 void Policy::Act(int batch, const float* obs, float* h, float* c, bool greedy, Rng* rng,
@@ -40,7 +41,7 @@ void Policy::Act(int batch, const float* obs, float* h, float* c, bool greedy, R
     c_out_.resize(static_cast<size_t>(batch) * hid);
   }
   model_.Forward(params_.data(), batch, obs, h, c, value_.data(), log_probs_.data(), h_out_.data(),
-                 c_out_.data(), cache_.get());
+                 c_out_.data(), cache_.get(), &pack_);
   const size_t state = static_cast<size_t>(batch) * hid;
   std::copy_n(h_out_.data(), state, h);
   std::copy_n(c_out_.data(), state, c);

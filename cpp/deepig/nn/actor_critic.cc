@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "deepig/common/rng.h"
+#include "deepig/nn/conv3x3s2.h"
 #include "deepig/nn/layers.h"
 
 namespace deepig::nn {
@@ -29,28 +30,39 @@ struct ParamIndex {
   static size_t Lstm(int layers, int j) { return 2 * static_cast<size_t>(layers) + j; }
 };
 
-ConvShape LayerShape(const ActorCriticLayout& layout, int k, int batch) {
+PaddedConvShape LayerShape(const ActorCriticLayout& layout, int k, int batch) {
   const auto& cfg = layout.config();
-  ConvShape s;
+  PaddedConvShape s;
   s.batch = batch;
   s.in_ch = k == 0 ? 1 : cfg.channels;
   s.out_ch = cfg.channels;
   s.in_h = layout.conv_height(k);
   s.in_w = layout.conv_width(k);
-  s.kernel = 3;
-  s.stride = 2;
-  s.pad = 1;
   return s;
 }
 
-// Sizes a cache for `batch` robots (only ever grows).
+template <typename T>
+bool SameGeometry(const ActorCriticConfig& cfg, const ActorCriticCache<T>& cache) {
+  return cache.in_height == cfg.in_height && cache.in_width == cfg.in_width &&
+         cache.channels == cfg.channels && cache.conv_layers == cfg.conv_layers;
+}
+
+// Sizes a cache for `batch` robots (only ever grows). A cache laid out for another
+// geometry is cleared first: its padded borders would not be zero in the new layout.
 template <typename T>
 void SizeCache(const ActorCriticLayout& layout, int batch, ActorCriticCache<T>* cache) {
   const auto& cfg = layout.config();
+  if (!SameGeometry(cfg, *cache)) {
+    *cache = ActorCriticCache<T>();
+    cache->in_height = cfg.in_height;
+    cache->in_width = cfg.in_width;
+    cache->channels = cfg.channels;
+    cache->conv_layers = cfg.conv_layers;
+  }
   const size_t b = static_cast<size_t>(batch);
   const size_t hid = static_cast<size_t>(cfg.hidden);
   cache->max_batch = std::max(cache->max_batch, batch);
-  Grow(&cache->obs, b * cfg.in_height * cfg.in_width);
+  Grow(&cache->obs, LayerShape(layout, 0, batch).in_size());
   if (cache->act.size() < static_cast<size_t>(cfg.conv_layers)) {
     cache->act.resize(static_cast<size_t>(cfg.conv_layers));
   }
@@ -69,27 +81,27 @@ void SizeCache(const ActorCriticLayout& layout, int batch, ActorCriticCache<T>* 
 // Scratch shared by Forward and Backward calls of one thread.
 template <typename T>
 struct Workspace {
-  std::vector<T> col;
+  std::vector<T> conv_scratch;
   std::vector<T> dh_total, dc_next, dgates, dfeatures;
-  std::vector<T> dz, da, da_prev;
+  std::vector<T> da, da_prev;  // padded activation gradients
+  ConvPack<T> pack;            // the per-call packing when the caller passes none
   ActorCriticCache<T> acting;  // Forward's cache when the caller passes none
 
   void Size(const ActorCriticLayout& layout, int batch) {
     const auto& cfg = layout.config();
     const size_t b = static_cast<size_t>(batch);
     const size_t hid = static_cast<size_t>(cfg.hidden);
-    size_t col_size = 0, act_size = 0;
+    size_t scratch = 0, act_size = 0;
     for (int k = 0; k < cfg.conv_layers; ++k) {
-      const ConvShape s = LayerShape(layout, k, batch);
-      col_size = std::max(col_size, s.col_size());
-      act_size = std::max(act_size, s.out_size());
+      const PaddedConvShape s = LayerShape(layout, k, batch);
+      scratch = std::max(scratch, s.backward_scratch_size());
+      act_size = std::max({act_size, s.in_size(), s.out_size()});
     }
-    Grow(&col, col_size);
+    Grow(&conv_scratch, scratch);
     Grow(&dh_total, b * hid);
     Grow(&dc_next, b * hid);
     Grow(&dgates, 4 * b * hid);
     Grow(&dfeatures, b * layout.feature_size());
-    Grow(&dz, act_size);
     Grow(&da, act_size);
     Grow(&da_prev, act_size);
   }
@@ -228,46 +240,83 @@ std::unique_ptr<ActorCriticCache<T>> ActorCritic<T>::NewCache(int max_batch) con
 }
 
 template <typename T>
+void ActorCritic<T>::PackConv(const T* params, ConvPack<T>* pack) const {
+  const auto& cfg = layout_.config();
+  const auto& specs = layout_.params();
+  pack->offsets.assign(static_cast<size_t>(cfg.conv_layers) + 1, 0);
+  for (int k = 0; k < cfg.conv_layers; ++k) {
+    pack->offsets[static_cast<size_t>(k) + 1] =
+        pack->offsets[static_cast<size_t>(k)] + LayerShape(layout_, k, 1).weight_size();
+  }
+  Grow(&pack->forward, pack->offsets.back());
+  Grow(&pack->backward, pack->offsets.back());
+  for (int k = 0; k < cfg.conv_layers; ++k) {
+    const size_t o = pack->offsets[static_cast<size_t>(k)];
+    PackConv3x3S2Weights(LayerShape(layout_, k, 1),
+                         params + specs[ParamIndex::ConvWeight(k)].offset, pack->forward.data() + o,
+                         pack->backward.data() + o);
+  }
+}
+
+template <typename T>
 void ActorCritic<T>::Forward(const T* params, int batch, const T* obs, const T* h, const T* c,
-                             T* value, T* log_probs, T* h_out, T* c_out,
-                             ActorCriticCache<T>* cache) const {
+                             T* value, T* log_probs, T* h_out, T* c_out, ActorCriticCache<T>* cache,
+                             const ConvPack<T>* pack) const {
   const auto& cfg = layout_.config();
   const auto& specs = layout_.params();
   Workspace<T>& ws = ThreadWorkspace<T>();
   ws.Size(layout_, batch);
-  const T* conv_in = obs;
   if (cache == nullptr) {
     cache = &ws.acting;
     SizeCache(layout_, batch, cache);
-  } else {
-    if (batch > cache->max_batch) {
-      throw std::invalid_argument("ActorCritic::Forward: batch " + std::to_string(batch) +
-                                  " exceeds the cache's max_batch " +
-                                  std::to_string(cache->max_batch));
-    }
-    std::copy(obs, obs + static_cast<size_t>(batch) * cfg.in_height * cfg.in_width,
-              cache->obs.begin());
-    conv_in = cache->obs.data();
+  } else if (!SameGeometry(cfg, *cache)) {
+    throw std::invalid_argument(
+        "ActorCritic::Forward: the cache was made by a network of another "
+        "geometry (NewCache of this network makes one)");
+  } else if (batch > cache->max_batch) {
+    throw std::invalid_argument("ActorCritic::Forward: batch " + std::to_string(batch) +
+                                " exceeds the cache's max_batch " +
+                                std::to_string(cache->max_batch));
+  }
+  if (pack == nullptr) {
+    PackConv(params, &ws.pack);
+    pack = &ws.pack;
   }
   cache->batch = batch;
 
+  // The observations into the interior of the padded first-layer input (its border
+  // stays zero: nothing writes it).
+  const int ih = cfg.in_height, iw = cfg.in_width;
+  for (int b = 0; b < batch; ++b) {
+    for (int y = 0; y < ih; ++y) {
+      const T* src = obs + (static_cast<size_t>(b) * ih + y) * iw;
+      std::copy(src, src + iw,
+                cache->obs.data() + (static_cast<size_t>(b) * (ih + 2) + y + 1) * (iw + 2) + 1);
+    }
+  }
+
   const int layers = cfg.conv_layers;
+  const T* conv_in = cache->obs.data();
   for (int k = 0; k < layers; ++k) {
-    const ConvShape s = LayerShape(layout_, k, batch);
+    const PaddedConvShape s = LayerShape(layout_, k, batch);
     T* out = cache->act[static_cast<size_t>(k)].data();
-    Conv2dForward(s, conv_in, params + specs[ParamIndex::ConvWeight(k)].offset,
-                  params + specs[ParamIndex::ConvBias(k)].offset, out, ws.col.data());
-    EluForward(s.out_size(), out, out);
+    Conv3x3S2EluForward(s, conv_in, pack->forward.data() + pack->offsets[static_cast<size_t>(k)],
+                        params + specs[ParamIndex::ConvBias(k)].offset, out);
     conv_in = out;
   }
-  // Flatten [C][B][P] -> [B][C * P] (PyTorch's view(-1, C * h * w) of NCHW).
+  // Flatten the interior of the padded [B][h + 2][w + 2][C] into [B][C * h * w]
+  // (PyTorch's view(-1, C * h * w) of NCHW).
   const int ch = cfg.channels;
-  const size_t pix = static_cast<size_t>(layout_.conv_height(layers)) * layout_.conv_width(layers);
+  const int fh = layout_.conv_height(layers), fw = layout_.conv_width(layers);
   const size_t feat = layout_.feature_size();
-  for (int ci = 0; ci < ch; ++ci) {
-    for (int b = 0; b < batch; ++b) {
-      const T* src = conv_in + (static_cast<size_t>(ci) * batch + b) * pix;
-      std::copy(src, src + pix, cache->features.data() + b * feat + ci * pix);
+  for (int b = 0; b < batch; ++b) {
+    T* f = cache->features.data() + b * feat;
+    for (int y = 0; y < fh; ++y) {
+      for (int x = 0; x < fw; ++x) {
+        const T* px =
+            conv_in + ((static_cast<size_t>(b) * (fh + 2) + y + 1) * (fw + 2) + x + 1) * ch;
+        for (int ci = 0; ci < ch; ++ci) f[(static_cast<size_t>(ci) * fh + y) * fw + x] = px[ci];
+      }
     }
   }
 
@@ -296,7 +345,7 @@ void ActorCritic<T>::Forward(const T* params, int batch, const T* obs, const T* 
 template <typename T>
 void ActorCritic<T>::Backward(const T* params, const ActorCriticCache<T>& cache, const T* dvalue,
                               const T* dlogits, const T* dh_out, const T* dc_out, T* grads, T* dh,
-                              T* dc) const {
+                              T* dc, const ConvPack<T>* pack) const {
   const auto& cfg = layout_.config();
   const auto& specs = layout_.params();
   const int batch = cache.batch;
@@ -305,6 +354,10 @@ void ActorCritic<T>::Backward(const T* params, const ActorCriticCache<T>& cache,
   const size_t state = static_cast<size_t>(batch) * hid;
   Workspace<T>& ws = ThreadWorkspace<T>();
   ws.Size(layout_, batch);
+  if (pack == nullptr) {
+    PackConv(params, &ws.pack);
+    pack = &ws.pack;
+  }
   auto p = [&](size_t i) { return params + specs[i].offset; };
   auto g = [&](size_t i) { return grads + specs[i].offset; };
 
@@ -338,34 +391,34 @@ void ActorCritic<T>::Backward(const T* params, const ActorCriticCache<T>& cache,
                    g(ParamIndex::Lstm(layers, 1)), g(ParamIndex::Lstm(layers, 2)),
                    g(ParamIndex::Lstm(layers, 3)), dfeat, dh, dc, ws.dgates.data());
 
-  // Un-flatten [B][C * P] -> [C][B][P].
+  // Un-flatten [B][C * h * w] into the interior of the padded last activation's gradient.
   const int ch = cfg.channels;
-  const size_t pix = static_cast<size_t>(layout_.conv_height(layers)) * layout_.conv_width(layers);
+  const int fh = layout_.conv_height(layers), fw = layout_.conv_width(layers);
   T* da = ws.da.data();
-  for (int ci = 0; ci < ch; ++ci) {
-    for (int b = 0; b < batch; ++b) {
-      const T* src = dfeat + b * feat + ci * pix;
-      std::copy(src, src + pix, da + (static_cast<size_t>(ci) * batch + b) * pix);
+  for (int b = 0; b < batch; ++b) {
+    const T* f = dfeat + b * feat;
+    for (int y = 0; y < fh; ++y) {
+      for (int x = 0; x < fw; ++x) {
+        T* px = da + ((static_cast<size_t>(b) * (fh + 2) + y + 1) * (fw + 2) + x + 1) * ch;
+        for (int ci = 0; ci < ch; ++ci) px[ci] = f[(static_cast<size_t>(ci) * fh + y) * fw + x];
+      }
     }
   }
 
-  // Conv stack, last layer first.
-  T* dz = ws.dz.data();
+  // Conv stack, last layer first; da holds dL/d(output of layer k) in its interior.
   T* da_prev = ws.da_prev.data();
   for (int k = layers - 1; k >= 0; --k) {
-    const ConvShape s = LayerShape(layout_, k, batch);
-    const size_t n_out = s.out_size();
-    const T* act = cache.act[static_cast<size_t>(k)].data();
-    std::fill(dz, dz + n_out, T(0));
-    EluBackward(n_out, act, da, dz);
+    const PaddedConvShape s = LayerShape(layout_, k, batch);
     const T* in = k == 0 ? cache.obs.data() : cache.act[static_cast<size_t>(k) - 1].data();
     T* din = nullptr;
     if (k > 0) {
       din = da_prev;
       std::fill(din, din + s.in_size(), T(0));
     }
-    Conv2dBackward(s, in, p(ParamIndex::ConvWeight(k)), dz, g(ParamIndex::ConvWeight(k)),
-                   g(ParamIndex::ConvBias(k)), din, ws.col.data());
+    Conv3x3S2EluBackward(s, in, cache.act[static_cast<size_t>(k)].data(), da,
+                         pack->backward.data() + pack->offsets[static_cast<size_t>(k)],
+                         g(ParamIndex::ConvWeight(k)), g(ParamIndex::ConvBias(k)), din,
+                         ws.conv_scratch.data());
     std::swap(da, da_prev);
   }
 }

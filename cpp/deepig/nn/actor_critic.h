@@ -72,15 +72,27 @@ class ActorCriticLayout {
 // of a rollout (BPTT keeps them all).
 template <typename T>
 struct ActorCriticCache {
+  // The network geometry the padded buffers are laid out for (their borders must stay
+  // zero, so a cache is only ever used by networks of that geometry).
+  int in_height = 0, in_width = 0, channels = 0, conv_layers = 0;
   int max_batch = 0;
   int batch = 0;       // robots of the step stored by the last Forward
-  std::vector<T> obs;  // [batch][H][W]
-  // act[k]: output of conv layer k + 1 after its ELU, stored [channels][batch][h][w].
+  std::vector<T> obs;  // [batch][H + 2][W + 2], zero border (padded NHWC, conv3x3s2.h)
+  // act[k]: output of conv layer k + 1 after its ELU, padded NHWC [batch][h + 2][w + 2]
+  // [channels] with a zero border.
   std::vector<std::vector<T>> act;
   std::vector<T> features;              // [batch][feature_size] (the flattened last conv output)
   std::vector<T> h_in, c_in;            // [batch][hidden], the step's input state
   std::vector<T> gates;                 // [batch][4 hidden] after the nonlinearities (i, f, g, o)
   std::vector<T> c_out, tanh_c, h_out;  // [batch][hidden]
+};
+
+// The convolution weights rearranged for the kernels (conv3x3s2.h), layer after layer:
+// layer k's forward layout at forward[offsets[k]], its backward layout at backward[...].
+template <typename T>
+struct ConvPack {
+  std::vector<T> forward, backward;
+  std::vector<size_t> offsets;
 };
 
 template <typename T>
@@ -109,8 +121,11 @@ class ActorCritic {
   // its max_batch, else std::invalid_argument), stores what Backward needs; with
   // cache == nullptr (acting), uses per-thread scratch that grows once to the largest
   // batch seen. Does not allocate otherwise; thread-safe for distinct caches.
+  // `pack` holds PackConv(params) (callers that run many steps with one parameter vector
+  // pack once); nullptr packs per call.
   void Forward(const T* params, int batch, const T* obs, const T* h, const T* c, T* value,
-               T* log_probs, T* h_out, T* c_out, ActorCriticCache<T>* cache) const;
+               T* log_probs, T* h_out, T* c_out, ActorCriticCache<T>* cache,
+               const ConvPack<T>* pack = nullptr) const;
 
   // Backward of the step stored in `cache`: given dL/dvalue [batch], dL/dlogits
   // [batch x actions] and the gradients flowing into this step's outputs dh_out, dc_out
@@ -120,7 +135,11 @@ class ActorCritic {
   // can carry the state gradient backwards through time. dh, dc may be nullptr (not
   // needed at t = 0). Uses per-thread scratch (grown once, like Forward's).
   void Backward(const T* params, const ActorCriticCache<T>& cache, const T* dvalue,
-                const T* dlogits, const T* dh_out, const T* dc_out, T* grads, T* dh, T* dc) const;
+                const T* dlogits, const T* dh_out, const T* dc_out, T* grads, T* dh, T* dc,
+                const ConvPack<T>* pack = nullptr) const;
+
+  // Rearranges the convolution weights of `params` for Forward / Backward.
+  void PackConv(const T* params, ConvPack<T>* pack) const;
 
  private:
   ActorCriticLayout layout_;

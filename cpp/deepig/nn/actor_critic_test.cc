@@ -320,6 +320,10 @@ TEST(ActorCriticGradientTest, RolloutLossWithBptt) {
     for (const auto& spec : net.layout().params()) {
       GradCheckOptions opts;
       opts.num_checks = 40;
+      // The rollout loss sums 8 robot-steps, so the difference quotient's round-off
+      // (~ulp(loss) / eps) is larger than for one step; a wider step keeps it under the
+      // tolerance, and the truncation error (~eps^2) stays far below it.
+      opts.eps = 3e-5;
       opts.seed = ++s;
       const auto r = CheckGradient(in.params.data() + spec.offset, spec.size,
                                    grads.data() + spec.offset, surrogate, opts);

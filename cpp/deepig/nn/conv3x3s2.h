@@ -1,0 +1,67 @@
+// The network's convolution (3x3 kernel, stride 2, zero padding 1) fused with its ELU,
+// on "padded NHWC" activations: a [batch][h + 2][w + 2][channels] buffer whose one-pixel
+// border is zero, so that every output pixel reads its 3x3 window without bounds checks
+// (output pixel (y, x) reads padded rows 2y .. 2y + 2 and columns 2x .. 2x + 2). Each
+// pixel's channels are contiguous, so the window is 9 contiguous channel vectors.
+//
+// This is the layout the actor-critic runs on (actor_critic.cc); layers.h keeps the
+// general channel-major Conv2d, the reference these kernels are tested against
+// (conv3x3s2_test.cc). For float with 32 output channels and 1 or 32 input channels (the
+// network's shapes) on an AVX-512 build, the kernels are hand-blocked register tiles
+// (no im2col, no GEMM packing); every other case runs plain loops with the same results
+// up to rounding.
+//
+// Conventions as in layers.h: nothing is allocated (scratch is passed in); backward
+// functions ADD into the gradients they are given.
+#ifndef DEEPIG_NN_CONV3X3S2_H_
+#define DEEPIG_NN_CONV3X3S2_H_
+
+#include <cstddef>
+
+namespace deepig::nn {
+
+struct PaddedConvShape {
+  int batch = 1;
+  int in_h = 42;
+  int in_w = 42;
+  int in_ch = 1;
+  int out_ch = 32;
+
+  int out_h() const { return (in_h - 1) / 2 + 1; }
+  int out_w() const { return (in_w - 1) / 2 + 1; }
+  // Elements of the padded input and output buffers.
+  size_t in_size() const { return static_cast<size_t>(batch) * (in_h + 2) * (in_w + 2) * in_ch; }
+  size_t out_size() const {
+    return static_cast<size_t>(batch) * (out_h() + 2) * (out_w() + 2) * out_ch;
+  }
+  size_t pixels() const { return static_cast<size_t>(batch) * out_h() * out_w(); }
+  size_t weight_size() const { return static_cast<size_t>(out_ch) * in_ch * 9; }
+  // Elements of the `scratch` that Conv3x3S2EluBackward needs.
+  size_t backward_scratch_size() const { return pixels() * out_ch + weight_size(); }
+};
+
+// Rearranges PyTorch-layout weights [out][in][3][3] into the kernels' two layouts:
+// forward_w [tap][in][out] and backward_w [out][tap][in] (tap = 3 ky + kx), weight_size()
+// elements each.
+template <typename T>
+void PackConv3x3S2Weights(const PaddedConvShape& s, const T* weight, T* forward_w, T* backward_w);
+
+// Interior of `out` = ELU(conv(in) + bias), ELU with alpha 1; the border of `out` is not
+// written (keep it zero). `in` must have a zero border.
+template <typename T>
+void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward_w, const T* bias,
+                         T* out);
+
+// Backward of Conv3x3S2EluForward, from its input `in`, its output `out` and dout, the
+// gradient with respect to `out` (interior read, border ignored):
+//   dweight [out][in][3][3] (PyTorch layout) += dL/dweight, dbias += dL/dbias,
+//   din (padded, may be nullptr) += dL/din in its interior; its border receives the
+//   gradient of the zero padding, which has no meaning (ignore it).
+// `scratch` holds backward_scratch_size() elements.
+template <typename T>
+void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, const T* dout,
+                          const T* backward_w, T* dweight, T* dbias, T* din, T* scratch);
+
+}  // namespace deepig::nn
+
+#endif  // DEEPIG_NN_CONV3X3S2_H_

@@ -1,0 +1,238 @@
+#include "deepig/nn/conv3x3s2.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "deepig/common/rng.h"
+#include "deepig/nn/gradient_check.h"
+#include "deepig/nn/layers.h"
+
+namespace deepig::nn {
+namespace {
+
+// The general channel-major Conv2d of layers.h (itself checked against a direct
+// convolution and by central differences) is the reference.
+ConvShape Reference(const PaddedConvShape& p) {
+  ConvShape s;
+  s.batch = p.batch;
+  s.in_ch = p.in_ch;
+  s.out_ch = p.out_ch;
+  s.in_h = p.in_h;
+  s.in_w = p.in_w;
+  return s;
+}
+
+// CBHW [c][b][h][w] <-> padded NHWC [b][h + 2][w + 2][c] (zero border).
+template <typename T>
+std::vector<T> ToPadded(const std::vector<double>& cbhw, int batch, int c, int h, int w) {
+  std::vector<T> out(static_cast<size_t>(batch) * (h + 2) * (w + 2) * c, T(0));
+  for (int ci = 0; ci < c; ++ci) {
+    for (int b = 0; b < batch; ++b) {
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+          out[((static_cast<size_t>(b) * (h + 2) + y + 1) * (w + 2) + x + 1) * c + ci] =
+              static_cast<T>(cbhw[((static_cast<size_t>(ci) * batch + b) * h + y) * w + x]);
+        }
+      }
+    }
+  }
+  return out;
+}
+
+template <typename T>
+double PaddedAt(const std::vector<T>& p, int batch, int c, int h, int w, int ci, int b, int y,
+                int x) {
+  (void)batch;
+  return static_cast<double>(
+      p[((static_cast<size_t>(b) * (h + 2) + y + 1) * (w + 2) + x + 1) * c + ci]);
+}
+
+struct Case {
+  PaddedConvShape shape;
+  const char* name;
+};
+void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
+
+PaddedConvShape Shape(int batch, int in_ch, int out_ch, int h, int w) {
+  PaddedConvShape s;
+  s.batch = batch;
+  s.in_ch = in_ch;
+  s.out_ch = out_ch;
+  s.in_h = h;
+  s.in_w = w;
+  return s;
+}
+
+class Conv3x3S2Test : public ::testing::TestWithParam<Case> {};
+
+// Forward and backward of type T against the CBHW reference in double; tol is relative
+// to the largest reference magnitude of each output.
+template <typename T>
+void CheckAgainstReference(const PaddedConvShape& s, double tol) {
+  const ConvShape r = Reference(s);
+  const int oh = s.out_h(), ow = s.out_w();
+  Rng rng(21);
+  const auto in = RandomVector(&rng, r.in_size());
+  const auto w = RandomVector(&rng, r.weight_size(), -0.3, 0.3);
+  const auto bias = RandomVector(&rng, static_cast<size_t>(s.out_ch), -0.3, 0.3);
+  const auto dy = RandomVector(&rng, r.out_size());
+
+  // Reference: conv, ELU, and the backward of both.
+  std::vector<double> z(r.out_size()), y(r.out_size()), col(r.col_size());
+  Conv2dForward(r, in.data(), w.data(), bias.data(), z.data(), col.data());
+  EluForward(z.size(), z.data(), y.data());
+  std::vector<double> dz(z.size(), 0.0), din(in.size(), 0.0), dw(w.size(), 0.0),
+      db(bias.size(), 0.0);
+  EluBackward(y.size(), y.data(), dy.data(), dz.data());
+  Conv2dBackward(r, in.data(), w.data(), dz.data(), dw.data(), db.data(), din.data(), col.data());
+
+  // Padded NHWC kernels.
+  const auto pin = ToPadded<T>(in, s.batch, s.in_ch, s.in_h, s.in_w);
+  const auto pdy = ToPadded<T>(dy, s.batch, s.out_ch, oh, ow);
+  std::vector<T> wt(w.begin(), w.end()), bt(bias.begin(), bias.end());
+  std::vector<T> wf(s.weight_size()), wb(s.weight_size());
+  PackConv3x3S2Weights(s, wt.data(), wf.data(), wb.data());
+  std::vector<T> out(s.out_size(), T(0));
+  Conv3x3S2EluForward(s, pin.data(), wf.data(), bt.data(), out.data());
+  // Gradients start non-zero: the backward must add into them.
+  std::vector<T> pdin(s.in_size(), T(0.25)), gw(s.weight_size(), T(0.5)),
+      gb(static_cast<size_t>(s.out_ch), T(-1));
+  std::vector<T> scratch(s.backward_scratch_size());
+  Conv3x3S2EluBackward(s, pin.data(), out.data(), pdy.data(), wb.data(), gw.data(), gb.data(),
+                       pdin.data(), scratch.data());
+
+  auto scale = [](const std::vector<double>& v) {
+    double m = 1e-12;
+    for (double x : v) m = std::max(m, std::abs(x));
+    return m;
+  };
+  const double sy = scale(y), sin = scale(din), sw = scale(dw), sb = scale(db);
+  // The output's border stays zero; its interior is the reference.
+  const size_t oh2 = static_cast<size_t>(oh) + 2, ow2 = static_cast<size_t>(ow) + 2;
+  for (int b = 0; b < s.batch; ++b) {
+    for (size_t yy = 0; yy < oh2; ++yy) {
+      for (size_t xx = 0; xx < ow2; ++xx) {
+        for (int c = 0; c < s.out_ch; ++c) {
+          const double v = static_cast<double>(
+              out[((static_cast<size_t>(b) * oh2 + yy) * ow2 + xx) * s.out_ch + c]);
+          if (yy == 0 || xx == 0 || yy == oh2 - 1 || xx == ow2 - 1) {
+            ASSERT_EQ(v, 0.0) << "border written at b " << b << " y " << yy << " x " << xx;
+          } else {
+            const double ref =
+                y[((static_cast<size_t>(c) * s.batch + b) * oh + yy - 1) * ow + xx - 1];
+            ASSERT_NEAR(v, ref, tol * sy) << "forward c " << c << " b " << b;
+          }
+        }
+      }
+    }
+  }
+  for (int c = 0; c < s.in_ch; ++c) {
+    for (int b = 0; b < s.batch; ++b) {
+      for (int yy = 0; yy < s.in_h; ++yy) {
+        for (int xx = 0; xx < s.in_w; ++xx) {
+          const double ref =
+              din[((static_cast<size_t>(c) * s.batch + b) * s.in_h + yy) * s.in_w + xx];
+          ASSERT_NEAR(PaddedAt(pdin, s.batch, s.in_ch, s.in_h, s.in_w, c, b, yy, xx) - 0.25, ref,
+                      tol * sin)
+              << "din c " << c << " b " << b << " y " << yy << " x " << xx;
+        }
+      }
+    }
+  }
+  for (size_t i = 0; i < dw.size(); ++i) {
+    ASSERT_NEAR(static_cast<double>(gw[i]) - 0.5, dw[i], tol * sw) << "dweight " << i;
+  }
+  for (size_t i = 0; i < db.size(); ++i) {
+    ASSERT_NEAR(static_cast<double>(gb[i]) + 1.0, db[i], tol * sb) << "dbias " << i;
+  }
+
+  // Without din, the parameter gradients are the same.
+  std::vector<T> gw2(s.weight_size(), T(0)), gb2(static_cast<size_t>(s.out_ch), T(0));
+  Conv3x3S2EluBackward(s, pin.data(), out.data(), pdy.data(), wb.data(), gw2.data(), gb2.data(),
+                       static_cast<T*>(nullptr), scratch.data());
+  for (size_t i = 0; i < dw.size(); ++i) ASSERT_NEAR(static_cast<double>(gw2[i]), dw[i], tol * sw);
+}
+
+TEST_P(Conv3x3S2Test, DoubleMatchesReference) {
+  CheckAgainstReference<double>(GetParam().shape, 1e-12);
+}
+
+// Float runs the AVX-512 tiles where the shape allows (32 output channels, 1 or 32 input
+// channels) and the plain loops otherwise.
+TEST_P(Conv3x3S2Test, FloatMatchesReference) {
+  CheckAgainstReference<float>(GetParam().shape, 2e-5);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Shapes, Conv3x3S2Test,
+    ::testing::Values(
+        // The network's four layers (batch 3).
+        Case{Shape(3, 1, 32, 42, 42), "conv1"}, Case{Shape(3, 32, 32, 21, 21), "conv2"},
+        Case{Shape(3, 32, 32, 11, 11), "conv3"}, Case{Shape(3, 32, 32, 6, 6), "conv4"},
+        // Tiles with partial rows and columns, a 1x1 output, non-square inputs.
+        Case{Shape(2, 32, 32, 3, 3), "out2x2"}, Case{Shape(2, 1, 32, 1, 1), "in1x1"},
+        Case{Shape(2, 32, 32, 9, 30), "wide_9x30"}, Case{Shape(1, 1, 32, 50, 7), "tall_50x7"},
+        Case{Shape(5, 32, 32, 5, 14), "out3x7"},
+        // Shapes the tiles do not take: the plain loops.
+        Case{Shape(2, 3, 5, 7, 6), "generic_3_to_5"}, Case{Shape(2, 16, 32, 8, 8), "generic_in16"},
+        Case{Shape(2, 32, 8, 6, 6), "generic_out8"}),
+    [](const ::testing::TestParamInfo<Case>& p) { return std::string(p.param.name); });
+
+// An independent check of the fused ELU: central differences of a projection of the
+// output, in double.
+TEST(Conv3x3S2GradTest, CentralDifferences) {
+  const PaddedConvShape s = Shape(2, 3, 4, 7, 5);
+  Rng rng(5);
+  const ConvShape r = Reference(s);
+  auto in_cbhw = RandomVector(&rng, r.in_size());
+  std::vector<double> in = ToPadded<double>(in_cbhw, s.batch, s.in_ch, s.in_h, s.in_w);
+  auto w = RandomVector(&rng, s.weight_size());
+  auto bias = RandomVector(&rng, static_cast<size_t>(s.out_ch));
+  const auto proj = RandomVector(&rng, s.out_size());
+  std::vector<double> wf(s.weight_size()), wb(s.weight_size()), out(s.out_size(), 0.0);
+  auto loss = [&] {
+    PackConv3x3S2Weights(s, w.data(), wf.data(), wb.data());
+    Conv3x3S2EluForward(s, in.data(), wf.data(), bias.data(), out.data());
+    return Dot(proj.data(), out.data(), out.size());
+  };
+  loss();
+  std::vector<double> din(in.size(), 0.0), dw(w.size(), 0.0), db(bias.size(), 0.0),
+      scratch(s.backward_scratch_size());
+  Conv3x3S2EluBackward(s, in.data(), out.data(), proj.data(), wb.data(), dw.data(), db.data(),
+                       din.data(), scratch.data());
+  GradCheckOptions o;
+  o.num_checks = 200;
+  const auto rw = CheckGradient(w.data(), w.size(), dw.data(), loss, o);
+  EXPECT_LT(rw.max_rel_error, 1e-6) << "weight: " << rw.Describe();
+  const auto rb = CheckGradient(bias.data(), bias.size(), db.data(), loss, o);
+  EXPECT_LT(rb.max_rel_error, 1e-6) << "bias: " << rb.Describe();
+  // Only the interior of din is meaningful: check interior entries.
+  std::vector<double> din_interior;
+  for (int b = 0; b < s.batch; ++b) {
+    for (int y = 0; y < s.in_h; ++y) {
+      for (int x = 0; x < s.in_w; ++x) {
+        for (int c = 0; c < s.in_ch; ++c) {
+          const size_t i =
+              ((static_cast<size_t>(b) * (s.in_h + 2) + y + 1) * (s.in_w + 2) + x + 1) * s.in_ch +
+              c;
+          const double analytic = din[i];
+          const double saved = in[i];
+          in[i] = saved + 1e-5;
+          const double lp = loss();
+          in[i] = saved - 1e-5;
+          const double lm = loss();
+          in[i] = saved;
+          const double numeric = (lp - lm) / 2e-5;
+          ASSERT_LT(GradRelError(analytic, numeric, 1e-4), 1e-6) << "din " << i;
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace deepig::nn

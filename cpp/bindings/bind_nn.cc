@@ -242,13 +242,10 @@ void InitNn(py::module_& mod) {
           loss = nn::A3cLoss<float>(t_max, b, a_n, v, lp, actions.data(), rewards.data(),
                                     bootstrap.data(), hyper, dvalues.data(), dlogits.data());
           std::fill(g, g + net.num_params(), 0.0f);
-          std::vector<float> dh(state, 0.0f), dc(state, 0.0f);
-          for (int t = t_max - 1; t >= 0; --t) {
-            net.Backward(params.data(), *caches[static_cast<size_t>(t)],
-                         dvalues.data() + static_cast<size_t>(t) * b,
-                         dlogits.data() + static_cast<size_t>(t) * b * a_n, dh.data(), dc.data(), g,
-                         dh.data(), dc.data());
-          }
+          std::vector<const nn::ActorCriticCache<float>*> ptrs;
+          for (const auto& cache : caches) ptrs.push_back(cache.get());
+          net.BackwardRollout(params.data(), ptrs.data(), t_max, dvalues.data(), dlogits.data(),
+                              nullptr, nullptr, g, nullptr, nullptr);
         }
         return py::make_tuple(static_cast<double>(loss), grads, values, log_probs);
       },

@@ -44,6 +44,7 @@ GradientWorker::GradientWorker(const TrainerConfig& config, int index)
   }
   for (int t = 0; t < config.tmax; ++t) caches_.push_back(model_.NewCache(batch_));
   bootstrap_cache_ = model_.NewCache(batch_);
+  for (const auto& cache : caches_) cache_ptrs_.push_back(cache.get());
   const size_t b = static_cast<size_t>(batch_), tm = static_cast<size_t>(config.tmax);
   params_.assign(model_.num_params(), 0.0f);
   grads_.assign(model_.num_params(), 0.0f);
@@ -52,10 +53,6 @@ GradientWorker::GradientWorker(const TrainerConfig& config, int index)
   c_.assign(b * hidden_, 0.0f);
   h_next_.resize(b * hidden_);
   c_next_.resize(b * hidden_);
-  dh_.resize(b * hidden_);
-  dc_.resize(b * hidden_);
-  dh_prev_.resize(b * hidden_);
-  dc_prev_.resize(b * hidden_);
   values_.resize(tm * b);
   log_probs_.resize(tm * b * actions_);
   rewards_.resize(tm * b);
@@ -81,7 +78,7 @@ RolloutResult GradientWorker::Rollout() {
   const size_t b = static_cast<size_t>(batch_);
   int steps = 0;
   bool done = false;
-  model_.PackConv(params_.data(), &pack_);
+  model_.Pack(params_.data(), &pack_);
   for (int t = 0; t < config_.tmax; ++t) {
     for (int u = 0; u < units_; ++u) {
       worlds_[u]->RenderObservations(obs_.data() + static_cast<size_t>(u) * robots_ * plane_);
@@ -124,15 +121,9 @@ RolloutResult GradientWorker::Rollout() {
                                    actions_taken_.data(), rewards_.data(), bootstrap_.data(),
                                    config_.hyper, dvalues_.data(), dlogits_.data());
   std::fill(grads_.begin(), grads_.end(), 0.0f);
-  std::fill(dh_.begin(), dh_.end(), 0.0f);
-  std::fill(dc_.begin(), dc_.end(), 0.0f);
-  for (int t = steps - 1; t >= 0; --t) {
-    model_.Backward(params_.data(), *caches_[t], dvalues_.data() + t * b,
-                    dlogits_.data() + t * b * actions_, dh_.data(), dc_.data(), grads_.data(),
-                    dh_prev_.data(), dc_prev_.data(), &pack_);
-    dh_.swap(dh_prev_);
-    dc_.swap(dc_prev_);
-  }
+  model_.BackwardRollout(params_.data(), cache_ptrs_.data(), steps, dvalues_.data(),
+                         dlogits_.data(), nullptr, nullptr, grads_.data(), nullptr, nullptr,
+                         &pack_);
   result.grad_norm = nn::ClipGradNorm<float>(grads_.data(), grads_.size(),
                                              static_cast<float>(config_.max_grad_norm));
   result.agent_steps = steps * batch_;

@@ -66,10 +66,11 @@ class GradientWorker {
   std::vector<std::unique_ptr<nn::ActorCriticCache<float>>> caches_;  // one per step
   std::unique_ptr<nn::ActorCriticCache<float>> bootstrap_cache_;
   std::vector<float> params_, grads_;
-  nn::ConvPack<float> pack_;  // params_' convolution weights, packed per rollout
+  nn::PackedWeights<float> pack_;  // params_ packed for the kernels, per rollout
   std::vector<float> obs_, h_, c_, h_next_, c_next_;
   std::vector<float> values_, log_probs_, rewards_, bootstrap_, dvalues_, dlogits_;
-  std::vector<float> dh_, dc_, dh_prev_, dc_prev_, step_logp_;
+  std::vector<float> step_logp_;
+  std::vector<const nn::ActorCriticCache<float>*> cache_ptrs_;
   std::vector<int> actions_taken_;
 };
 

@@ -24,7 +24,7 @@ Policy::Policy(const nn::ActorCriticConfig& net, std::vector<float> params)
                                 ") do not match the network (" +
                                 std::to_string(model_.num_params()) + ")");
   }
-  model_.PackConv(params_.data(), &pack_);
+  model_.Pack(params_.data(), &pack_);
 }
 
 void Policy::Act(int batch, const float* obs, float* h, float* c, bool greedy, Rng* rng,

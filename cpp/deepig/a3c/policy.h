@@ -34,7 +34,7 @@ class Policy {
  private:
   nn::ActorCritic<float> model_;
   std::vector<float> params_;
-  nn::ConvPack<float> pack_;  // params_' convolution weights, packed once
+  nn::PackedWeights<float> pack_;  // params_ packed for the kernels, once
   mutable std::mutex mu_;
   mutable int capacity_ = 0;
   mutable std::unique_ptr<nn::ActorCriticCache<float>> cache_;

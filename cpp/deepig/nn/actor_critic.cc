@@ -1,5 +1,6 @@
 #include "deepig/nn/actor_critic.h"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -7,6 +8,7 @@
 #include "deepig/common/rng.h"
 #include "deepig/nn/conv3x3s2.h"
 #include "deepig/nn/layers.h"
+#include "deepig/nn/packed_gemm.h"
 
 namespace deepig::nn {
 
@@ -18,8 +20,8 @@ size_t Product(const std::vector<int>& shape) {
   return n;
 }
 
-template <typename T>
-void Grow(std::vector<T>* v, size_t n) {
+template <typename V>
+void Grow(V* v, size_t n) {
   if (v->size() < n) v->resize(n);
 }
 
@@ -81,15 +83,20 @@ void SizeCache(const ActorCriticLayout& layout, int batch, ActorCriticCache<T>* 
 // Scratch shared by Forward and Backward calls of one thread.
 template <typename T>
 struct Workspace {
-  std::vector<T> conv_scratch;
-  std::vector<T> dh_total, dc_next, dgates, dfeatures;
-  std::vector<T> da, da_prev;  // padded activation gradients
-  ConvPack<T> pack;            // the per-call packing when the caller passes none
-  ActorCriticCache<T> acting;  // Forward's cache when the caller passes none
+  AlignedVector<T> conv_scratch;
+  AlignedVector<T> dh_cur, dc_cur, dc_prev, dh_total;  // [batch][hidden]
+  // Whole-rollout buffers of BackwardRollout, [steps * batch][...].
+  AlignedVector<T> dgates, dfeatures, features, h_in;
+  AlignedVector<T> dbias;        // [4 hidden]
+  AlignedVector<T> da, da_prev;  // padded activation gradients
+  PackedWeights<T> pack;         // the per-call packing when the caller passes none
+  ActorCriticCache<T> acting;    // Forward's cache when the caller passes none
 
-  void Size(const ActorCriticLayout& layout, int batch) {
+  // For batches of `batch` robots and rollouts of `steps` steps.
+  void Size(const ActorCriticLayout& layout, int batch, int steps = 1) {
     const auto& cfg = layout.config();
     const size_t b = static_cast<size_t>(batch);
+    const size_t rows = b * static_cast<size_t>(steps);
     const size_t hid = static_cast<size_t>(cfg.hidden);
     size_t scratch = 0, act_size = 0;
     for (int k = 0; k < cfg.conv_layers; ++k) {
@@ -98,10 +105,12 @@ struct Workspace {
       act_size = std::max({act_size, s.in_size(), s.out_size()});
     }
     Grow(&conv_scratch, scratch);
-    Grow(&dh_total, b * hid);
-    Grow(&dc_next, b * hid);
-    Grow(&dgates, 4 * b * hid);
-    Grow(&dfeatures, b * layout.feature_size());
+    for (auto* v : {&dh_cur, &dc_cur, &dc_prev, &dh_total}) Grow(v, b * hid);
+    Grow(&dgates, 4 * rows * hid);
+    Grow(&dfeatures, rows * layout.feature_size());
+    Grow(&features, rows * layout.feature_size());
+    Grow(&h_in, rows * hid);
+    Grow(&dbias, 4 * hid);
     Grow(&da, act_size);
     Grow(&da_prev, act_size);
   }
@@ -240,28 +249,39 @@ std::unique_ptr<ActorCriticCache<T>> ActorCritic<T>::NewCache(int max_batch) con
 }
 
 template <typename T>
-void ActorCritic<T>::PackConv(const T* params, ConvPack<T>* pack) const {
+void ActorCritic<T>::Pack(const T* params, PackedWeights<T>* pack) const {
   const auto& cfg = layout_.config();
   const auto& specs = layout_.params();
-  pack->offsets.assign(static_cast<size_t>(cfg.conv_layers) + 1, 0);
+  pack->conv_offsets.assign(static_cast<size_t>(cfg.conv_layers) + 1, 0);
   for (int k = 0; k < cfg.conv_layers; ++k) {
-    pack->offsets[static_cast<size_t>(k) + 1] =
-        pack->offsets[static_cast<size_t>(k)] + LayerShape(layout_, k, 1).weight_size();
+    pack->conv_offsets[static_cast<size_t>(k) + 1] =
+        pack->conv_offsets[static_cast<size_t>(k)] + LayerShape(layout_, k, 1).weight_size();
   }
-  Grow(&pack->forward, pack->offsets.back());
-  Grow(&pack->backward, pack->offsets.back());
+  Grow(&pack->conv_forward, pack->conv_offsets.back());
+  Grow(&pack->conv_backward, pack->conv_offsets.back());
   for (int k = 0; k < cfg.conv_layers; ++k) {
-    const size_t o = pack->offsets[static_cast<size_t>(k)];
+    const size_t o = pack->conv_offsets[static_cast<size_t>(k)];
     PackConv3x3S2Weights(LayerShape(layout_, k, 1),
-                         params + specs[ParamIndex::ConvWeight(k)].offset, pack->forward.data() + o,
-                         pack->backward.data() + o);
+                         params + specs[ParamIndex::ConvWeight(k)].offset,
+                         pack->conv_forward.data() + o, pack->conv_backward.data() + o);
   }
+  const int layers = cfg.conv_layers, hid = cfg.hidden, g4 = 4 * cfg.hidden;
+  const int feat = layout_.feature_size();
+  const T* w_ih = params + specs[ParamIndex::Lstm(layers, 0)].offset;
+  const T* w_hh = params + specs[ParamIndex::Lstm(layers, 1)].offset;
+  const PackedShape ih{feat, g4}, hh{hid, g4}, hh_back{g4, hid};
+  Grow(&pack->lstm_ih, ih.size());
+  Grow(&pack->lstm_hh, hh.size());
+  Grow(&pack->lstm_hh_back, hh_back.size());
+  PackB(ih, w_ih, static_cast<size_t>(feat), /*transpose=*/true, pack->lstm_ih.data());
+  PackB(hh, w_hh, static_cast<size_t>(hid), /*transpose=*/true, pack->lstm_hh.data());
+  PackB(hh_back, w_hh, static_cast<size_t>(hid), /*transpose=*/false, pack->lstm_hh_back.data());
 }
 
 template <typename T>
 void ActorCritic<T>::Forward(const T* params, int batch, const T* obs, const T* h, const T* c,
                              T* value, T* log_probs, T* h_out, T* c_out, ActorCriticCache<T>* cache,
-                             const ConvPack<T>* pack) const {
+                             const PackedWeights<T>* pack) const {
   const auto& cfg = layout_.config();
   const auto& specs = layout_.params();
   Workspace<T>& ws = ThreadWorkspace<T>();
@@ -279,7 +299,7 @@ void ActorCritic<T>::Forward(const T* params, int batch, const T* obs, const T* 
                                 std::to_string(cache->max_batch));
   }
   if (pack == nullptr) {
-    PackConv(params, &ws.pack);
+    Pack(params, &ws.pack);
     pack = &ws.pack;
   }
   cache->batch = batch;
@@ -300,7 +320,8 @@ void ActorCritic<T>::Forward(const T* params, int batch, const T* obs, const T* 
   for (int k = 0; k < layers; ++k) {
     const PaddedConvShape s = LayerShape(layout_, k, batch);
     T* out = cache->act[static_cast<size_t>(k)].data();
-    Conv3x3S2EluForward(s, conv_in, pack->forward.data() + pack->offsets[static_cast<size_t>(k)],
+    Conv3x3S2EluForward(s, conv_in,
+                        pack->conv_forward.data() + pack->conv_offsets[static_cast<size_t>(k)],
                         params + specs[ParamIndex::ConvBias(k)].offset, out);
     conv_in = out;
   }
@@ -324,12 +345,16 @@ void ActorCritic<T>::Forward(const T* params, int batch, const T* obs, const T* 
   const size_t state = static_cast<size_t>(batch) * hid;
   std::copy(h, h + state, cache->h_in.begin());
   std::copy(c, c + state, cache->c_in.begin());
-  LstmCellForward(batch, static_cast<int>(feat), hid, cache->features.data(), cache->h_in.data(),
-                  cache->c_in.data(), params + specs[ParamIndex::Lstm(layers, 0)].offset,
-                  params + specs[ParamIndex::Lstm(layers, 1)].offset,
-                  params + specs[ParamIndex::Lstm(layers, 2)].offset,
-                  params + specs[ParamIndex::Lstm(layers, 3)].offset, cache->h_out.data(),
-                  cache->c_out.data(), cache->gates.data(), cache->tanh_c.data());
+  // z = x W_ih^T + h W_hh^T with the packed weights, then the cell's pointwise part.
+  const int g4 = 4 * hid;
+  PackedGemm(PackedShape{static_cast<int>(feat), g4}, batch, cache->features.data(), feat,
+             pack->lstm_ih.data(), cache->gates.data(), static_cast<size_t>(g4), false);
+  PackedGemm(PackedShape{hid, g4}, batch, cache->h_in.data(), static_cast<size_t>(hid),
+             pack->lstm_hh.data(), cache->gates.data(), static_cast<size_t>(g4), true);
+  LstmCellPointwiseForward(batch, hid, cache->c_in.data(),
+                           params + specs[ParamIndex::Lstm(layers, 2)].offset,
+                           params + specs[ParamIndex::Lstm(layers, 3)].offset, cache->gates.data(),
+                           cache->h_out.data(), cache->c_out.data(), cache->tanh_c.data());
   std::copy(cache->h_out.begin(), cache->h_out.begin() + state, h_out);
   std::copy(cache->c_out.begin(), cache->c_out.begin() + state, c_out);
 
@@ -345,81 +370,140 @@ void ActorCritic<T>::Forward(const T* params, int batch, const T* obs, const T* 
 template <typename T>
 void ActorCritic<T>::Backward(const T* params, const ActorCriticCache<T>& cache, const T* dvalue,
                               const T* dlogits, const T* dh_out, const T* dc_out, T* grads, T* dh,
-                              T* dc, const ConvPack<T>* pack) const {
+                              T* dc, const PackedWeights<T>* pack) const {
+  const ActorCriticCache<T>* one = &cache;
+  BackwardRollout(params, &one, 1, dvalue, dlogits, dh_out, dc_out, grads, dh, dc, pack);
+}
+
+template <typename T>
+void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>* const* caches,
+                                     int steps, const T* dvalue, const T* dlogits, const T* dh_out,
+                                     const T* dc_out, T* grads, T* dh, T* dc,
+                                     const PackedWeights<T>* pack) const {
+  using Mat = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  using MapM = Eigen::Map<Mat>;
+  using CMapM = Eigen::Map<const Mat>;
+  if (steps < 1) return;
   const auto& cfg = layout_.config();
   const auto& specs = layout_.params();
-  const int batch = cache.batch;
+  const int batch = caches[0]->batch;
+  for (int t = 1; t < steps; ++t) {
+    if (caches[t]->batch != batch) {
+      throw std::invalid_argument("ActorCritic::BackwardRollout: every step needs the same batch");
+    }
+  }
   const int layers = cfg.conv_layers;
-  const int hid = cfg.hidden;
+  const int hid = cfg.hidden, g4 = 4 * hid, na = cfg.actions;
   const size_t state = static_cast<size_t>(batch) * hid;
+  const Eigen::Index rows = static_cast<Eigen::Index>(steps) * batch;
   Workspace<T>& ws = ThreadWorkspace<T>();
-  ws.Size(layout_, batch);
+  ws.Size(layout_, batch, steps);
   if (pack == nullptr) {
-    PackConv(params, &ws.pack);
+    Pack(params, &ws.pack);
     pack = &ws.pack;
   }
   auto p = [&](size_t i) { return params + specs[i].offset; };
   auto g = [&](size_t i) { return grads + specs[i].offset; };
+  const int feat = layout_.feature_size();
 
-  // Heads -> dL/dh_out (plus what flows in from the next step).
-  T* dh_total = ws.dh_total.data();
+  // Backward through time: heads and the LSTM's pointwise part step by step, the state
+  // gradient dh = dz W_hh carried from step to step; dz of every step kept for the
+  // products below.
+  T* dh_cur = ws.dh_cur.data();
+  T* dc_cur = ws.dc_cur.data();
   if (dh_out != nullptr) {
-    std::copy(dh_out, dh_out + state, dh_total);
+    std::copy(dh_out, dh_out + state, dh_cur);
   } else {
-    std::fill(dh_total, dh_total + state, T(0));
+    std::fill(dh_cur, dh_cur + state, T(0));
   }
-  const T* dc_next = nullptr;
   if (dc_out != nullptr) {
-    std::copy(dc_out, dc_out + state, ws.dc_next.begin());
-    dc_next = ws.dc_next.data();
+    std::copy(dc_out, dc_out + state, dc_cur);
+  } else {
+    std::fill(dc_cur, dc_cur + state, T(0));
   }
-  LinearBackward(batch, hid, 1, cache.h_out.data(), p(ParamIndex::Lstm(layers, 4)), dvalue,
-                 g(ParamIndex::Lstm(layers, 4)), g(ParamIndex::Lstm(layers, 5)), dh_total);
-  LinearBackward(batch, hid, cfg.actions, cache.h_out.data(), p(ParamIndex::Lstm(layers, 6)),
-                 dlogits, g(ParamIndex::Lstm(layers, 6)), g(ParamIndex::Lstm(layers, 7)), dh_total);
+  for (int t = steps - 1; t >= 0; --t) {
+    const ActorCriticCache<T>& cache = *caches[t];
+    T* dh_total = ws.dh_total.data();
+    std::copy(dh_cur, dh_cur + state, dh_total);
+    const T* dv = dvalue + static_cast<size_t>(t) * batch;
+    const T* dl = dlogits + static_cast<size_t>(t) * batch * na;
+    LinearBackward(batch, hid, 1, cache.h_out.data(), p(ParamIndex::Lstm(layers, 4)), dv,
+                   g(ParamIndex::Lstm(layers, 4)), g(ParamIndex::Lstm(layers, 5)), dh_total);
+    LinearBackward(batch, hid, na, cache.h_out.data(), p(ParamIndex::Lstm(layers, 6)), dl,
+                   g(ParamIndex::Lstm(layers, 6)), g(ParamIndex::Lstm(layers, 7)), dh_total);
+    T* dz = ws.dgates.data() + static_cast<size_t>(t) * batch * g4;
+    T* dc_prev = ws.dc_prev.data();
+    std::fill(dc_prev, dc_prev + state, T(0));
+    LstmCellPointwiseBackward(batch, hid, cache.c_in.data(), cache.gates.data(),
+                              cache.tanh_c.data(), dh_total, dc_cur, dc_prev, dz);
+    PackedGemm(PackedShape{g4, hid}, batch, dz, static_cast<size_t>(g4), pack->lstm_hh_back.data(),
+               dh_cur, static_cast<size_t>(hid), false);
+    std::swap(ws.dc_cur, ws.dc_prev);
+    dc_cur = ws.dc_cur.data();
+    std::copy(cache.features.begin(), cache.features.begin() + static_cast<size_t>(batch) * feat,
+              ws.features.begin() + static_cast<size_t>(t) * batch * feat);
+    std::copy(cache.h_in.begin(), cache.h_in.begin() + state,
+              ws.h_in.begin() + static_cast<size_t>(t) * state);
+  }
+  if (dh != nullptr) std::copy(dh_cur, dh_cur + state, dh);
+  if (dc != nullptr) std::copy(dc_cur, dc_cur + state, dc);
 
-  // LSTM cell.
-  const size_t feat = layout_.feature_size();
-  T* dfeat = ws.dfeatures.data();
-  std::fill(dfeat, dfeat + static_cast<size_t>(batch) * feat, T(0));
-  if (dh != nullptr) std::fill(dh, dh + state, T(0));
-  if (dc != nullptr) std::fill(dc, dc + state, T(0));
-  LstmCellBackward(batch, static_cast<int>(feat), hid, cache.features.data(), cache.h_in.data(),
-                   cache.c_in.data(), p(ParamIndex::Lstm(layers, 0)),
-                   p(ParamIndex::Lstm(layers, 1)), cache.gates.data(), cache.tanh_c.data(),
-                   dh_total, dc_next, g(ParamIndex::Lstm(layers, 0)),
-                   g(ParamIndex::Lstm(layers, 1)), g(ParamIndex::Lstm(layers, 2)),
-                   g(ParamIndex::Lstm(layers, 3)), dfeat, dh, dc, ws.dgates.data());
+  // The LSTM's parameter gradients and the features' gradient, each one product over all
+  // steps x robots.
+  CMapM dz_all(ws.dgates.data(), rows, g4);
+  MapM(g(ParamIndex::Lstm(layers, 0)), g4, feat).noalias() +=
+      dz_all.transpose() * CMapM(ws.features.data(), rows, feat);
+  MapM(g(ParamIndex::Lstm(layers, 1)), g4, hid).noalias() +=
+      dz_all.transpose() * CMapM(ws.h_in.data(), rows, hid);
+  // Bias gradients by plain loops: Eigen's vectorised column sums depend on the
+  // destination's alignment, which would make results differ between calls.
+  T* dbias = ws.dbias.data();
+  std::fill(dbias, dbias + g4, T(0));
+  for (Eigen::Index r = 0; r < rows; ++r) {
+    const T* dzr = ws.dgates.data() + static_cast<size_t>(r) * g4;
+    for (int j = 0; j < g4; ++j) dbias[j] += dzr[j];
+  }
+  T* db_ih = g(ParamIndex::Lstm(layers, 2));
+  T* db_hh = g(ParamIndex::Lstm(layers, 3));
+  for (int j = 0; j < g4; ++j) {
+    db_ih[j] += dbias[j];
+    db_hh[j] += dbias[j];
+  }
+  MapM(ws.dfeatures.data(), rows, feat).noalias() =
+      dz_all * CMapM(p(ParamIndex::Lstm(layers, 0)), g4, feat);
 
-  // Un-flatten [B][C * h * w] into the interior of the padded last activation's gradient.
+  // The conv stack of each step (no recurrence: any order).
   const int ch = cfg.channels;
   const int fh = layout_.conv_height(layers), fw = layout_.conv_width(layers);
-  T* da = ws.da.data();
-  for (int b = 0; b < batch; ++b) {
-    const T* f = dfeat + b * feat;
-    for (int y = 0; y < fh; ++y) {
-      for (int x = 0; x < fw; ++x) {
-        T* px = da + ((static_cast<size_t>(b) * (fh + 2) + y + 1) * (fw + 2) + x + 1) * ch;
-        for (int ci = 0; ci < ch; ++ci) px[ci] = f[(static_cast<size_t>(ci) * fh + y) * fw + x];
+  for (int t = 0; t < steps; ++t) {
+    const ActorCriticCache<T>& cache = *caches[t];
+    // Un-flatten [B][C * h * w] into the interior of the padded last activation's gradient.
+    T* da = ws.da.data();
+    for (int b = 0; b < batch; ++b) {
+      const T* f = ws.dfeatures.data() + (static_cast<size_t>(t) * batch + b) * feat;
+      for (int y = 0; y < fh; ++y) {
+        for (int x = 0; x < fw; ++x) {
+          T* px = da + ((static_cast<size_t>(b) * (fh + 2) + y + 1) * (fw + 2) + x + 1) * ch;
+          for (int ci = 0; ci < ch; ++ci) px[ci] = f[(static_cast<size_t>(ci) * fh + y) * fw + x];
+        }
       }
     }
-  }
-
-  // Conv stack, last layer first; da holds dL/d(output of layer k) in its interior.
-  T* da_prev = ws.da_prev.data();
-  for (int k = layers - 1; k >= 0; --k) {
-    const PaddedConvShape s = LayerShape(layout_, k, batch);
-    const T* in = k == 0 ? cache.obs.data() : cache.act[static_cast<size_t>(k) - 1].data();
-    T* din = nullptr;
-    if (k > 0) {
-      din = da_prev;
-      std::fill(din, din + s.in_size(), T(0));
+    // Last layer first; da holds dL/d(output of layer k) in its interior.
+    T* da_prev = ws.da_prev.data();
+    for (int k = layers - 1; k >= 0; --k) {
+      const PaddedConvShape s = LayerShape(layout_, k, batch);
+      const T* in = k == 0 ? cache.obs.data() : cache.act[static_cast<size_t>(k) - 1].data();
+      T* din = nullptr;
+      if (k > 0) {
+        din = da_prev;
+        std::fill(din, din + s.in_size(), T(0));
+      }
+      Conv3x3S2EluBackward(s, in, cache.act[static_cast<size_t>(k)].data(), da,
+                           pack->conv_backward.data() + pack->conv_offsets[static_cast<size_t>(k)],
+                           g(ParamIndex::ConvWeight(k)), g(ParamIndex::ConvBias(k)), din,
+                           ws.conv_scratch.data());
+      std::swap(da, da_prev);
     }
-    Conv3x3S2EluBackward(s, in, cache.act[static_cast<size_t>(k)].data(), da,
-                         pack->backward.data() + pack->offsets[static_cast<size_t>(k)],
-                         g(ParamIndex::ConvWeight(k)), g(ParamIndex::ConvBias(k)), din,
-                         ws.conv_scratch.data());
-    std::swap(da, da_prev);
   }
 }
 

@@ -24,6 +24,8 @@
 #include <string>
 #include <vector>
 
+#include "deepig/common/aligned.h"
+
 namespace deepig::nn {
 
 struct ActorCriticConfig {
@@ -76,23 +78,27 @@ struct ActorCriticCache {
   // zero, so a cache is only ever used by networks of that geometry).
   int in_height = 0, in_width = 0, channels = 0, conv_layers = 0;
   int max_batch = 0;
-  int batch = 0;       // robots of the step stored by the last Forward
-  std::vector<T> obs;  // [batch][H + 2][W + 2], zero border (padded NHWC, conv3x3s2.h)
+  int batch = 0;         // robots of the step stored by the last Forward
+  AlignedVector<T> obs;  // [batch][H + 2][W + 2], zero border (padded NHWC, conv3x3s2.h)
   // act[k]: output of conv layer k + 1 after its ELU, padded NHWC [batch][h + 2][w + 2]
   // [channels] with a zero border.
-  std::vector<std::vector<T>> act;
-  std::vector<T> features;              // [batch][feature_size] (the flattened last conv output)
-  std::vector<T> h_in, c_in;            // [batch][hidden], the step's input state
-  std::vector<T> gates;                 // [batch][4 hidden] after the nonlinearities (i, f, g, o)
-  std::vector<T> c_out, tanh_c, h_out;  // [batch][hidden]
+  std::vector<AlignedVector<T>> act;
+  AlignedVector<T> features;              // [batch][feature_size] (the flattened last conv output)
+  AlignedVector<T> h_in, c_in;            // [batch][hidden], the step's input state
+  AlignedVector<T> gates;                 // [batch][4 hidden] after the nonlinearities (i, f, g, o)
+  AlignedVector<T> c_out, tanh_c, h_out;  // [batch][hidden]
 };
 
-// The convolution weights rearranged for the kernels (conv3x3s2.h), layer after layer:
-// layer k's forward layout at forward[offsets[k]], its backward layout at backward[...].
+// Weights rearranged for the kernels, made by ActorCritic::Pack from one parameter
+// vector: the convolutions' (conv3x3s2.h; layer k's forward layout at
+// conv_forward[conv_offsets[k]], its backward layout at conv_backward[conv_offsets[k]])
+// and the LSTM's as packed GEMM operands (packed_gemm.h): W_ih^T and W_hh^T for the
+// forward, W_hh for the backward of the state.
 template <typename T>
-struct ConvPack {
-  std::vector<T> forward, backward;
-  std::vector<size_t> offsets;
+struct PackedWeights {
+  AlignedVector<T> conv_forward, conv_backward;
+  std::vector<size_t> conv_offsets;
+  AlignedVector<T> lstm_ih, lstm_hh, lstm_hh_back;
 };
 
 template <typename T>
@@ -121,11 +127,11 @@ class ActorCritic {
   // its max_batch, else std::invalid_argument), stores what Backward needs; with
   // cache == nullptr (acting), uses per-thread scratch that grows once to the largest
   // batch seen. Does not allocate otherwise; thread-safe for distinct caches.
-  // `pack` holds PackConv(params) (callers that run many steps with one parameter vector
+  // `pack` holds Pack(params) (callers that run many steps with one parameter vector
   // pack once); nullptr packs per call.
   void Forward(const T* params, int batch, const T* obs, const T* h, const T* c, T* value,
                T* log_probs, T* h_out, T* c_out, ActorCriticCache<T>* cache,
-               const ConvPack<T>* pack = nullptr) const;
+               const PackedWeights<T>* pack = nullptr) const;
 
   // Backward of the step stored in `cache`: given dL/dvalue [batch], dL/dlogits
   // [batch x actions] and the gradients flowing into this step's outputs dh_out, dc_out
@@ -136,10 +142,22 @@ class ActorCritic {
   // needed at t = 0). Uses per-thread scratch (grown once, like Forward's).
   void Backward(const T* params, const ActorCriticCache<T>& cache, const T* dvalue,
                 const T* dlogits, const T* dh_out, const T* dc_out, T* grads, T* dh, T* dc,
-                const ConvPack<T>* pack = nullptr) const;
+                const PackedWeights<T>* pack = nullptr) const;
 
-  // Rearranges the convolution weights of `params` for Forward / Backward.
-  void PackConv(const T* params, ConvPack<T>* pack) const;
+  // Backward through time over a whole rollout, the same as calling Backward for steps
+  // t = steps - 1 .. 0 with the state gradient carried from each call into the next, but
+  // with the parameter gradients of the LSTM and the input gradients of the LSTM's
+  // features each computed as one product over all steps. caches[t] holds step t's
+  // Forward (step t + 1's input state being step t's output state), all of one batch;
+  // dvalue [steps][batch], dlogits [steps][batch][actions]; dh_out, dc_out: the gradient
+  // into the last step's output state (nullptr: zero); dh, dc (nullptr: not needed)
+  // receive the gradient with respect to the first step's input state.
+  void BackwardRollout(const T* params, const ActorCriticCache<T>* const* caches, int steps,
+                       const T* dvalue, const T* dlogits, const T* dh_out, const T* dc_out,
+                       T* grads, T* dh, T* dc, const PackedWeights<T>* pack = nullptr) const;
+
+  // Rearranges the weights of `params` for Forward / Backward.
+  void Pack(const T* params, PackedWeights<T>* pack) const;
 
  private:
   ActorCriticLayout layout_;

@@ -384,5 +384,87 @@ TEST(ActorCriticTest, FloatMatchesDouble) {
   for (size_t i = 0; i < dhd.size(); ++i) EXPECT_NEAR(dhf[i], dhd[i], 1e-5);
 }
 
+// BackwardRollout (one product over all steps for the LSTM's gradients) against Backward
+// called step by step with the state gradient carried between calls.
+template <typename T>
+void CheckRolloutBackward(const ActorCriticConfig& config, int steps, int batch, double tol) {
+  ActorCritic<T> net(config);
+  const int hid = net.hidden(), na = net.actions();
+  auto in = RandomInputs(net, batch, 41);
+  Rng rng(42);
+  const size_t plane = static_cast<size_t>(config.in_height) * config.in_width;
+  std::vector<T> obs(static_cast<size_t>(steps) * batch * plane);
+  for (auto& v : obs) v = static_cast<T>(rng.Uniform(0.0, 1.0));
+  std::vector<std::unique_ptr<ActorCriticCache<T>>> caches;
+  std::vector<const ActorCriticCache<T>*> ptrs;
+  std::vector<T> h = in.h, c = in.c, v(batch), lp(static_cast<size_t>(batch) * na);
+  for (int t = 0; t < steps; ++t) {
+    caches.push_back(net.NewCache(batch));
+    ptrs.push_back(caches.back().get());
+    net.Forward(in.params.data(), batch, obs.data() + t * batch * plane, h.data(), c.data(),
+                v.data(), lp.data(), h.data(), c.data(), caches.back().get());
+  }
+  auto rnd = [&](size_t n) {
+    std::vector<T> x(n);
+    for (auto& e : x) e = static_cast<T>(rng.Uniform(-1.0, 1.0));
+    return x;
+  };
+  const auto dvalue = rnd(static_cast<size_t>(steps) * batch);
+  const auto dlogits = rnd(static_cast<size_t>(steps) * batch * na);
+  const auto dh_out = rnd(static_cast<size_t>(batch) * hid);
+  const auto dc_out = rnd(static_cast<size_t>(batch) * hid);
+
+  std::vector<T> g_steps(net.num_params(), T(0)), dh = dh_out, dc = dc_out;
+  for (int t = steps - 1; t >= 0; --t) {
+    net.Backward(in.params.data(), *caches[static_cast<size_t>(t)], dvalue.data() + t * batch,
+                 dlogits.data() + t * batch * na, dh.data(), dc.data(), g_steps.data(), dh.data(),
+                 dc.data());
+  }
+  std::vector<T> g_roll(net.num_params(), T(0)), dh_r(dh.size()), dc_r(dc.size());
+  PackedWeights<T> pack;
+  net.Pack(in.params.data(), &pack);
+  net.BackwardRollout(in.params.data(), ptrs.data(), steps, dvalue.data(), dlogits.data(),
+                      dh_out.data(), dc_out.data(), g_roll.data(), dh_r.data(), dc_r.data(), &pack);
+  for (const auto& spec : net.layout().params()) {
+    double scale = 1e-12;
+    for (size_t i = 0; i < spec.size; ++i) {
+      scale = std::max(scale, std::abs(static_cast<double>(g_steps[spec.offset + i])));
+    }
+    for (size_t i = 0; i < spec.size; ++i) {
+      ASSERT_NEAR(static_cast<double>(g_roll[spec.offset + i]),
+                  static_cast<double>(g_steps[spec.offset + i]), tol * scale)
+          << spec.name << " " << i;
+    }
+  }
+  for (size_t i = 0; i < dh.size(); ++i) {
+    ASSERT_NEAR(static_cast<double>(dh_r[i]), static_cast<double>(dh[i]), tol) << i;
+    ASSERT_NEAR(static_cast<double>(dc_r[i]), static_cast<double>(dc[i]), tol) << i;
+  }
+  // Without state outputs and with zero state inputs it runs too (the trainer's use).
+  std::vector<T> g0(net.num_params(), T(0));
+  net.BackwardRollout(in.params.data(), ptrs.data(), steps, dvalue.data(), dlogits.data(), nullptr,
+                      nullptr, g0.data(), nullptr, nullptr);
+  // A mixed-batch rollout is refused.
+  auto other = net.NewCache(batch + 1);
+  std::vector<T> h1(static_cast<size_t>(batch + 1) * hid, T(0)),
+      c1 = h1, v1(batch + 1), lp1(static_cast<size_t>(batch + 1) * na),
+      o1(static_cast<size_t>(batch + 1) * plane, T(0));
+  net.Forward(in.params.data(), batch + 1, o1.data(), h1.data(), c1.data(), v1.data(), lp1.data(),
+              h1.data(), c1.data(), other.get());
+  ptrs.push_back(other.get());
+  std::vector<T> dv2(static_cast<size_t>(steps + 1) * (batch + 1)),
+      dl2(static_cast<size_t>(steps + 1) * (batch + 1) * na);
+  EXPECT_THROW(net.BackwardRollout(in.params.data(), ptrs.data(), steps + 1, dv2.data(), dl2.data(),
+                                   nullptr, nullptr, g0.data(), nullptr, nullptr),
+               std::invalid_argument);
+}
+
+TEST(ActorCriticRolloutTest, BackwardRolloutEqualsStepByStepBackward) {
+  CheckRolloutBackward<double>(SmallConfig(), 5, 3, 1e-12);
+  CheckRolloutBackward<double>(ActorCriticConfig{}, 3, 2, 1e-12);
+  // Float: the network's shapes, on the AVX-512 kernels where built.
+  CheckRolloutBackward<float>(ActorCriticConfig{}, 6, 8, 2e-4);
+}
+
 }  // namespace
 }  // namespace deepig::nn

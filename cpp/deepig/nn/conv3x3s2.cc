@@ -212,23 +212,17 @@ void ForwardAvx512(const PaddedConvShape& s, const float* in, const float* wf, c
   }
 }
 
-// Pixels per pass of the weight-gradient kernel (their dz, 16 KiB, stays in L1).
-constexpr int kWgradChunk = 128;
-
-// dwt [tap][CIN][32] += sum_q window(q) x dz(q), in chunks of pixels; each chunk runs
-// every (tap, 8 input channels) block over its pixels with 8 x 2 accumulators.
-template <int CIN>
-void WeightGradAvx512(const PaddedConvShape& s, const float* in, const float* dz, float* dwt) {
-  const Strides st(s);
-  const float* base[kWgradChunk];
-  const size_t n = s.pixels();
-  size_t q0 = 0;
+// Window offsets (into the padded input) of pixels q0 .. q0 + m - 1; (b, y, x) is q0's
+// position and advances past the last one.
+struct PixelCursor {
+  const PaddedConvShape& s;
+  Strides st;
   int b = 0, y = 0, x = 0;
-  const int oh = s.out_h(), ow = s.out_w();
-  while (q0 < n) {
-    const int m = static_cast<int>(std::min<size_t>(kWgradChunk, n - q0));
+  explicit PixelCursor(const PaddedConvShape& shape) : s(shape), st(shape) {}
+  void Fill(int m, ptrdiff_t* off) {
+    const int oh = s.out_h(), ow = s.out_w();
     for (int i = 0; i < m; ++i) {
-      base[i] = in + b * st.in_img + 2 * y * st.in_row + 2 * x * CIN;
+      off[i] = b * st.in_img + 2 * y * st.in_row + 2 * x * s.in_ch;
       if (++x == ow) {
         x = 0;
         if (++y == oh) {
@@ -237,98 +231,179 @@ void WeightGradAvx512(const PaddedConvShape& s, const float* in, const float* dz
         }
       }
     }
+  }
+};
+
+// Pixels per pass of the weight-gradient kernels: their dz and windows stay in L1.
+constexpr int kWgradChunk = 48;
+
+// dwt [tap][1][32] += sum_q window(q) x dz(q) for one input channel (the observation):
+// the 9 taps x 32 outputs in 18 accumulators.
+void WeightGradAvx512In1(const PaddedConvShape& s, const float* in, const float* dz, float* dwt) {
+  const Strides st(s);
+  PixelCursor cur(s);
+  ptrdiff_t off[kWgradChunk];
+  const size_t n = s.pixels();
+  __m512 a0[9], a1[9];
+#pragma GCC unroll 9
+  for (int t = 0; t < 9; ++t) {
+    a0[t] = _mm512_loadu_ps(dwt + t * 32);
+    a1[t] = _mm512_loadu_ps(dwt + t * 32 + 16);
+  }
+  for (size_t q0 = 0; q0 < n; q0 += kWgradChunk) {
+    const int m = static_cast<int>(std::min<size_t>(kWgradChunk, n - q0));
+    cur.Fill(m, off);
     const float* d = dz + q0 * 32;
-    if constexpr (CIN == 1) {
-      // Rows are the 9 taps.
-      __m512 a0[9], a1[9];
-#pragma GCC unroll 9
-      for (int t = 0; t < 9; ++t) {
-        a0[t] = _mm512_loadu_ps(dwt + t * 32);
-        a1[t] = _mm512_loadu_ps(dwt + t * 32 + 16);
-      }
-      for (int i = 0; i < m; ++i) {
-        const __m512 d0 = _mm512_loadu_ps(d + i * 32), d1 = _mm512_loadu_ps(d + i * 32 + 16);
+    for (int i = 0; i < m; ++i) {
+      const __m512 d0 = _mm512_loadu_ps(d + i * 32), d1 = _mm512_loadu_ps(d + i * 32 + 16);
 #pragma GCC unroll 3
-        for (int ky = 0; ky < 3; ++ky) {
-          const float* p = base[i] + ky * st.in_row;
-#pragma GCC unroll 3
-          for (int kx = 0; kx < 3; ++kx) {
-            const __m512 v = _mm512_set1_ps(p[kx]);
-            a0[ky * 3 + kx] = _mm512_fmadd_ps(v, d0, a0[ky * 3 + kx]);
-            a1[ky * 3 + kx] = _mm512_fmadd_ps(v, d1, a1[ky * 3 + kx]);
-          }
-        }
-      }
-#pragma GCC unroll 9
-      for (int t = 0; t < 9; ++t) {
-        _mm512_storeu_ps(dwt + t * 32, a0[t]);
-        _mm512_storeu_ps(dwt + t * 32 + 16, a1[t]);
-      }
-    } else {
-      static_assert(CIN % 8 == 0, "blocks of 8 input channels");
       for (int ky = 0; ky < 3; ++ky) {
+        const float* p = in + off[i] + ky * st.in_row;
+#pragma GCC unroll 3
         for (int kx = 0; kx < 3; ++kx) {
-          const ptrdiff_t tap_off = ky * st.in_row + kx * CIN;
-          for (int c0 = 0; c0 < CIN; c0 += 8) {
-            float* rows = dwt + ((ky * 3 + kx) * CIN + c0) * 32;
-            __m512 a0[8], a1[8];
-#pragma GCC unroll 8
-            for (int j = 0; j < 8; ++j) {
-              a0[j] = _mm512_loadu_ps(rows + j * 32);
-              a1[j] = _mm512_loadu_ps(rows + j * 32 + 16);
-            }
-            for (int i = 0; i < m; ++i) {
-              const __m512 d0 = _mm512_loadu_ps(d + i * 32);
-              const __m512 d1 = _mm512_loadu_ps(d + i * 32 + 16);
-              const float* p = base[i] + tap_off + c0;
-#pragma GCC unroll 8
-              for (int j = 0; j < 8; ++j) {
-                const __m512 v = _mm512_set1_ps(p[j]);
-                a0[j] = _mm512_fmadd_ps(v, d0, a0[j]);
-                a1[j] = _mm512_fmadd_ps(v, d1, a1[j]);
-              }
-            }
-#pragma GCC unroll 8
-            for (int j = 0; j < 8; ++j) {
-              _mm512_storeu_ps(rows + j * 32, a0[j]);
-              _mm512_storeu_ps(rows + j * 32 + 16, a1[j]);
-            }
-          }
+          const __m512 v = _mm512_set1_ps(p[kx]);
+          a0[ky * 3 + kx] = _mm512_fmadd_ps(v, d0, a0[ky * 3 + kx]);
+          a1[ky * 3 + kx] = _mm512_fmadd_ps(v, d1, a1[ky * 3 + kx]);
         }
       }
     }
-    q0 += static_cast<size_t>(m);
+  }
+#pragma GCC unroll 9
+  for (int t = 0; t < 9; ++t) {
+    _mm512_storeu_ps(dwt + t * 32, a0[t]);
+    _mm512_storeu_ps(dwt + t * 32 + 16, a1[t]);
   }
 }
 
-// din (window of q) += backward_w^T dz(q) for 32 input channels: the 9 x 32 window
-// gradient of one pixel in 18 accumulators, then added into din.
-void DataGradAvx512(const PaddedConvShape& s, const float* dz, const float* wb, float* din) {
+// dwb [32 out][tap][32 in] += sum_q dz(q) x window(q) for 32 input channels. A tile is 4
+// output channels x one kernel row (3 taps x 32 inputs, 96 contiguous floats of the
+// window): per pixel 6 vector loads and 4 broadcasts feed 24 FMAs.
+void WeightGradAvx512In32(const PaddedConvShape& s, const float* in, const float* dz, float* dwb) {
   const Strides st(s);
-  ForEachPixel(s, [&](size_t q, ptrdiff_t in_off, ptrdiff_t) {
-    const float* d = dz + q * 32;
-    __m512 acc[18];
-#pragma GCC unroll 18
-    for (int j = 0; j < 18; ++j) acc[j] = _mm512_setzero_ps();
-    for (int k = 0; k < 32; ++k) {
-      const __m512 g = _mm512_set1_ps(d[k]);
-      const float* w = wb + k * 288;
-#pragma GCC unroll 18
-      for (int j = 0; j < 18; ++j) acc[j] = _mm512_fmadd_ps(g, _mm512_loadu_ps(w + 16 * j), acc[j]);
-    }
-#pragma GCC unroll 3
+  PixelCursor cur(s);
+  ptrdiff_t off[kWgradChunk];
+  const size_t n = s.pixels();
+  for (size_t q0 = 0; q0 < n; q0 += kWgradChunk) {
+    const int m = static_cast<int>(std::min<size_t>(kWgradChunk, n - q0));
+    cur.Fill(m, off);
+    const float* d = dz + q0 * 32;
     for (int ky = 0; ky < 3; ++ky) {
-#pragma GCC unroll 3
-      for (int kx = 0; kx < 3; ++kx) {
-        float* dst = din + in_off + ky * st.in_row + kx * 32;
-        const int j = 2 * (ky * 3 + kx);
-        _mm512_storeu_ps(dst, _mm512_add_ps(_mm512_loadu_ps(dst), acc[j]));
-        _mm512_storeu_ps(dst + 16, _mm512_add_ps(_mm512_loadu_ps(dst + 16), acc[j + 1]));
+      for (int k0 = 0; k0 < 32; k0 += 4) {
+        __m512 acc[4][6];
+#pragma GCC unroll 4
+        for (int k = 0; k < 4; ++k) {
+#pragma GCC unroll 6
+          for (int j = 0; j < 6; ++j) {
+            acc[k][j] = _mm512_loadu_ps(dwb + (k0 + k) * 288 + ky * 96 + 16 * j);
+          }
+        }
+        for (int i = 0; i < m; ++i) {
+          const float* p = in + off[i] + ky * st.in_row;
+          const float* g = d + i * 32 + k0;
+          __m512 v[6];
+#pragma GCC unroll 6
+          for (int j = 0; j < 6; ++j) v[j] = _mm512_loadu_ps(p + 16 * j);
+#pragma GCC unroll 4
+          for (int k = 0; k < 4; ++k) {
+            const __m512 gk = _mm512_set1_ps(g[k]);
+#pragma GCC unroll 6
+            for (int j = 0; j < 6; ++j) acc[k][j] = _mm512_fmadd_ps(gk, v[j], acc[k][j]);
+          }
+        }
+#pragma GCC unroll 4
+        for (int k = 0; k < 4; ++k) {
+#pragma GCC unroll 6
+          for (int j = 0; j < 6; ++j) {
+            _mm512_storeu_ps(dwb + (k0 + k) * 288 + ky * 96 + 16 * j, acc[k][j]);
+          }
+        }
       }
     }
-  });
+  }
+}
+
+// din (window rows) += backward_w^T dz for 32 input channels. A tile is P <= 4 pixels x
+// one kernel row (3 taps x 32 inputs = 6 vectors): per output channel 6 weight loads and
+// P broadcasts feed 6 P FMAs. Kernel rows are the outer loop, so one row's weights (12
+// KiB) stay in L1 across all pixels.
+template <int P>
+void DataGradTile(const float* dz, const float* wb_row, float* const* dst) {
+  __m512 acc[P][6];
+#pragma GCC unroll 4
+  for (int p = 0; p < P; ++p) {
+#pragma GCC unroll 6
+    for (int j = 0; j < 6; ++j) acc[p][j] = _mm512_setzero_ps();
+  }
+  for (int k = 0; k < 32; ++k) {
+    const float* w = wb_row + k * 288;
+    __m512 v[6];
+#pragma GCC unroll 6
+    for (int j = 0; j < 6; ++j) v[j] = _mm512_loadu_ps(w + 16 * j);
+#pragma GCC unroll 4
+    for (int p = 0; p < P; ++p) {
+      const __m512 g = _mm512_set1_ps(dz[p * 32 + k]);
+#pragma GCC unroll 6
+      for (int j = 0; j < 6; ++j) acc[p][j] = _mm512_fmadd_ps(g, v[j], acc[p][j]);
+    }
+  }
+  // In pixel order: neighbouring windows overlap by one column.
+#pragma GCC unroll 4
+  for (int p = 0; p < P; ++p) {
+#pragma GCC unroll 6
+    for (int j = 0; j < 6; ++j) {
+      float* o = dst[p] + 16 * j;
+      _mm512_storeu_ps(o, _mm512_add_ps(_mm512_loadu_ps(o), acc[p][j]));
+    }
+  }
+}
+
+void DataGradAvx512(const PaddedConvShape& s, const float* dz, const float* wb, float* din) {
+  const Strides st(s);
+  const size_t n = s.pixels();
+  constexpr int kP = 4;
+  for (int ky = 0; ky < 3; ++ky) {
+    PixelCursor cur(s);
+    ptrdiff_t off[kP];
+    float* dst[kP];
+    for (size_t q0 = 0; q0 < n; q0 += kP) {
+      const int m = static_cast<int>(std::min<size_t>(kP, n - q0));
+      cur.Fill(m, off);
+      for (int i = 0; i < m; ++i) dst[i] = din + off[i] + ky * st.in_row;
+      const float* d = dz + q0 * 32;
+      const float* w = wb + ky * 96;
+      switch (m) {
+        case 4:
+          DataGradTile<4>(d, w, dst);
+          break;
+        case 3:
+          DataGradTile<3>(d, w, dst);
+          break;
+        case 2:
+          DataGradTile<2>(d, w, dst);
+          break;
+        default:
+          DataGradTile<1>(d, w, dst);
+          break;
+      }
+    }
+  }
 }
 #endif  // __AVX512F__
+
+// dweight [out][in][tap] += dwt, laid out [tap][in][out] (tap_major) or [out][tap][in].
+template <typename T>
+void AddWeightGrad(const PaddedConvShape& s, const T* dwt, bool tap_major, T* dweight) {
+  const int ci = s.in_ch, co = s.out_ch;
+  for (int k = 0; k < co; ++k) {
+    for (int c = 0; c < ci; ++c) {
+      T* g = dweight + (static_cast<ptrdiff_t>(k) * ci + c) * 9;
+      for (int t = 0; t < 9; ++t) {
+        g[t] += tap_major ? dwt[(static_cast<ptrdiff_t>(t) * ci + c) * co + k]
+                          : dwt[(static_cast<ptrdiff_t>(k) * 9 + t) * ci + c];
+      }
+    }
+  }
+}
 
 // Which kernels a shape runs: the AVX-512 tiles need float, 32 output channels and 1 or
 // 32 input channels.
@@ -379,7 +454,7 @@ void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward
 template <typename T>
 void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, const T* dout,
                           const T* backward_w, T* dweight, T* dbias, T* din, T* scratch) {
-  const int ci = s.in_ch, co = s.out_ch;
+  const int co = s.out_ch;
   T* dz = scratch;                // [pixels][out]
   T* dwt = dz + s.pixels() * co;  // [tap][in][out]
   // dz = dout * elu'(out), elu' = out > 0 ? 1 : out + 1; dbias += sum of dz.
@@ -391,35 +466,26 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
     for (int k = 0; k < co; ++k) dbias[k] += d[k];
   });
   std::fill(dwt, dwt + s.weight_size(), T(0));
-  bool tiled = false;
 #if defined(__AVX512F__)
   if constexpr (std::is_same_v<T, float>) {
     if (UseTiles<T>(s)) {
-      tiled = true;
       if (s.in_ch == 1) {
-        WeightGradAvx512<1>(s, in, dz, dwt);
+        // (din of the observation is never needed by the network: plain loops.)
+        WeightGradAvx512In1(s, in, dz, dwt);
+        if (din != nullptr) DataGradGeneric(s, dz, backward_w, din);
+        AddWeightGrad(s, dwt, /*tap_major=*/true, dweight);
       } else {
-        WeightGradAvx512<32>(s, in, dz, dwt);
+        WeightGradAvx512In32(s, in, dz, dwt);
         if (din != nullptr) DataGradAvx512(s, dz, backward_w, din);
+        AddWeightGrad(s, dwt, /*tap_major=*/false, dweight);
       }
-      // (din for one input channel, the observation, is never needed by the network;
-      // it runs the plain loops below.)
-      if (din != nullptr && s.in_ch == 1) DataGradGeneric(s, dz, backward_w, din);
+      return;
     }
   }
 #endif
-  if (!tiled) {
-    WeightGradGeneric(s, in, dz, dwt);
-    if (din != nullptr) DataGradGeneric(s, dz, backward_w, din);
-  }
-  for (int k = 0; k < co; ++k) {
-    for (int c = 0; c < ci; ++c) {
-      for (int t = 0; t < 9; ++t) {
-        dweight[(static_cast<ptrdiff_t>(k) * ci + c) * 9 + t] +=
-            dwt[(static_cast<ptrdiff_t>(t) * ci + c) * co + k];
-      }
-    }
-  }
+  WeightGradGeneric(s, in, dz, dwt);
+  if (din != nullptr) DataGradGeneric(s, dz, backward_w, din);
+  AddWeightGrad(s, dwt, /*tap_major=*/true, dweight);
 }
 
 #define DEEPIG_NN_INSTANTIATE_CONV3X3S2(T)                                                        \

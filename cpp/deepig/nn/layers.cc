@@ -215,6 +215,17 @@ void AddTransposedProduct(int k, int m, int n, const T* a, const T* b, T* c) {
   }
 }
 
+// out[j] += sum_i a[i][j] for a [rows][n], in row order. (Eigen's vectorised column sums
+// peel according to the destination's alignment, so their rounding would depend on
+// where the caller's buffer lies.)
+template <typename T>
+void AddColumnSums(int rows, int n, const T* a, T* out) {
+  for (int i = 0; i < rows; ++i) {
+    const T* r = a + static_cast<size_t>(i) * n;
+    for (int j = 0; j < n; ++j) out[j] += r[j];
+  }
+}
+
 }  // namespace
 
 int ConvShape::chunk() const {
@@ -342,7 +353,7 @@ void LinearBackward(int batch, int in_f, int out_f, const T* in, const T* weight
                     T* dweight, T* dbias, T* din) {
   CMapMat<T> d(dout, batch, out_f);
   AddTransposedProduct(batch, out_f, in_f, dout, in, dweight);
-  MapVec<T>(dbias, out_f) += d.colwise().sum().transpose();
+  AddColumnSums(batch, out_f, dout, dbias);
   if (din != nullptr) {
     MapMat<T>(din, batch, in_f).noalias() += d * CMapMat<T>(weight, out_f, in_f);
   }
@@ -357,6 +368,14 @@ void LstmCellForward(int batch, int in_f, int hidden, const T* x, const T* h, co
   MapMat<T> z(gates, batch, g4);
   z.noalias() = CMapMat<T>(x, batch, in_f) * CMapMat<T>(w_ih, g4, in_f).transpose();
   z.noalias() += CMapMat<T>(h, batch, hidden) * CMapMat<T>(w_hh, g4, hidden).transpose();
+  LstmCellPointwiseForward(batch, hidden, c, b_ih, b_hh, gates, h_out, c_out, tanh_c);
+}
+
+template <typename T>
+void LstmCellPointwiseForward(int batch, int hidden, const T* c, const T* b_ih, const T* b_hh,
+                              T* gates, T* h_out, T* c_out, T* tanh_c) {
+  const int g4 = 4 * hidden;
+  MapMat<T> z(gates, batch, g4);
   z.rowwise() += CMapVec<T>(b_ih, g4).transpose();  // (a sum of the two would be a
   z.rowwise() += CMapVec<T>(b_hh, g4).transpose();  // heap temporary)
   // Nonlinearities: sigmoid on i, f (first 2H columns) and o (last H), tanh on g.
@@ -381,10 +400,8 @@ void LstmCellForward(int batch, int in_f, int hidden, const T* x, const T* h, co
 }
 
 template <typename T>
-void LstmCellBackward(int batch, int in_f, int hidden, const T* x, const T* h, const T* c,
-                      const T* w_ih, const T* w_hh, const T* gates, const T* tanh_c,
-                      const T* dh_out, const T* dc_out, T* dw_ih, T* dw_hh, T* db_ih, T* db_hh,
-                      T* dx, T* dh, T* dc, T* dgates) {
+void LstmCellPointwiseBackward(int batch, int hidden, const T* c, const T* gates, const T* tanh_c,
+                               const T* dh_out, const T* dc_out, T* dc, T* dgates) {
   const int g4 = 4 * hidden;
   for (int b = 0; b < batch; ++b) {
     const size_t row = static_cast<size_t>(b) * hidden;
@@ -409,12 +426,20 @@ void LstmCellBackward(int batch, int in_f, int hidden, const T* x, const T* h, c
       if (dc != nullptr) dc[row + j] += dct * gf[j];
     }
   }
+}
+
+template <typename T>
+void LstmCellBackward(int batch, int in_f, int hidden, const T* x, const T* h, const T* c,
+                      const T* w_ih, const T* w_hh, const T* gates, const T* tanh_c,
+                      const T* dh_out, const T* dc_out, T* dw_ih, T* dw_hh, T* db_ih, T* db_hh,
+                      T* dx, T* dh, T* dc, T* dgates) {
+  const int g4 = 4 * hidden;
+  LstmCellPointwiseBackward(batch, hidden, c, gates, tanh_c, dh_out, dc_out, dc, dgates);
   CMapMat<T> dz(dgates, batch, g4);
   AddTransposedProduct(batch, g4, in_f, dgates, x, dw_ih);
   AddTransposedProduct(batch, g4, hidden, dgates, h, dw_hh);
-  const auto dbias = dz.colwise().sum().transpose();
-  MapVec<T>(db_ih, g4) += dbias;
-  MapVec<T>(db_hh, g4) += dbias;
+  AddColumnSums(batch, g4, dgates, db_ih);
+  AddColumnSums(batch, g4, dgates, db_hh);
   if (dx != nullptr) {
     MapMat<T>(dx, batch, in_f).noalias() += dz * CMapMat<T>(w_ih, g4, in_f);
   }
@@ -463,6 +488,10 @@ void LogSoftmaxBackward(int batch, int n, const T* out, const T* dout, T* din) {
   template void LstmCellBackward<T>(int, int, int, const T*, const T*, const T*, const T*,         \
                                     const T*, const T*, const T*, const T*, const T*, T*, T*, T*,  \
                                     T*, T*, T*, T*, T*);                                           \
+  template void LstmCellPointwiseForward<T>(int, int, const T*, const T*, const T*, T*, T*, T*,    \
+                                            T*);                                                   \
+  template void LstmCellPointwiseBackward<T>(int, int, const T*, const T*, const T*, const T*,     \
+                                             const T*, T*, T*);                                    \
   template void LogSoftmaxForward<T>(int, int, const T*, T*);                                      \
   template void LogSoftmaxBackward<T>(int, int, const T*, const T*, T*);
 

@@ -97,6 +97,22 @@ void LstmCellBackward(int batch, int in_f, int hidden, const T* x, const T* h, c
                       const T* dh_out, const T* dc_out, T* dw_ih, T* dw_hh, T* db_ih, T* db_hh,
                       T* dx, T* dh, T* dc, T* dgates);
 
+// The two halves of the cell without its GEMMs, for callers that compute the products
+// themselves (actor_critic.cc, with packed weights):
+//  * PointwiseForward: `gates` holds z without biases on entry, [batch][4 hidden]; adds
+//    the biases and leaves the gates after their nonlinearities; writes h_out, c_out,
+//    tanh_c. LstmCellForward = the two products + this.
+//  * PointwiseBackward: writes dgates = dL/dz (overwrites) and adds dL/dc into dc (may be
+//    nullptr) from dh_out, dc_out (either may be nullptr = zero). LstmCellBackward = this
+//    + the products with dgates.
+template <typename T>
+void LstmCellPointwiseForward(int batch, int hidden, const T* c, const T* b_ih, const T* b_hh,
+                              T* gates, T* h_out, T* c_out, T* tanh_c);
+
+template <typename T>
+void LstmCellPointwiseBackward(int batch, int hidden, const T* c, const T* gates, const T* tanh_c,
+                               const T* dh_out, const T* dc_out, T* dc, T* dgates);
+
 // ---------------------------------------------------------------------------------------
 // Log-softmax over the last dimension of [batch][n]. `out` may alias `in`.
 template <typename T>

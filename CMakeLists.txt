@@ -47,6 +47,9 @@ target_include_directories(deepig_core PUBLIC ${PROJECT_SOURCE_DIR}/cpp)
 target_include_directories(deepig_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(deepig_core PUBLIC Eigen3::Eigen ${OpenCV_LIBS} Threads::Threads)
 target_compile_options(deepig_core PRIVATE ${DEEPIG_WARNINGS})
+# std::sqrt and friends need not set errno: without this, GCC keeps every sqrt a scalar
+# call guarded for negative inputs, and loops such as Adam's update do not vectorise.
+target_compile_options(deepig_core PRIVATE -fno-math-errno)
 if(NOT DEEPIG_SANITIZE)
   target_compile_options(deepig_core PRIVATE $<$<CONFIG:Release>:-O3>)
 endif()
@@ -55,6 +58,12 @@ if(DEEPIG_NATIVE)
   check_cxx_compiler_flag(-march=native DEEPIG_HAS_MARCH_NATIVE)
   if(DEEPIG_HAS_MARCH_NATIVE)
     target_compile_options(deepig_core PUBLIC -march=native)
+  endif()
+  # GCC vectorises with 256-bit registers by default even where AVX-512 exists; the
+  # elementwise loops (ELU, Adam, the LSTM's gates) run on 512-bit ones like the kernels.
+  check_cxx_compiler_flag(-mprefer-vector-width=512 DEEPIG_HAS_PREFER_512)
+  if(DEEPIG_HAS_PREFER_512)
+    target_compile_options(deepig_core PRIVATE -mprefer-vector-width=512)
   endif()
 endif()
 

@@ -29,14 +29,25 @@ void AdamState::Step(const AdamConfig& config, float* params, const float* grads
 
 template <typename T>
 T ClipGradNorm(T* grads, size_t n, T max_norm) {
+  // Eight partial sums (in double): one running sum would be a chain of n dependent
+  // additions, which the compiler may not reorder or vectorise.
+  constexpr size_t kLanes = 8;
+  double lanes[kLanes] = {};
+  size_t i = 0;
+  for (; i + kLanes <= n; i += kLanes) {
+    for (size_t j = 0; j < kLanes; ++j) {
+      lanes[j] += static_cast<double>(grads[i + j]) * static_cast<double>(grads[i + j]);
+    }
+  }
+  for (; i < n; ++i) lanes[0] += static_cast<double>(grads[i]) * static_cast<double>(grads[i]);
   double sq = 0.0;
-  for (size_t i = 0; i < n; ++i) sq += static_cast<double>(grads[i]) * grads[i];
+  for (double l : lanes) sq += l;
   const double norm = std::sqrt(sq);
   // torch: clip_coef = max_norm / (norm + 1e-6), applied when it is below 1.
   const double coef = static_cast<double>(max_norm) / (norm + 1e-6);
   if (coef < 1.0) {
     const T c = static_cast<T>(coef);
-    for (size_t i = 0; i < n; ++i) grads[i] *= c;
+    for (size_t k = 0; k < n; ++k) grads[k] *= c;
   }
   return static_cast<T>(norm);
 }

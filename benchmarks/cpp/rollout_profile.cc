@@ -3,10 +3,14 @@
 //   cmake -S . -B build/bench -DDEEPIG_BUILD_BENCHMARKS=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo
 //   cmake --build build/bench --target rollout_profile
 //   perf record -g build/bench/rollout_profile 10 8
-// Arguments: seconds (default 5), units (default 8). Prints agent-steps per second.
+// Arguments: seconds (default 5), units (default 8), threads (default 1: each thread a
+// worker of its own on one shared GlobalNetwork, as in the trainer). Prints agent-steps
+// per second.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
+#include <thread>
 #include <vector>
 
 #include "deepig/a3c/global_network.h"
@@ -19,22 +23,34 @@ int main(int argc, char** argv) {
   const double seconds = argc > 1 ? std::atof(argv[1]) : 5.0;
   TrainerConfig config;
   config.units_per_thread = argc > 2 ? std::atoi(argv[2]) : 8;
-  config.threads = 1;
-  GradientWorker worker(config, 0);
-  std::vector<float> init(worker.num_params());
-  deepig::nn::ActorCritic<float>(worker.layout().config()).Initialize(1, init.data());
-  deepig::a3c::GlobalNetwork global(worker.layout(), init, config.adam);
+  config.threads = argc > 3 ? std::atoi(argv[3]) : 1;
+  std::vector<std::unique_ptr<GradientWorker>> workers;
+  for (int i = 0; i < config.threads; ++i) {
+    workers.push_back(std::make_unique<GradientWorker>(config, i));
+  }
+  std::vector<float> init(workers[0]->num_params());
+  deepig::nn::ActorCritic<float>(workers[0]->layout().config()).Initialize(1, init.data());
+  deepig::a3c::GlobalNetwork global(workers[0]->layout(), init, config.adam);
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
-  long long steps = 0;
-  double elapsed = 0.0;
-  while (elapsed < seconds) {
-    global.CopyParams(worker.mutable_params());
-    steps += worker.Rollout().agent_steps;
-    global.ApplyGradients(worker.grads().data());
-    elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  std::vector<long long> steps(static_cast<size_t>(config.threads), 0);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < config.threads; ++i) {
+    threads.emplace_back([&, i] {
+      GradientWorker& w = *workers[static_cast<size_t>(i)];
+      while (std::chrono::duration<double>(Clock::now() - start).count() < seconds) {
+        global.CopyParams(w.mutable_params());
+        steps[static_cast<size_t>(i)] += w.Rollout().agent_steps;
+        global.ApplyGradients(w.grads().data());
+      }
+    });
   }
-  std::printf("%lld agent-steps in %.2f s: %.0f agent-steps/s (1 thread, %d units)\n", steps,
-              elapsed, static_cast<double>(steps) / elapsed, config.units_per_thread);
+  for (auto& t : threads) t.join();
+  const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  long long total = 0;
+  for (long long s : steps) total += s;
+  std::printf("%lld agent-steps in %.2f s: %.0f agent-steps/s (%d threads, %d units each)\n", total,
+              elapsed, static_cast<double>(total) / elapsed, config.threads,
+              config.units_per_thread);
   return 0;
 }

@@ -49,6 +49,10 @@ bool SameGeometry(const ActorCriticConfig& cfg, const ActorCriticCache<T>& cache
          cache.channels == cfg.channels && cache.conv_layers == cfg.conv_layers;
 }
 
+// Samples per pass of the conv stack (forward and backward): their activations, about
+// 110 KiB per sample for 42 x 42 inputs, stay in L2 from layer to layer.
+constexpr int kConvChunk = 4;
+
 // Sizes a cache for `batch` robots (only ever grows). A cache laid out for another
 // geometry is cleared first: its padded borders would not be zero in the new layout.
 template <typename T>
@@ -84,6 +88,7 @@ void SizeCache(const ActorCriticLayout& layout, int batch, ActorCriticCache<T>* 
 template <typename T>
 struct Workspace {
   AlignedVector<T> conv_scratch;
+  AlignedVector<T> conv_dweight;  // the conv layers' weight gradients, [out][tap][in] each
   AlignedVector<T> dh_cur, dc_cur, dc_prev, dh_total;  // [batch][hidden]
   // Whole-rollout buffers of BackwardRollout, [steps * batch][...].
   AlignedVector<T> dgates, dfeatures, features, h_in;
@@ -100,7 +105,7 @@ struct Workspace {
     const size_t hid = static_cast<size_t>(cfg.hidden);
     size_t scratch = 0, act_size = 0;
     for (int k = 0; k < cfg.conv_layers; ++k) {
-      const PaddedConvShape s = LayerShape(layout, k, batch);
+      const PaddedConvShape s = LayerShape(layout, k, std::min(batch, kConvChunk));
       scratch = std::max(scratch, s.backward_scratch_size());
       act_size = std::max({act_size, s.in_size(), s.out_size()});
     }
@@ -315,16 +320,23 @@ void ActorCritic<T>::Forward(const T* params, int batch, const T* obs, const T* 
     }
   }
 
+  // The conv stack a few samples at a time, all layers of a chunk before the next chunk:
+  // a chunk's activations stay in L2 from one layer to the next.
   const int layers = cfg.conv_layers;
-  const T* conv_in = cache->obs.data();
-  for (int k = 0; k < layers; ++k) {
-    const PaddedConvShape s = LayerShape(layout_, k, batch);
-    T* out = cache->act[static_cast<size_t>(k)].data();
-    Conv3x3S2EluForward(s, conv_in,
-                        pack->conv_forward.data() + pack->conv_offsets[static_cast<size_t>(k)],
-                        params + specs[ParamIndex::ConvBias(k)].offset, out);
-    conv_in = out;
+  for (int b0 = 0; b0 < batch; b0 += kConvChunk) {
+    const int nb = std::min(kConvChunk, batch - b0);
+    const T* conv_in = cache->obs.data() + b0 * LayerShape(layout_, 0, 1).in_size();
+    for (int k = 0; k < layers; ++k) {
+      const PaddedConvShape s = LayerShape(layout_, k, nb);
+      T* out =
+          cache->act[static_cast<size_t>(k)].data() + b0 * LayerShape(layout_, k, 1).out_size();
+      Conv3x3S2EluForward(s, conv_in,
+                          pack->conv_forward.data() + pack->conv_offsets[static_cast<size_t>(k)],
+                          params + specs[ParamIndex::ConvBias(k)].offset, out);
+      conv_in = out;
+    }
   }
+  const T* conv_in = cache->act[static_cast<size_t>(layers) - 1].data();
   // Flatten the interior of the padded [B][h + 2][w + 2][C] into [B][C * h * w]
   // (PyTorch's view(-1, C * h * w) of NCHW).
   const int ch = cfg.channels;
@@ -472,38 +484,55 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
   MapM(ws.dfeatures.data(), rows, feat).noalias() =
       dz_all * CMapM(p(ParamIndex::Lstm(layers, 0)), g4, feat);
 
-  // The conv stack of each step (no recurrence: any order).
+  // The conv stack of each step (no recurrence: any order), its weight gradients summed
+  // over the rollout in the kernels' layout and converted once at the end.
+  Grow(&ws.conv_dweight, pack->conv_offsets.back());
+  std::fill(ws.conv_dweight.begin(), ws.conv_dweight.begin() + pack->conv_offsets.back(), T(0));
   const int ch = cfg.channels;
   const int fh = layout_.conv_height(layers), fw = layout_.conv_width(layers);
   for (int t = 0; t < steps; ++t) {
     const ActorCriticCache<T>& cache = *caches[t];
-    // Un-flatten [B][C * h * w] into the interior of the padded last activation's gradient.
-    T* da = ws.da.data();
-    for (int b = 0; b < batch; ++b) {
-      const T* f = ws.dfeatures.data() + (static_cast<size_t>(t) * batch + b) * feat;
-      for (int y = 0; y < fh; ++y) {
-        for (int x = 0; x < fw; ++x) {
-          T* px = da + ((static_cast<size_t>(b) * (fh + 2) + y + 1) * (fw + 2) + x + 1) * ch;
-          for (int ci = 0; ci < ch; ++ci) px[ci] = f[(static_cast<size_t>(ci) * fh + y) * fw + x];
+    for (int b0 = 0; b0 < batch; b0 += kConvChunk) {  // chunks of samples, as in Forward
+      const int nb = std::min(kConvChunk, batch - b0);
+      // Un-flatten [B][C * h * w] into the interior of the padded last activation's
+      // gradient.
+      T* da = ws.da.data();
+      for (int b = 0; b < nb; ++b) {
+        const T* f = ws.dfeatures.data() + (static_cast<size_t>(t) * batch + b0 + b) * feat;
+        for (int y = 0; y < fh; ++y) {
+          for (int x = 0; x < fw; ++x) {
+            T* px = da + ((static_cast<size_t>(b) * (fh + 2) + y + 1) * (fw + 2) + x + 1) * ch;
+            for (int ci = 0; ci < ch; ++ci) {
+              px[ci] = f[(static_cast<size_t>(ci) * fh + y) * fw + x];
+            }
+          }
         }
       }
-    }
-    // Last layer first; da holds dL/d(output of layer k) in its interior.
-    T* da_prev = ws.da_prev.data();
-    for (int k = layers - 1; k >= 0; --k) {
-      const PaddedConvShape s = LayerShape(layout_, k, batch);
-      const T* in = k == 0 ? cache.obs.data() : cache.act[static_cast<size_t>(k) - 1].data();
-      T* din = nullptr;
-      if (k > 0) {
-        din = da_prev;
-        std::fill(din, din + s.in_size(), T(0));
+      // Last layer first; da holds dL/d(output of layer k) in its interior.
+      T* da_prev = ws.da_prev.data();
+      for (int k = layers - 1; k >= 0; --k) {
+        const PaddedConvShape s = LayerShape(layout_, k, nb);
+        const T* in = (k == 0 ? cache.obs.data() : cache.act[static_cast<size_t>(k) - 1].data()) +
+                      b0 * LayerShape(layout_, k, 1).in_size();
+        const T* out =
+            cache.act[static_cast<size_t>(k)].data() + b0 * LayerShape(layout_, k, 1).out_size();
+        T* din = nullptr;
+        if (k > 0) {
+          din = da_prev;
+          std::fill(din, din + s.in_size(), T(0));
+        }
+        const size_t wo = pack->conv_offsets[static_cast<size_t>(k)];
+        Conv3x3S2EluBackward(s, in, out, da, pack->conv_backward.data() + wo,
+                             ws.conv_dweight.data() + wo, g(ParamIndex::ConvBias(k)), din,
+                             ws.conv_scratch.data());
+        std::swap(da, da_prev);
       }
-      Conv3x3S2EluBackward(s, in, cache.act[static_cast<size_t>(k)].data(), da,
-                           pack->conv_backward.data() + pack->conv_offsets[static_cast<size_t>(k)],
-                           g(ParamIndex::ConvWeight(k)), g(ParamIndex::ConvBias(k)), din,
-                           ws.conv_scratch.data());
-      std::swap(da, da_prev);
     }
+  }
+  for (int k = 0; k < layers; ++k) {
+    AddConv3x3S2WeightGrad(LayerShape(layout_, k, 1),
+                           ws.conv_dweight.data() + pack->conv_offsets[static_cast<size_t>(k)],
+                           g(ParamIndex::ConvWeight(k)));
   }
 }
 

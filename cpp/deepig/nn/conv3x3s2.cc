@@ -115,11 +115,35 @@ void DataGradGeneric(const PaddedConvShape& s, const T* dz, const T* wb, T* din)
 #if defined(__AVX512F__)
 constexpr int kMaxTile = 12;  // pixels per forward tile: 2 x 12 accumulators + 2 weights
 
+// ELU (alpha 1) of 16 floats: x > 0 ? x : expm1(x), with expm1 of min(x, 0) computed as
+// layers.cc's scalar Expm1NonPositive does (same reduction, polynomial and operation
+// order, so the same rounding): x = n ln2 + r, expm1(x) = 2^n expm1(r) + (2^n - 1).
+inline __m512 EluAvx512(__m512 x) {
+  const __m512 neg = _mm512_min_ps(x, _mm512_setzero_ps());  // NaN x gives 0: pos keeps NaN
+  const __m512 pos = _mm512_sub_ps(x, neg);
+  const __m512 z = _mm512_max_ps(neg, _mm512_set1_ps(-87.0f));
+  const __m512 nf = _mm512_roundscale_ps(_mm512_mul_ps(z, _mm512_set1_ps(1.44269504f)),
+                                         _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  const __m512 r = _mm512_sub_ps(_mm512_sub_ps(z, _mm512_mul_ps(nf, _mm512_set1_ps(0.693359375f))),
+                                 _mm512_mul_ps(nf, _mm512_set1_ps(-2.12194440e-4f)));
+  __m512 q =
+      _mm512_add_ps(_mm512_set1_ps(1.0f / 720), _mm512_mul_ps(r, _mm512_set1_ps(1.0f / 5040)));
+  q = _mm512_add_ps(_mm512_set1_ps(1.0f / 120), _mm512_mul_ps(r, q));
+  q = _mm512_add_ps(_mm512_set1_ps(1.0f / 24), _mm512_mul_ps(r, q));
+  q = _mm512_add_ps(_mm512_set1_ps(1.0f / 6), _mm512_mul_ps(r, q));
+  q = _mm512_add_ps(_mm512_set1_ps(0.5f), _mm512_mul_ps(r, q));
+  const __m512 p = _mm512_add_ps(r, _mm512_mul_ps(_mm512_mul_ps(r, r), q));
+  const __m512 one = _mm512_set1_ps(1.0f);
+  const __m512 two_n = _mm512_scalef_ps(one, nf);
+  const __m512 em1 = _mm512_add_ps(_mm512_mul_ps(two_n, p), _mm512_sub_ps(two_n, one));
+  return _mm512_add_ps(pos, em1);
+}
+
 using FwdTileFn = void (*)(const float* in, ptrdiff_t in_row, const float* wf, const float* bias,
                            float* out, ptrdiff_t out_row);
 
-// A tile of RY x RX output pixels; `in` points at the window of its top-left pixel, `out`
-// at that pixel's output. Pixel (ry, rx) reads in + 2 ry in_row + 2 rx CIN.
+// A tile of RY x RX output pixels (ELU applied before the store); `in` points at the window of its
+// top-left pixel, `out` at that pixel's output. Pixel (ry, rx) reads in + 2 ry in_row + 2 rx CIN.
 template <int CIN, int RY, int RX>
 void FwdTile(const float* in, ptrdiff_t in_row, const float* wf, const float* bias, float* out,
              ptrdiff_t out_row) {
@@ -155,8 +179,8 @@ void FwdTile(const float* in, ptrdiff_t in_row, const float* wf, const float* bi
     float* o = out + ry * out_row;
 #pragma GCC unroll 12
     for (int rx = 0; rx < RX; ++rx) {
-      _mm512_storeu_ps(o + rx * 32, a0[ry * RX + rx]);
-      _mm512_storeu_ps(o + rx * 32 + 16, a1[ry * RX + rx]);
+      _mm512_storeu_ps(o + rx * 32, EluAvx512(a0[ry * RX + rx]));
+      _mm512_storeu_ps(o + rx * 32 + 16, EluAvx512(a1[ry * RX + rx]));
     }
   }
 }
@@ -203,10 +227,6 @@ void ForwardAvx512(const PaddedConvShape& s, const float* in, const float* wf, c
         float* dst = out + b * st.out_img + (y0 + 1) * st.out_row + (x0 + 1) * 32;
         kFwdTiles<CIN>[static_cast<size_t>(ty - 1)][static_cast<size_t>(tx - 1)](
             src, st.in_row, wf, bias, dst, st.out_row);
-        for (int r = 0; r < ty; ++r) {
-          float* o = dst + r * st.out_row;
-          EluForward(static_cast<size_t>(tx) * 32, o, o);
-        }
       }
     }
   }
@@ -390,17 +410,14 @@ void DataGradAvx512(const PaddedConvShape& s, const float* dz, const float* wb, 
 }
 #endif  // __AVX512F__
 
-// dweight [out][in][tap] += dwt, laid out [tap][in][out] (tap_major) or [out][tap][in].
+// acc [out][tap][in] += dwt [tap][in][out].
 template <typename T>
-void AddWeightGrad(const PaddedConvShape& s, const T* dwt, bool tap_major, T* dweight) {
+void AddTapMajor(const PaddedConvShape& s, const T* dwt, T* acc) {
   const int ci = s.in_ch, co = s.out_ch;
   for (int k = 0; k < co; ++k) {
-    for (int c = 0; c < ci; ++c) {
-      T* g = dweight + (static_cast<ptrdiff_t>(k) * ci + c) * 9;
-      for (int t = 0; t < 9; ++t) {
-        g[t] += tap_major ? dwt[(static_cast<ptrdiff_t>(t) * ci + c) * co + k]
-                          : dwt[(static_cast<ptrdiff_t>(k) * 9 + t) * ci + c];
-      }
+    for (int t = 0; t < 9; ++t) {
+      T* a = acc + (static_cast<ptrdiff_t>(k) * 9 + t) * ci;
+      for (int c = 0; c < ci; ++c) a[c] += dwt[(static_cast<ptrdiff_t>(t) * ci + c) * co + k];
     }
   }
 }
@@ -453,10 +470,10 @@ void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward
 
 template <typename T>
 void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, const T* dout,
-                          const T* backward_w, T* dweight, T* dbias, T* din, T* scratch) {
+                          const T* backward_w, T* dweight_acc, T* dbias, T* din, T* scratch) {
   const int co = s.out_ch;
   T* dz = scratch;                // [pixels][out]
-  T* dwt = dz + s.pixels() * co;  // [tap][in][out]
+  T* dwt = dz + s.pixels() * co;  // [tap][in][out], for the plain loops and one input channel
   // dz = dout * elu'(out), elu' = out > 0 ? 1 : out + 1; dbias += sum of dz.
   ForEachPixel(s, [&](size_t q, ptrdiff_t, ptrdiff_t out_off) {
     const T* y = out + out_off;
@@ -465,34 +482,46 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
     for (int k = 0; k < co; ++k) d[k] = y[k] > T(0) ? g[k] : g[k] * (y[k] + T(1));
     for (int k = 0; k < co; ++k) dbias[k] += d[k];
   });
-  std::fill(dwt, dwt + s.weight_size(), T(0));
 #if defined(__AVX512F__)
   if constexpr (std::is_same_v<T, float>) {
     if (UseTiles<T>(s)) {
       if (s.in_ch == 1) {
-        // (din of the observation is never needed by the network: plain loops.)
+        std::fill(dwt, dwt + s.weight_size(), T(0));
         WeightGradAvx512In1(s, in, dz, dwt);
+        AddTapMajor(s, dwt, dweight_acc);
+        // (din of the observation is never needed by the network: plain loops.)
         if (din != nullptr) DataGradGeneric(s, dz, backward_w, din);
-        AddWeightGrad(s, dwt, /*tap_major=*/true, dweight);
       } else {
-        WeightGradAvx512In32(s, in, dz, dwt);
+        WeightGradAvx512In32(s, in, dz, dweight_acc);
         if (din != nullptr) DataGradAvx512(s, dz, backward_w, din);
-        AddWeightGrad(s, dwt, /*tap_major=*/false, dweight);
       }
       return;
     }
   }
 #endif
+  std::fill(dwt, dwt + s.weight_size(), T(0));
   WeightGradGeneric(s, in, dz, dwt);
+  AddTapMajor(s, dwt, dweight_acc);
   if (din != nullptr) DataGradGeneric(s, dz, backward_w, din);
-  AddWeightGrad(s, dwt, /*tap_major=*/true, dweight);
+}
+
+template <typename T>
+void AddConv3x3S2WeightGrad(const PaddedConvShape& s, const T* dweight_acc, T* dweight) {
+  const int ci = s.in_ch, co = s.out_ch;
+  for (int k = 0; k < co; ++k) {
+    for (int c = 0; c < ci; ++c) {
+      T* g = dweight + (static_cast<ptrdiff_t>(k) * ci + c) * 9;
+      for (int t = 0; t < 9; ++t) g[t] += dweight_acc[(static_cast<ptrdiff_t>(k) * 9 + t) * ci + c];
+    }
+  }
 }
 
 #define DEEPIG_NN_INSTANTIATE_CONV3X3S2(T)                                                        \
   template void PackConv3x3S2Weights<T>(const PaddedConvShape&, const T*, T*, T*);                \
   template void Conv3x3S2EluForward<T>(const PaddedConvShape&, const T*, const T*, const T*, T*); \
   template void Conv3x3S2EluBackward<T>(const PaddedConvShape&, const T*, const T*, const T*,     \
-                                        const T*, T*, T*, T*, T*);
+                                        const T*, T*, T*, T*, T*);                                \
+  template void AddConv3x3S2WeightGrad<T>(const PaddedConvShape&, const T*, T*);
 
 DEEPIG_NN_INSTANTIATE_CONV3X3S2(float)
 DEEPIG_NN_INSTANTIATE_CONV3X3S2(double)

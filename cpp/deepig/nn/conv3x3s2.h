@@ -54,13 +54,18 @@ void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward
 
 // Backward of Conv3x3S2EluForward, from its input `in`, its output `out` and dout, the
 // gradient with respect to `out` (interior read, border ignored):
-//   dweight [out][in][3][3] (PyTorch layout) += dL/dweight, dbias += dL/dbias,
-//   din (padded, may be nullptr) += dL/din in its interior; its border receives the
-//   gradient of the zero padding, which has no meaning (ignore it).
+//   dweight_acc += dL/dweight in the backward_w layout [out][tap][in] (a rollout sums
+//   every step there and converts once, with AddConv3x3S2WeightGrad),
+//   dbias += dL/dbias, din (padded, may be nullptr) += dL/din in its interior; its border
+//   receives the gradient of the zero padding, which has no meaning (ignore it).
 // `scratch` holds backward_scratch_size() elements.
 template <typename T>
 void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, const T* dout,
-                          const T* backward_w, T* dweight, T* dbias, T* din, T* scratch);
+                          const T* backward_w, T* dweight_acc, T* dbias, T* din, T* scratch);
+
+// dweight [out][in][3][3] (PyTorch layout) += dweight_acc [out][tap][in].
+template <typename T>
+void AddConv3x3S2WeightGrad(const PaddedConvShape& s, const T* dweight_acc, T* dweight);
 
 }  // namespace deepig::nn
 

@@ -102,8 +102,10 @@ void CheckAgainstReference(const PaddedConvShape& s, double tol) {
   std::vector<T> pdin(s.in_size(), T(0.25)), gw(s.weight_size(), T(0.5)),
       gb(static_cast<size_t>(s.out_ch), T(-1));
   std::vector<T> scratch(s.backward_scratch_size());
-  Conv3x3S2EluBackward(s, pin.data(), out.data(), pdy.data(), wb.data(), gw.data(), gb.data(),
+  std::vector<T> acc(s.weight_size(), T(0));
+  Conv3x3S2EluBackward(s, pin.data(), out.data(), pdy.data(), wb.data(), acc.data(), gb.data(),
                        pdin.data(), scratch.data());
+  AddConv3x3S2WeightGrad(s, acc.data(), gw.data());
 
   auto scale = [](const std::vector<double>& v) {
     double m = 1e-12;
@@ -151,10 +153,14 @@ void CheckAgainstReference(const PaddedConvShape& s, double tol) {
   }
 
   // Without din, the parameter gradients are the same.
+  // A second call adds into the same accumulator: twice the gradient.
   std::vector<T> gw2(s.weight_size(), T(0)), gb2(static_cast<size_t>(s.out_ch), T(0));
-  Conv3x3S2EluBackward(s, pin.data(), out.data(), pdy.data(), wb.data(), gw2.data(), gb2.data(),
+  Conv3x3S2EluBackward(s, pin.data(), out.data(), pdy.data(), wb.data(), acc.data(), gb2.data(),
                        static_cast<T*>(nullptr), scratch.data());
-  for (size_t i = 0; i < dw.size(); ++i) ASSERT_NEAR(static_cast<double>(gw2[i]), dw[i], tol * sw);
+  AddConv3x3S2WeightGrad(s, acc.data(), gw2.data());
+  for (size_t i = 0; i < dw.size(); ++i) {
+    ASSERT_NEAR(static_cast<double>(gw2[i]), 2 * dw[i], 2 * tol * sw);
+  }
 }
 
 TEST_P(Conv3x3S2Test, DoubleMatchesReference) {
@@ -201,9 +207,10 @@ TEST(Conv3x3S2GradTest, CentralDifferences) {
   };
   loss();
   std::vector<double> din(in.size(), 0.0), dw(w.size(), 0.0), db(bias.size(), 0.0),
-      scratch(s.backward_scratch_size());
-  Conv3x3S2EluBackward(s, in.data(), out.data(), proj.data(), wb.data(), dw.data(), db.data(),
+      scratch(s.backward_scratch_size()), acc(s.weight_size(), 0.0);
+  Conv3x3S2EluBackward(s, in.data(), out.data(), proj.data(), wb.data(), acc.data(), db.data(),
                        din.data(), scratch.data());
+  AddConv3x3S2WeightGrad(s, acc.data(), dw.data());
   GradCheckOptions o;
   o.num_checks = 200;
   const auto rw = CheckGradient(w.data(), w.size(), dw.data(), loss, o);

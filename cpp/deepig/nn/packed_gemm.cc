@@ -121,16 +121,29 @@ template <typename T>
 void PackB(const PackedShape& s, const T* b, size_t ldb, bool transpose, T* packed) {
   for (int p = 0; p < s.panels(); ++p) {
     T* panel = packed + static_cast<size_t>(p) * s.k * kPanel;
-    for (int l = 0; l < s.k; ++l) {
-      T* row = panel + static_cast<size_t>(l) * kPanel;
+    const int j0 = p * kPanel;
+    const int w = std::min(kPanel, s.n - j0);
+    if (!transpose) {
+      for (int l = 0; l < s.k; ++l) {
+        T* row = panel + static_cast<size_t>(l) * kPanel;
+        const T* src = b + static_cast<size_t>(l) * ldb + j0;
+        std::copy(src, src + w, row);
+        std::fill(row + w, row + kPanel, T(0));
+      }
+      continue;
+    }
+    // B = b^T: blocks of 16 inner indices, so that each of the panel's columns reads one
+    // contiguous run of b's row.
+    constexpr int kBlock = 16;
+    for (int l0 = 0; l0 < s.k; l0 += kBlock) {
+      const int l1 = std::min(s.k, l0 + kBlock);
       for (int jj = 0; jj < kPanel; ++jj) {
-        const int j = p * kPanel + jj;
-        if (j >= s.n) {
-          row[jj] = T(0);
-        } else {
-          row[jj] =
-              transpose ? b[static_cast<size_t>(j) * ldb + l] : b[static_cast<size_t>(l) * ldb + j];
+        if (jj >= w) {
+          for (int l = l0; l < l1; ++l) panel[static_cast<size_t>(l) * kPanel + jj] = T(0);
+          continue;
         }
+        const T* src = b + static_cast<size_t>(j0 + jj) * ldb;
+        for (int l = l0; l < l1; ++l) panel[static_cast<size_t>(l) * kPanel + jj] = src[l];
       }
     }
   }

@@ -7,10 +7,7 @@
 #include <utility>
 
 #include "deepig/nn/layers.h"
-
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#endif
+#include "deepig/nn/simd.h"
 
 namespace deepig::nn {
 
@@ -111,64 +108,46 @@ void DataGradGeneric(const PaddedConvShape& s, const T* dz, const T* wb, T* din)
 }
 
 // ---------------------------------------------------------------------------------------
-// AVX-512 register tiles for float, 32 output channels (two 16-float vectors per pixel).
-#if defined(__AVX512F__)
-constexpr int kMaxTile = 12;  // pixels per forward tile: 2 x 12 accumulators + 2 weights
-
-// ELU (alpha 1) of 16 floats: x > 0 ? x : expm1(x), with expm1 of min(x, 0) computed as
-// layers.cc's scalar Expm1NonPositive does (same reduction, polynomial and operation
-// order, so the same rounding): x = n ln2 + r, expm1(x) = 2^n expm1(r) + (2^n - 1).
-inline __m512 EluAvx512(__m512 x) {
-  const __m512 neg = _mm512_min_ps(x, _mm512_setzero_ps());  // NaN x gives 0: pos keeps NaN
-  const __m512 pos = _mm512_sub_ps(x, neg);
-  const __m512 z = _mm512_max_ps(neg, _mm512_set1_ps(-87.0f));
-  const __m512 nf = _mm512_roundscale_ps(_mm512_mul_ps(z, _mm512_set1_ps(1.44269504f)),
-                                         _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
-  const __m512 r = _mm512_sub_ps(_mm512_sub_ps(z, _mm512_mul_ps(nf, _mm512_set1_ps(0.693359375f))),
-                                 _mm512_mul_ps(nf, _mm512_set1_ps(-2.12194440e-4f)));
-  __m512 q =
-      _mm512_add_ps(_mm512_set1_ps(1.0f / 720), _mm512_mul_ps(r, _mm512_set1_ps(1.0f / 5040)));
-  q = _mm512_add_ps(_mm512_set1_ps(1.0f / 120), _mm512_mul_ps(r, q));
-  q = _mm512_add_ps(_mm512_set1_ps(1.0f / 24), _mm512_mul_ps(r, q));
-  q = _mm512_add_ps(_mm512_set1_ps(1.0f / 6), _mm512_mul_ps(r, q));
-  q = _mm512_add_ps(_mm512_set1_ps(0.5f), _mm512_mul_ps(r, q));
-  const __m512 p = _mm512_add_ps(r, _mm512_mul_ps(_mm512_mul_ps(r, r), q));
-  const __m512 one = _mm512_set1_ps(1.0f);
-  const __m512 two_n = _mm512_scalef_ps(one, nf);
-  const __m512 em1 = _mm512_add_ps(_mm512_mul_ps(two_n, p), _mm512_sub_ps(two_n, one));
-  return _mm512_add_ps(pos, em1);
-}
+// Register tiles for float with 32 output channels (simd.h: kNV vectors of kW floats per
+// pixel's channels), sized to the target's vector registers.
+using simd::VecF;
+constexpr int kW = simd::kWidth;
+constexpr int kNV = 32 / kW;
+// Pixels per forward tile: kNV accumulators each, plus kNV weights and one broadcast.
+constexpr int kMaxTile = std::max(1, std::min(12, (simd::kRegisters - kNV - 1) / kNV));
 
 using FwdTileFn = void (*)(const float* in, ptrdiff_t in_row, const float* wf, const float* bias,
                            float* out, ptrdiff_t out_row);
 
-// A tile of RY x RX output pixels (ELU applied before the store); `in` points at the window of its
-// top-left pixel, `out` at that pixel's output. Pixel (ry, rx) reads in + 2 ry in_row + 2 rx CIN.
+// A tile of RY x RX output pixels (ELU applied before the store); `in` points at the
+// window of its top-left pixel, `out` at that pixel's output. Pixel (ry, rx) reads
+// in + 2 ry in_row + 2 rx CIN.
 template <int CIN, int RY, int RX>
 void FwdTile(const float* in, ptrdiff_t in_row, const float* wf, const float* bias, float* out,
              ptrdiff_t out_row) {
   constexpr int kR = RY * RX;
-  __m512 a0[kR], a1[kR];
-  const __m512 b0 = _mm512_loadu_ps(bias), b1 = _mm512_loadu_ps(bias + 16);
+  VecF acc[kR][kNV];
 #pragma GCC unroll 12
   for (int r = 0; r < kR; ++r) {
-    a0[r] = b0;
-    a1[r] = b1;
+#pragma GCC unroll 8
+    for (int v = 0; v < kNV; ++v) acc[r][v] = simd::Load(bias + v * kW);
   }
   for (int ky = 0; ky < 3; ++ky) {
     for (int kx = 0; kx < 3; ++kx) {
       const float* w = wf + (ky * 3 + kx) * CIN * 32;
       const float* p = in + ky * in_row + kx * CIN;
       for (int c = 0; c < CIN; ++c) {
-        const __m512 w0 = _mm512_loadu_ps(w + c * 32), w1 = _mm512_loadu_ps(w + c * 32 + 16);
+        VecF wv[kNV];
+#pragma GCC unroll 8
+        for (int v = 0; v < kNV; ++v) wv[v] = simd::Load(w + c * 32 + v * kW);
 #pragma GCC unroll 3
         for (int ry = 0; ry < RY; ++ry) {
           const float* pr = p + 2 * ry * in_row + c;
 #pragma GCC unroll 12
           for (int rx = 0; rx < RX; ++rx) {
-            const __m512 x = _mm512_set1_ps(pr[2 * rx * CIN]);
-            a0[ry * RX + rx] = _mm512_fmadd_ps(x, w0, a0[ry * RX + rx]);
-            a1[ry * RX + rx] = _mm512_fmadd_ps(x, w1, a1[ry * RX + rx]);
+            const VecF x = simd::Splat(pr[2 * rx * CIN]);
+#pragma GCC unroll 8
+            for (int v = 0; v < kNV; ++v) acc[ry * RX + rx][v] = x * wv[v] + acc[ry * RX + rx][v];
           }
         }
       }
@@ -179,8 +158,10 @@ void FwdTile(const float* in, ptrdiff_t in_row, const float* wf, const float* bi
     float* o = out + ry * out_row;
 #pragma GCC unroll 12
     for (int rx = 0; rx < RX; ++rx) {
-      _mm512_storeu_ps(o + rx * 32, EluAvx512(a0[ry * RX + rx]));
-      _mm512_storeu_ps(o + rx * 32 + 16, EluAvx512(a1[ry * RX + rx]));
+#pragma GCC unroll 8
+      for (int v = 0; v < kNV; ++v) {
+        simd::Store(o + rx * 32 + v * kW, simd::Elu(acc[ry * RX + rx][v]));
+      }
     }
   }
 }
@@ -199,7 +180,7 @@ constexpr std::array<FwdTileFn, kMaxTile> FwdRow(std::integer_sequence<int, RX..
   return {FwdEntry<CIN, RY, RX + 1>()...};
 }
 
-// kFwdTiles<CIN>[ry - 1][rx - 1] for ry <= 3, rx <= 12, ry * rx <= 12.
+// kFwdTiles<CIN>[ry - 1][rx - 1] for ry <= 3, rx <= kMaxTile, ry * rx <= kMaxTile.
 template <int CIN>
 constexpr std::array<std::array<FwdTileFn, kMaxTile>, 3> kFwdTiles = {
     FwdRow<CIN, 1>(std::make_integer_sequence<int, kMaxTile>{}),
@@ -207,13 +188,13 @@ constexpr std::array<std::array<FwdTileFn, kMaxTile>, 3> kFwdTiles = {
     FwdRow<CIN, 3>(std::make_integer_sequence<int, kMaxTile>{})};
 
 template <int CIN>
-void ForwardAvx512(const PaddedConvShape& s, const float* in, const float* wf, const float* bias,
-                   float* out) {
+void ForwardTiled(const PaddedConvShape& s, const float* in, const float* wf, const float* bias,
+                  float* out) {
   const Strides st(s);
   const int oh = s.out_h(), ow = s.out_w();
   int ry = 1, rx = ow;
   if (ow <= kMaxTile) {
-    ry = std::min({3, kMaxTile / ow, oh});
+    ry = std::max(1, std::min({3, kMaxTile / ow, oh}));
   } else {
     const int tiles = (ow + kMaxTile - 1) / kMaxTile;
     rx = (ow + tiles - 1) / tiles;
@@ -258,47 +239,91 @@ struct PixelCursor {
 constexpr int kWgradChunk = 48;
 
 // dwt [tap][1][32] += sum_q window(q) x dz(q) for one input channel (the observation):
-// the 9 taps x 32 outputs in 18 accumulators.
-void WeightGradAvx512In1(const PaddedConvShape& s, const float* in, const float* dz, float* dwt) {
+// the 9 taps x kG vectors of outputs in registers, kNV / kG passes.
+void WeightGradTiledIn1(const PaddedConvShape& s, const float* in, const float* dz, float* dwt) {
+  constexpr int kG = kW == 16 ? 2 : 1;
   const Strides st(s);
-  PixelCursor cur(s);
-  ptrdiff_t off[kWgradChunk];
   const size_t n = s.pixels();
-  __m512 a0[9], a1[9];
+  ptrdiff_t off[kWgradChunk];
+  for (int g0 = 0; g0 < kNV; g0 += kG) {
+    VecF acc[9][kG];
 #pragma GCC unroll 9
-  for (int t = 0; t < 9; ++t) {
-    a0[t] = _mm512_loadu_ps(dwt + t * 32);
-    a1[t] = _mm512_loadu_ps(dwt + t * 32 + 16);
-  }
-  for (size_t q0 = 0; q0 < n; q0 += kWgradChunk) {
-    const int m = static_cast<int>(std::min<size_t>(kWgradChunk, n - q0));
-    cur.Fill(m, off);
-    const float* d = dz + q0 * 32;
-    for (int i = 0; i < m; ++i) {
-      const __m512 d0 = _mm512_loadu_ps(d + i * 32), d1 = _mm512_loadu_ps(d + i * 32 + 16);
+    for (int t = 0; t < 9; ++t) {
+#pragma GCC unroll 2
+      for (int g = 0; g < kG; ++g) acc[t][g] = simd::Load(dwt + t * 32 + (g0 + g) * kW);
+    }
+    PixelCursor cur(s);
+    for (size_t q0 = 0; q0 < n; q0 += kWgradChunk) {
+      const int m = static_cast<int>(std::min<size_t>(kWgradChunk, n - q0));
+      cur.Fill(m, off);
+      const float* d = dz + q0 * 32 + g0 * kW;
+      for (int i = 0; i < m; ++i) {
+        VecF dv[kG];
+#pragma GCC unroll 2
+        for (int g = 0; g < kG; ++g) dv[g] = simd::Load(d + i * 32 + g * kW);
 #pragma GCC unroll 3
-      for (int ky = 0; ky < 3; ++ky) {
-        const float* p = in + off[i] + ky * st.in_row;
+        for (int ky = 0; ky < 3; ++ky) {
+          const float* p = in + off[i] + ky * st.in_row;
 #pragma GCC unroll 3
-        for (int kx = 0; kx < 3; ++kx) {
-          const __m512 v = _mm512_set1_ps(p[kx]);
-          a0[ky * 3 + kx] = _mm512_fmadd_ps(v, d0, a0[ky * 3 + kx]);
-          a1[ky * 3 + kx] = _mm512_fmadd_ps(v, d1, a1[ky * 3 + kx]);
+          for (int kx = 0; kx < 3; ++kx) {
+            const VecF v = simd::Splat(p[kx]);
+#pragma GCC unroll 2
+            for (int g = 0; g < kG; ++g) acc[ky * 3 + kx][g] = v * dv[g] + acc[ky * 3 + kx][g];
+          }
         }
       }
     }
-  }
 #pragma GCC unroll 9
-  for (int t = 0; t < 9; ++t) {
-    _mm512_storeu_ps(dwt + t * 32, a0[t]);
-    _mm512_storeu_ps(dwt + t * 32 + 16, a1[t]);
+    for (int t = 0; t < 9; ++t) {
+#pragma GCC unroll 2
+      for (int g = 0; g < kG; ++g) simd::Store(dwt + t * 32 + (g0 + g) * kW, acc[t][g]);
+    }
   }
 }
 
-// dwb [32 out][tap][32 in] += sum_q dz(q) x window(q) for 32 input channels. A tile is 4
-// output channels x one kernel row (3 taps x 32 inputs, 96 contiguous floats of the
-// window): per pixel 6 vector loads and 4 broadcasts feed 24 FMAs.
-void WeightGradAvx512In32(const PaddedConvShape& s, const float* in, const float* dz, float* dwb) {
+// Tile shapes of the 32-input-channel gradients: one kernel row of a window is 3 taps x
+// 32 inputs = kRowV vectors.
+constexpr int kRowV = 96 / kW;
+constexpr int kWgKB = kW == 16 ? 4 : 2;  // output channels (broadcasts) per weight tile
+constexpr int kWgVJ = kW == 16 ? 6 : (kW == 8 ? 4 : 3);  // window vectors per weight tile
+constexpr int kDgP = kW == 16 ? 4 : 2;                   // pixels per data tile
+constexpr int kDgVJ = kW == 16 ? 6 : 4;                  // window vectors per data tile
+static_assert(kRowV % kWgVJ == 0 && kRowV % kDgVJ == 0 && 32 % kWgKB == 0, "tile shapes");
+
+// rows [kWgKB][288] (the dwb rows of kWgKB output channels, at one kernel row and vector
+// offset) += sum over the chunk's pixels of dz(q) x window(q): per pixel kWgVJ vector
+// loads and kWgKB broadcasts feed kWgKB x kWgVJ FMAs.
+void WeightGradPass(int m, const ptrdiff_t* off, const float* in, const float* d, float* rows) {
+  VecF acc[kWgKB][kWgVJ];
+#pragma GCC unroll 4
+  for (int k = 0; k < kWgKB; ++k) {
+#pragma GCC unroll 6
+    for (int j = 0; j < kWgVJ; ++j) acc[k][j] = simd::Load(rows + k * 288 + j * kW);
+  }
+  for (int i = 0; i < m; ++i) {
+    const float* p = in + off[i];
+    const float* g = d + i * 32;
+    VecF v[kWgVJ];
+#pragma GCC unroll 6
+    for (int j = 0; j < kWgVJ; ++j) v[j] = simd::Load(p + j * kW);
+#pragma GCC unroll 4
+    for (int k = 0; k < kWgKB; ++k) {
+      const VecF gk = simd::Splat(g[k]);
+#pragma GCC unroll 6
+      for (int j = 0; j < kWgVJ; ++j) acc[k][j] = gk * v[j] + acc[k][j];
+    }
+  }
+#pragma GCC unroll 4
+  for (int k = 0; k < kWgKB; ++k) {
+#pragma GCC unroll 6
+    for (int j = 0; j < kWgVJ; ++j) simd::Store(rows + k * 288 + j * kW, acc[k][j]);
+  }
+}
+
+// dwb [32 out][tap][32 in] += sum_q dz(q) x window(q) for 32 input channels, in chunks of
+// pixels; each chunk runs every (kernel row, vector block, output block) tile over its
+// pixels.
+void WeightGradTiledIn32(const PaddedConvShape& s, const float* in, const float* dz, float* dwb) {
   const Strides st(s);
   PixelCursor cur(s);
   ptrdiff_t off[kWgradChunk];
@@ -308,107 +333,75 @@ void WeightGradAvx512In32(const PaddedConvShape& s, const float* in, const float
     cur.Fill(m, off);
     const float* d = dz + q0 * 32;
     for (int ky = 0; ky < 3; ++ky) {
-      for (int k0 = 0; k0 < 32; k0 += 4) {
-        __m512 acc[4][6];
-#pragma GCC unroll 4
-        for (int k = 0; k < 4; ++k) {
-#pragma GCC unroll 6
-          for (int j = 0; j < 6; ++j) {
-            acc[k][j] = _mm512_loadu_ps(dwb + (k0 + k) * 288 + ky * 96 + 16 * j);
-          }
-        }
-        for (int i = 0; i < m; ++i) {
-          const float* p = in + off[i] + ky * st.in_row;
-          const float* g = d + i * 32 + k0;
-          __m512 v[6];
-#pragma GCC unroll 6
-          for (int j = 0; j < 6; ++j) v[j] = _mm512_loadu_ps(p + 16 * j);
-#pragma GCC unroll 4
-          for (int k = 0; k < 4; ++k) {
-            const __m512 gk = _mm512_set1_ps(g[k]);
-#pragma GCC unroll 6
-            for (int j = 0; j < 6; ++j) acc[k][j] = _mm512_fmadd_ps(gk, v[j], acc[k][j]);
-          }
-        }
-#pragma GCC unroll 4
-        for (int k = 0; k < 4; ++k) {
-#pragma GCC unroll 6
-          for (int j = 0; j < 6; ++j) {
-            _mm512_storeu_ps(dwb + (k0 + k) * 288 + ky * 96 + 16 * j, acc[k][j]);
-          }
+      for (int j0 = 0; j0 < kRowV; j0 += kWgVJ) {
+        for (int k0 = 0; k0 < 32; k0 += kWgKB) {
+          WeightGradPass(m, off, in + ky * st.in_row + j0 * kW, d + k0,
+                         dwb + k0 * 288 + ky * 96 + j0 * kW);
         }
       }
     }
   }
 }
 
-// din (window rows) += backward_w^T dz for 32 input channels. A tile is P <= 4 pixels x
-// one kernel row (3 taps x 32 inputs = 6 vectors): per output channel 6 weight loads and
-// P broadcasts feed 6 P FMAs. Kernel rows are the outer loop, so one row's weights (12
+// din (window rows) += backward_w^T dz for 32 input channels. A tile is P <= kDgP pixels
+// x kDgVJ vectors of one kernel row: per output channel kDgVJ weight loads and P
+// broadcasts feed kDgVJ P FMAs. Kernel rows are the outer loop, so one row's weights (12
 // KiB) stay in L1 across all pixels.
 template <int P>
 void DataGradTile(const float* dz, const float* wb_row, float* const* dst) {
-  __m512 acc[P][6];
+  VecF acc[P][kDgVJ];
 #pragma GCC unroll 4
   for (int p = 0; p < P; ++p) {
 #pragma GCC unroll 6
-    for (int j = 0; j < 6; ++j) acc[p][j] = _mm512_setzero_ps();
+    for (int j = 0; j < kDgVJ; ++j) acc[p][j] = simd::Zero();
   }
   for (int k = 0; k < 32; ++k) {
     const float* w = wb_row + k * 288;
-    __m512 v[6];
+    VecF v[kDgVJ];
 #pragma GCC unroll 6
-    for (int j = 0; j < 6; ++j) v[j] = _mm512_loadu_ps(w + 16 * j);
+    for (int j = 0; j < kDgVJ; ++j) v[j] = simd::Load(w + j * kW);
 #pragma GCC unroll 4
     for (int p = 0; p < P; ++p) {
-      const __m512 g = _mm512_set1_ps(dz[p * 32 + k]);
+      const VecF g = simd::Splat(dz[p * 32 + k]);
 #pragma GCC unroll 6
-      for (int j = 0; j < 6; ++j) acc[p][j] = _mm512_fmadd_ps(g, v[j], acc[p][j]);
+      for (int j = 0; j < kDgVJ; ++j) acc[p][j] = g * v[j] + acc[p][j];
     }
   }
   // In pixel order: neighbouring windows overlap by one column.
 #pragma GCC unroll 4
   for (int p = 0; p < P; ++p) {
 #pragma GCC unroll 6
-    for (int j = 0; j < 6; ++j) {
-      float* o = dst[p] + 16 * j;
-      _mm512_storeu_ps(o, _mm512_add_ps(_mm512_loadu_ps(o), acc[p][j]));
+    for (int j = 0; j < kDgVJ; ++j) {
+      float* o = dst[p] + j * kW;
+      simd::Store(o, simd::Load(o) + acc[p][j]);
     }
   }
 }
 
-void DataGradAvx512(const PaddedConvShape& s, const float* dz, const float* wb, float* din) {
+template <int... P>
+constexpr std::array<void (*)(const float*, const float*, float* const*), sizeof...(P)>
+DataGradTiles(std::integer_sequence<int, P...>) {
+  return {&DataGradTile<P + 1>...};
+}
+
+void DataGradTiled(const PaddedConvShape& s, const float* dz, const float* wb, float* din) {
+  static constexpr auto kTiles = DataGradTiles(std::make_integer_sequence<int, kDgP>{});
   const Strides st(s);
   const size_t n = s.pixels();
-  constexpr int kP = 4;
   for (int ky = 0; ky < 3; ++ky) {
-    PixelCursor cur(s);
-    ptrdiff_t off[kP];
-    float* dst[kP];
-    for (size_t q0 = 0; q0 < n; q0 += kP) {
-      const int m = static_cast<int>(std::min<size_t>(kP, n - q0));
-      cur.Fill(m, off);
-      for (int i = 0; i < m; ++i) dst[i] = din + off[i] + ky * st.in_row;
-      const float* d = dz + q0 * 32;
-      const float* w = wb + ky * 96;
-      switch (m) {
-        case 4:
-          DataGradTile<4>(d, w, dst);
-          break;
-        case 3:
-          DataGradTile<3>(d, w, dst);
-          break;
-        case 2:
-          DataGradTile<2>(d, w, dst);
-          break;
-        default:
-          DataGradTile<1>(d, w, dst);
-          break;
+    for (int j0 = 0; j0 < kRowV; j0 += kDgVJ) {
+      PixelCursor cur(s);
+      ptrdiff_t off[kDgP];
+      float* dst[kDgP];
+      for (size_t q0 = 0; q0 < n; q0 += kDgP) {
+        const int m = static_cast<int>(std::min<size_t>(kDgP, n - q0));
+        cur.Fill(m, off);
+        for (int i = 0; i < m; ++i) dst[i] = din + off[i] + ky * st.in_row + j0 * kW;
+        kTiles[static_cast<size_t>(m - 1)](dz + q0 * 32, wb + ky * 96 + j0 * kW, dst);
       }
     }
   }
 }
-#endif  // __AVX512F__
 
 // acc [out][tap][in] += dwt [tap][in][out].
 template <typename T>
@@ -422,16 +415,11 @@ void AddTapMajor(const PaddedConvShape& s, const T* dwt, T* acc) {
   }
 }
 
-// Which kernels a shape runs: the AVX-512 tiles need float, 32 output channels and 1 or
-// 32 input channels.
+// Which kernels a shape runs: the register tiles need float, 32 output channels and 1 or
+// 32 input channels (the network's shapes); everything else runs the plain loops.
 template <typename T>
 bool UseTiles(const PaddedConvShape& s) {
-#if defined(__AVX512F__)
   return std::is_same_v<T, float> && s.out_ch == 32 && (s.in_ch == 1 || s.in_ch == 32);
-#else
-  (void)s;
-  return false;
-#endif
 }
 
 }  // namespace
@@ -453,18 +441,16 @@ void PackConv3x3S2Weights(const PaddedConvShape& s, const T* weight, T* forward_
 template <typename T>
 void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward_w, const T* bias,
                          T* out) {
-#if defined(__AVX512F__)
   if constexpr (std::is_same_v<T, float>) {
     if (UseTiles<T>(s)) {
       if (s.in_ch == 1) {
-        ForwardAvx512<1>(s, in, forward_w, bias, out);
+        ForwardTiled<1>(s, in, forward_w, bias, out);
       } else {
-        ForwardAvx512<32>(s, in, forward_w, bias, out);
+        ForwardTiled<32>(s, in, forward_w, bias, out);
       }
       return;
     }
   }
-#endif
   ForwardGeneric(s, in, forward_w, bias, out);
 }
 
@@ -482,23 +468,21 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
     for (int k = 0; k < co; ++k) d[k] = y[k] > T(0) ? g[k] : g[k] * (y[k] + T(1));
     for (int k = 0; k < co; ++k) dbias[k] += d[k];
   });
-#if defined(__AVX512F__)
   if constexpr (std::is_same_v<T, float>) {
     if (UseTiles<T>(s)) {
       if (s.in_ch == 1) {
         std::fill(dwt, dwt + s.weight_size(), T(0));
-        WeightGradAvx512In1(s, in, dz, dwt);
+        WeightGradTiledIn1(s, in, dz, dwt);
         AddTapMajor(s, dwt, dweight_acc);
         // (din of the observation is never needed by the network: plain loops.)
         if (din != nullptr) DataGradGeneric(s, dz, backward_w, din);
       } else {
-        WeightGradAvx512In32(s, in, dz, dweight_acc);
-        if (din != nullptr) DataGradAvx512(s, dz, backward_w, din);
+        WeightGradTiledIn32(s, in, dz, dweight_acc);
+        if (din != nullptr) DataGradTiled(s, dz, backward_w, din);
       }
       return;
     }
   }
-#endif
   std::fill(dwt, dwt + s.weight_size(), T(0));
   WeightGradGeneric(s, in, dz, dwt);
   AddTapMajor(s, dwt, dweight_acc);

@@ -1,11 +1,11 @@
 #include "deepig/nn/packed_gemm.h"
 
 #include <algorithm>
+#include <array>
 #include <type_traits>
+#include <utility>
 
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#endif
+#include "deepig/nn/simd.h"
 
 namespace deepig::nn {
 
@@ -37,83 +37,80 @@ void GemmGeneric(const PackedShape& s, int m, const T* a, size_t lda, const T* p
   }
 }
 
-#if defined(__AVX512F__)
-// R rows x one 64-column panel (4 vectors) in 4 R accumulators; per inner index 4 panel
-// loads and R broadcasts feed 4 R FMAs.
+// Register tiles (simd.h): R rows x kCV vectors of one panel's columns, kCV weight loads
+// and R broadcasts feeding R kCV FMAs per inner index.
+using simd::VecF;
+constexpr int kW = simd::kWidth;
+constexpr int kCV = 4;                      // vectors per column block
+constexpr int kBlock = kCV * kW;            // columns per block (64, 32 or 16)
+constexpr int kMaxRows = kW == 16 ? 6 : 2;  // R kCV + kCV + 1 registers
+static_assert(kPanel % kBlock == 0, "panel of whole column blocks");
+
 template <int R>
 void GemmTile(int k, const float* a, size_t lda, const float* panel, float* out, size_t ldo, int w,
               bool accumulate) {
-  __m512 acc[R][4];
+  VecF acc[R][kCV];
 #pragma GCC unroll 6
   for (int r = 0; r < R; ++r) {
 #pragma GCC unroll 4
-    for (int v = 0; v < 4; ++v) acc[r][v] = _mm512_setzero_ps();
+    for (int v = 0; v < kCV; ++v) acc[r][v] = simd::Zero();
   }
   for (int l = 0; l < k; ++l) {
     const float* row = panel + static_cast<size_t>(l) * kPanel;
-    const __m512 b0 = _mm512_loadu_ps(row), b1 = _mm512_loadu_ps(row + 16);
-    const __m512 b2 = _mm512_loadu_ps(row + 32), b3 = _mm512_loadu_ps(row + 48);
+    VecF b[kCV];
+#pragma GCC unroll 4
+    for (int v = 0; v < kCV; ++v) b[v] = simd::Load(row + v * kW);
 #pragma GCC unroll 6
     for (int r = 0; r < R; ++r) {
-      const __m512 x = _mm512_set1_ps(a[static_cast<size_t>(r) * lda + l]);
-      acc[r][0] = _mm512_fmadd_ps(x, b0, acc[r][0]);
-      acc[r][1] = _mm512_fmadd_ps(x, b1, acc[r][1]);
-      acc[r][2] = _mm512_fmadd_ps(x, b2, acc[r][2]);
-      acc[r][3] = _mm512_fmadd_ps(x, b3, acc[r][3]);
+      const VecF x = simd::Splat(a[static_cast<size_t>(r) * lda + l]);
+#pragma GCC unroll 4
+      for (int v = 0; v < kCV; ++v) acc[r][v] = x * b[v] + acc[r][v];
     }
   }
 #pragma GCC unroll 6
   for (int r = 0; r < R; ++r) {
     float* o = out + static_cast<size_t>(r) * ldo;
-    for (int v = 0; v < 4; ++v) {
-      const int j = 16 * v;
-      if (j >= w) break;
-      const __mmask16 mask = w - j >= 16 ? static_cast<__mmask16>(0xFFFF)
-                                         : static_cast<__mmask16>((1u << (w - j)) - 1);
-      __m512 val = acc[r][v];
-      if (accumulate) val = _mm512_add_ps(val, _mm512_maskz_loadu_ps(mask, o + j));
-      _mm512_mask_storeu_ps(o + j, mask, val);
+    if (w >= kBlock) {
+#pragma GCC unroll 4
+      for (int v = 0; v < kCV; ++v) {
+        const VecF val = accumulate ? simd::Load(o + v * kW) + acc[r][v] : acc[r][v];
+        simd::Store(o + v * kW, val);
+      }
+    } else {  // a partial last block: only w columns exist
+      float tmp[kBlock];
+      for (int v = 0; v < kCV; ++v) simd::Store(tmp + v * kW, acc[r][v]);
+      for (int j = 0; j < w; ++j) o[j] = accumulate ? o[j] + tmp[j] : tmp[j];
     }
   }
 }
 
-void GemmAvx512(const PackedShape& s, int m, const float* a, size_t lda, const float* packed,
-                float* out, size_t ldo, bool accumulate) {
-  constexpr int kMaxRows = 6;
+template <int... R>
+constexpr std::array<void (*)(int, const float*, size_t, const float*, float*, size_t, int, bool),
+                     sizeof...(R)>
+GemmTiles(std::integer_sequence<int, R...>) {
+  return {&GemmTile<R + 1>...};
+}
+
+void GemmTiled(const PackedShape& s, int m, const float* a, size_t lda, const float* packed,
+               float* out, size_t ldo, bool accumulate) {
+  static constexpr auto kTiles = GemmTiles(std::make_integer_sequence<int, kMaxRows>{});
   const int tiles = (m + kMaxRows - 1) / kMaxRows;
   const int rows = (m + tiles - 1) / tiles;  // balanced: 8 rows run as 4 + 4
   for (int p = 0; p < s.panels(); ++p) {
-    const int j0 = p * kPanel;
-    const int w = std::min(kPanel, s.n - j0);
     const float* panel = packed + static_cast<size_t>(p) * s.k * kPanel;
-    for (int i0 = 0; i0 < m; i0 += rows) {
-      const int r = std::min(rows, m - i0);
-      const float* ai = a + static_cast<size_t>(i0) * lda;
-      float* o = out + static_cast<size_t>(i0) * ldo + j0;
-      switch (r) {
-        case 6:
-          GemmTile<6>(s.k, ai, lda, panel, o, ldo, w, accumulate);
-          break;
-        case 5:
-          GemmTile<5>(s.k, ai, lda, panel, o, ldo, w, accumulate);
-          break;
-        case 4:
-          GemmTile<4>(s.k, ai, lda, panel, o, ldo, w, accumulate);
-          break;
-        case 3:
-          GemmTile<3>(s.k, ai, lda, panel, o, ldo, w, accumulate);
-          break;
-        case 2:
-          GemmTile<2>(s.k, ai, lda, panel, o, ldo, w, accumulate);
-          break;
-        default:
-          GemmTile<1>(s.k, ai, lda, panel, o, ldo, w, accumulate);
-          break;
+    for (int c0 = 0; c0 < kPanel; c0 += kBlock) {
+      const int j0 = p * kPanel + c0;
+      if (j0 >= s.n) break;
+      const int w = std::min(kBlock, s.n - j0);
+      for (int i0 = 0; i0 < m; i0 += rows) {
+        const int r = std::min(rows, m - i0);
+        kTiles[static_cast<size_t>(r - 1)](s.k, a + static_cast<size_t>(i0) * lda, lda, panel + c0,
+                                           out + static_cast<size_t>(i0) * ldo + j0, ldo, w,
+                                           accumulate);
       }
     }
   }
 }
-#endif  // __AVX512F__
 
 }  // namespace
 
@@ -153,12 +150,10 @@ template <typename T>
 void PackedGemm(const PackedShape& s, int m, const T* a, size_t lda, const T* packed, T* out,
                 size_t ldo, bool accumulate) {
   if (m <= 0 || s.n <= 0) return;
-#if defined(__AVX512F__)
   if constexpr (std::is_same_v<T, float>) {
-    GemmAvx512(s, m, a, lda, packed, out, ldo, accumulate);
+    GemmTiled(s, m, a, lda, packed, out, ldo, accumulate);
     return;
   }
-#endif
   GemmGeneric(s, m, a, lda, packed, out, ldo, accumulate);
 }
 

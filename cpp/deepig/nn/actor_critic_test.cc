@@ -462,7 +462,7 @@ void CheckRolloutBackward(const ActorCriticConfig& config, int steps, int batch,
 TEST(ActorCriticRolloutTest, BackwardRolloutEqualsStepByStepBackward) {
   CheckRolloutBackward<double>(SmallConfig(), 5, 3, 1e-12);
   CheckRolloutBackward<double>(ActorCriticConfig{}, 3, 2, 1e-12);
-  // Float: the network's shapes, on the AVX-512 kernels where built.
+  // Float: the network's shapes, on the register-tile kernels (simd.h).
   CheckRolloutBackward<float>(ActorCriticConfig{}, 6, 8, 2e-4);
 }
 

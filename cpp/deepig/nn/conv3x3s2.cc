@@ -415,6 +415,26 @@ void AddTapMajor(const PaddedConvShape& s, const T* dwt, T* acc) {
   }
 }
 
+// dz [pixels][32] = dout * elu'(out) (elu' = out > 0 ? 1 : out + 1, from the padded
+// interiors) and dbias += the sum of dz over pixels, kept in registers.
+void EluGradTiled(const PaddedConvShape& s, const float* out, const float* dout, float* dz,
+                  float* dbias) {
+  VecF sum[kNV];
+  for (int v = 0; v < kNV; ++v) sum[v] = simd::Zero();
+  const VecF zero = simd::Zero(), one = simd::Splat(1.0f);
+  ForEachPixel(s, [&](size_t q, ptrdiff_t, ptrdiff_t out_off) {
+#pragma GCC unroll 8
+    for (int v = 0; v < kNV; ++v) {
+      const VecF y = simd::Load(out + out_off + v * kW);
+      const VecF g = simd::Load(dout + out_off + v * kW);
+      const VecF d = y > zero ? g : g * (y + one);
+      simd::Store(dz + q * 32 + v * kW, d);
+      sum[v] += d;
+    }
+  });
+  for (int v = 0; v < kNV; ++v) simd::Store(dbias + v * kW, simd::Load(dbias + v * kW) + sum[v]);
+}
+
 // Which kernels a shape runs: the register tiles need float, 32 output channels and 1 or
 // 32 input channels (the network's shapes); everything else runs the plain loops.
 template <typename T>
@@ -461,13 +481,20 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
   T* dz = scratch;                // [pixels][out]
   T* dwt = dz + s.pixels() * co;  // [tap][in][out], for the plain loops and one input channel
   // dz = dout * elu'(out), elu' = out > 0 ? 1 : out + 1; dbias += sum of dz.
-  ForEachPixel(s, [&](size_t q, ptrdiff_t, ptrdiff_t out_off) {
-    const T* y = out + out_off;
-    const T* g = dout + out_off;
-    T* d = dz + q * co;
-    for (int k = 0; k < co; ++k) d[k] = y[k] > T(0) ? g[k] : g[k] * (y[k] + T(1));
-    for (int k = 0; k < co; ++k) dbias[k] += d[k];
-  });
+  if constexpr (std::is_same_v<T, float>) {
+    if (UseTiles<T>(s)) {
+      EluGradTiled(s, out, dout, dz, dbias);
+    }
+  }
+  if (!UseTiles<T>(s)) {
+    ForEachPixel(s, [&](size_t q, ptrdiff_t, ptrdiff_t out_off) {
+      const T* y = out + out_off;
+      const T* g = dout + out_off;
+      T* d = dz + q * co;
+      for (int k = 0; k < co; ++k) d[k] = y[k] > T(0) ? g[k] : g[k] * (y[k] + T(1));
+      for (int k = 0; k < co; ++k) dbias[k] += d[k];
+    });
+  }
   if constexpr (std::is_same_v<T, float>) {
     if (UseTiles<T>(s)) {
       if (s.in_ch == 1) {

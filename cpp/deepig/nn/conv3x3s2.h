@@ -7,9 +7,9 @@
 // This is the layout the actor-critic runs on (actor_critic.cc); layers.h keeps the
 // general channel-major Conv2d, the reference these kernels are tested against
 // (conv3x3s2_test.cc). For float with 32 output channels and 1 or 32 input channels (the
-// network's shapes) on an AVX-512 build, the kernels are hand-blocked register tiles
-// (no im2col, no GEMM packing); every other case runs plain loops with the same results
-// up to rounding.
+// network's shapes) the kernels are hand-blocked register tiles written on simd.h's
+// vectors (no im2col, no GEMM packing); every other case runs plain loops with the same
+// results up to rounding.
 //
 // Conventions as in layers.h: nothing is allocated (scratch is passed in); backward
 // functions ADD into the gradients they are given.

@@ -167,7 +167,7 @@ TEST_P(Conv3x3S2Test, DoubleMatchesReference) {
   CheckAgainstReference<double>(GetParam().shape, 1e-12);
 }
 
-// Float runs the AVX-512 tiles where the shape allows (32 output channels, 1 or 32 input
+// Float runs the register tiles (simd.h) where the shape allows (32 output channels, 1 or 32 input
 // channels) and the plain loops otherwise.
 TEST_P(Conv3x3S2Test, FloatMatchesReference) {
   CheckAgainstReference<float>(GetParam().shape, 2e-5);

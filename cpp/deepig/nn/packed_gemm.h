@@ -5,8 +5,8 @@
 // GEMM repacks its operands on every call, which for the LSTM's 1 MiB weight matrices
 // and 8-16 rows costs as much as the arithmetic).
 //
-// For float on an AVX-512 build the kernel keeps a tile of up to 6 rows x 64 columns in
-// registers; otherwise it runs plain loops. Nothing is allocated.
+// For float the kernel keeps a tile of rows x columns in registers (simd.h: 6 x 64 on
+// AVX-512, 2 x 32 on AVX2); double runs plain loops. Nothing is allocated.
 #ifndef DEEPIG_NN_PACKED_GEMM_H_
 #define DEEPIG_NN_PACKED_GEMM_H_
 

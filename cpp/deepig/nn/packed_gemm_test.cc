@@ -77,7 +77,7 @@ TEST(PackedGemmTest, DoubleMatchesTheDefinition) {
   }
 }
 
-// Float takes the AVX-512 tiles where built: every row-tile size (1..6, balanced splits of
+// Float takes the register tiles (simd.h): every row-tile size (1..6 on AVX-512, balanced splits of
 // 7..16 rows), full and partial panels, both packings; the network's shapes last.
 TEST(PackedGemmTest, FloatMatchesTheDefinition) {
   for (int m = 1; m <= 16; ++m) {

@@ -53,6 +53,10 @@ bool SameGeometry(const ActorCriticConfig& cfg, const ActorCriticCache<T>& cache
 // 110 KiB per sample for 42 x 42 inputs, stay in L2 from layer to layer.
 constexpr int kConvChunk = 4;
 
+// With more than one conv layer, the first layer's output lives only in the workspace,
+// one chunk at a time (Forward writes it there, BackwardRollout recomputes it).
+inline bool RecomputesFirstLayer(const ActorCriticConfig& cfg) { return cfg.conv_layers > 1; }
+
 // Sizes a cache for `batch` robots (only ever grows). A cache laid out for another
 // geometry is cleared first: its padded borders would not be zero in the new layout.
 template <typename T>
@@ -72,7 +76,9 @@ void SizeCache(const ActorCriticLayout& layout, int batch, ActorCriticCache<T>* 
   if (cache->act.size() < static_cast<size_t>(cfg.conv_layers)) {
     cache->act.resize(static_cast<size_t>(cfg.conv_layers));
   }
-  for (int k = 0; k < cfg.conv_layers; ++k) {
+  // The first layer's output (the largest activation, 63% of a step's) is not kept: the
+  // backward recomputes it from the observation, chunk by chunk.
+  for (int k = RecomputesFirstLayer(cfg) ? 1 : 0; k < cfg.conv_layers; ++k) {
     Grow(&cache->act[static_cast<size_t>(k)], LayerShape(layout, k, batch).out_size());
   }
   Grow(&cache->features, b * layout.feature_size());
@@ -94,8 +100,11 @@ struct Workspace {
   AlignedVector<T> dgates, dfeatures, features, h_in;
   AlignedVector<T> dbias;        // [4 hidden]
   AlignedVector<T> da, da_prev;  // padded activation gradients
-  PackedWeights<T> pack;         // the per-call packing when the caller passes none
-  ActorCriticCache<T> acting;    // Forward's cache when the caller passes none
+  // One chunk's first-layer output (padded, zero border) for the geometry below.
+  AlignedVector<T> first;
+  int first_h = 0, first_w = 0, first_c = 0;
+  PackedWeights<T> pack;       // the per-call packing when the caller passes none
+  ActorCriticCache<T> acting;  // Forward's cache when the caller passes none
 
   // For batches of `batch` robots and rollouts of `steps` steps.
   void Size(const ActorCriticLayout& layout, int batch, int steps = 1) {
@@ -118,6 +127,13 @@ struct Workspace {
     Grow(&dbias, 4 * hid);
     Grow(&da, act_size);
     Grow(&da_prev, act_size);
+    if (first_h != cfg.in_height || first_w != cfg.in_width || first_c != cfg.channels) {
+      first.assign(first.size(), T(0));  // the border lies elsewhere in another geometry
+      first_h = cfg.in_height;
+      first_w = cfg.in_width;
+      first_c = cfg.channels;
+    }
+    Grow(&first, LayerShape(layout, 0, std::min(batch, kConvChunk)).out_size());
   }
 };
 
@@ -328,8 +344,9 @@ void ActorCritic<T>::Forward(const T* params, int batch, const T* obs, const T* 
     const T* conv_in = cache->obs.data() + b0 * LayerShape(layout_, 0, 1).in_size();
     for (int k = 0; k < layers; ++k) {
       const PaddedConvShape s = LayerShape(layout_, k, nb);
-      T* out =
-          cache->act[static_cast<size_t>(k)].data() + b0 * LayerShape(layout_, k, 1).out_size();
+      T* out = k == 0 && RecomputesFirstLayer(cfg) ? ws.first.data()
+                                                   : cache->act[static_cast<size_t>(k)].data() +
+                                                         b0 * LayerShape(layout_, k, 1).out_size();
       Conv3x3S2EluForward(s, conv_in,
                           pack->conv_forward.data() + pack->conv_offsets[static_cast<size_t>(k)],
                           params + specs[ParamIndex::ConvBias(k)].offset, out);
@@ -508,14 +525,23 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
           }
         }
       }
+      // The first layer's output again (Forward did not keep it), bit for bit the same.
+      const T* obs = cache.obs.data() + b0 * LayerShape(layout_, 0, 1).in_size();
+      if (RecomputesFirstLayer(cfg)) {
+        Conv3x3S2EluForward(LayerShape(layout_, 0, nb), obs, pack->conv_forward.data(),
+                            p(ParamIndex::ConvBias(0)), ws.first.data());
+      }
+      // Layer k's output for this chunk.
+      auto act = [&](int k) -> const T* {
+        if (k == 0 && RecomputesFirstLayer(cfg)) return ws.first.data();
+        return cache.act[static_cast<size_t>(k)].data() + b0 * LayerShape(layout_, k, 1).out_size();
+      };
       // Last layer first; da holds dL/d(output of layer k) in its interior.
       T* da_prev = ws.da_prev.data();
       for (int k = layers - 1; k >= 0; --k) {
         const PaddedConvShape s = LayerShape(layout_, k, nb);
-        const T* in = (k == 0 ? cache.obs.data() : cache.act[static_cast<size_t>(k) - 1].data()) +
-                      b0 * LayerShape(layout_, k, 1).in_size();
-        const T* out =
-            cache.act[static_cast<size_t>(k)].data() + b0 * LayerShape(layout_, k, 1).out_size();
+        const T* in = k == 0 ? obs : act(k - 1);
+        const T* out = act(k);
         T* din = nullptr;
         if (k > 0) {
           din = da_prev;

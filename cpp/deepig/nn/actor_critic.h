@@ -81,7 +81,8 @@ struct ActorCriticCache {
   int batch = 0;         // robots of the step stored by the last Forward
   AlignedVector<T> obs;  // [batch][H + 2][W + 2], zero border (padded NHWC, conv3x3s2.h)
   // act[k]: output of conv layer k + 1 after its ELU, padded NHWC [batch][h + 2][w + 2]
-  // [channels] with a zero border.
+  // [channels] with a zero border. act[0] stays empty when there are several conv layers:
+  // the first layer's output, the largest, is recomputed from obs by the backward.
   std::vector<AlignedVector<T>> act;
   AlignedVector<T> features;              // [batch][feature_size] (the flattened last conv output)
   AlignedVector<T> h_in, c_in;            // [batch][hidden], the step's input state

@@ -7,7 +7,11 @@ Table I hyperparameters), with two cores for each:
     rollouts, shared model and Adam, one process per core, OMP_NUM_THREADS=1);
   - forward-only acting: C++ Policy.act on a batch, and torch batch-1 forward.
 
-    python benchmarks/trainer_throughput.py [--seconds 20] [--markdown]
+Training is measured in --rounds interleaved rounds (C++ then torch, then torch then
+C++, ...), each --seconds long; the table gives each side's median round and the
+median of the per-round ratios, so a slow phase of the machine hits both sides alike.
+
+    python benchmarks/trainer_throughput.py [--seconds 20] [--rounds 3] [--units 8] [--markdown]
 """
 
 from __future__ import annotations
@@ -87,6 +91,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--units", type=int, default=8, help="basic units per C++ worker thread")
+    p.add_argument("--rounds", type=int, default=3, help="interleaved training rounds")
     p.add_argument("--markdown", action="store_true")
     args = p.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -94,24 +99,46 @@ def main() -> None:
 
     config = dict(rows=10, cols=10)
     rows = []
-    cpp = cpp_training(args.seconds, args.units, config)
-    rows.append(("C++ MR-A3C training, 2 threads", cpp))
-    ref = torch_a3c_reference.run(processes=2, seconds=args.seconds, warmup=3.0, **config)
+    cpp_rounds: list[float] = []
+    ref_rounds: list[float] = []
+    for r in range(args.rounds):
+        order = ("cpp", "ref") if r % 2 == 0 else ("ref", "cpp")
+        for side in order:
+            if side == "cpp":
+                cpp_rounds.append(cpp_training(args.seconds, args.units, config))
+            else:
+                ref_rounds.append(
+                    torch_a3c_reference.run(processes=2, seconds=args.seconds, warmup=3.0, **config)
+                )
+        print(
+            f"round {r + 1}/{args.rounds}: C++ {cpp_rounds[-1]:,.0f}, torch {ref_rounds[-1]:,.0f}"
+            f" agent-steps/s ({cpp_rounds[-1] / ref_rounds[-1]:.1f}x)",
+            file=sys.stderr,
+            flush=True,
+        )
+    cpp = float(np.median(cpp_rounds))
+    ref = float(np.median(ref_rounds))
+    ratio = float(np.median(np.array(cpp_rounds) / np.array(ref_rounds)))
+    rows.append((f"C++ MR-A3C training, 2 threads x {args.units} units", cpp))
     rows.append(("PyTorch A3C reference training, 2 processes", ref))
     act_cpp = cpp_acting(min(args.seconds, 5.0), batch=32)
     rows.append(("C++ Policy.act forward only, batch 32, 1 thread", act_cpp))
     act_torch = torch_acting(min(args.seconds, 5.0))
     rows.append(("torch forward only, batch 1, 1 thread", act_torch))
     ratios = [
-        ("C++ training / PyTorch reference training", cpp / ref),
+        ("C++ training / PyTorch reference training (median of rounds)", ratio),
         ("C++ acting / torch acting", act_cpp / act_torch),
     ]
     targets = [
         ("C++ training >= 10,000 agent-steps/s", f"{cpp:,.0f}", cpp >= 10_000),
-        ("C++ training >= 20x the PyTorch reference", f"{cpp / ref:.1f}x", cpp / ref >= 20),
+        ("C++ training >= 20x the PyTorch reference", f"{ratio:.1f}x", ratio >= 20),
     ]
+    rounds_line = ", ".join(
+        f"{c:,.0f} / {t:,.0f} ({c / t:.1f}x)" for c, t in zip(cpp_rounds, ref_rounds)
+    )
     if args.markdown:
-        print("| measurement | agent-steps/s |\n|---|---:|")
+        print(f"Rounds (C++ / torch agent-steps/s): {rounds_line}\n")
+        print("| measurement (median round) | agent-steps/s |\n|---|---:|")
         for name, v in rows:
             print(f"| {name} | {v:,.0f} |")
         print("\n| ratio | value |\n|---|---:|")
@@ -121,6 +148,7 @@ def main() -> None:
         for name, v, ok in targets:
             print(f"| {name} | {v} | {'PASS' if ok else 'MISS'} |")
     else:
+        print(f"rounds (C++ / torch): {rounds_line}")
         for name, v in rows:
             print(f"{name:50s} {v:12,.0f} agent-steps/s")
         for name, v in ratios:

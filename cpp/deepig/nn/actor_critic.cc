@@ -43,12 +43,6 @@ PaddedConvShape LayerShape(const ActorCriticLayout& layout, int k, int batch) {
   return s;
 }
 
-template <typename T>
-bool SameGeometry(const ActorCriticConfig& cfg, const ActorCriticCache<T>& cache) {
-  return cache.in_height == cfg.in_height && cache.in_width == cfg.in_width &&
-         cache.channels == cfg.channels && cache.conv_layers == cfg.conv_layers;
-}
-
 // Samples per pass of the conv stack (forward and backward): their activations, about
 // 110 KiB per sample for 42 x 42 inputs, stay in L2 from layer to layer.
 constexpr int kConvChunk = 4;
@@ -62,12 +56,9 @@ inline bool RecomputesFirstLayer(const ActorCriticConfig& cfg) { return cfg.conv
 template <typename T>
 void SizeCache(const ActorCriticLayout& layout, int batch, ActorCriticCache<T>* cache) {
   const auto& cfg = layout.config();
-  if (!SameGeometry(cfg, *cache)) {
+  if (cache->geometry != PaddedGeometry::Of(cfg)) {
     *cache = ActorCriticCache<T>();
-    cache->in_height = cfg.in_height;
-    cache->in_width = cfg.in_width;
-    cache->channels = cfg.channels;
-    cache->conv_layers = cfg.conv_layers;
+    cache->geometry = PaddedGeometry::Of(cfg);
   }
   const size_t b = static_cast<size_t>(batch);
   const size_t hid = static_cast<size_t>(cfg.hidden);
@@ -100,9 +91,9 @@ struct Workspace {
   AlignedVector<T> dgates, dfeatures, features, h_in;
   AlignedVector<T> dbias;        // [4 hidden]
   AlignedVector<T> da, da_prev;  // padded activation gradients
-  // One chunk's first-layer output (padded, zero border) for the geometry below.
+  // One chunk's first-layer output (padded, zero border) for first_geometry.
   AlignedVector<T> first;
-  int first_h = 0, first_w = 0, first_c = 0;
+  PaddedGeometry first_geometry;
   PackedWeights<T> pack;       // the per-call packing when the caller passes none
   ActorCriticCache<T> acting;  // Forward's cache when the caller passes none
 
@@ -127,11 +118,9 @@ struct Workspace {
     Grow(&dbias, 4 * hid);
     Grow(&da, act_size);
     Grow(&da_prev, act_size);
-    if (first_h != cfg.in_height || first_w != cfg.in_width || first_c != cfg.channels) {
+    if (first_geometry != PaddedGeometry::Of(cfg)) {
       first.assign(first.size(), T(0));  // the border lies elsewhere in another geometry
-      first_h = cfg.in_height;
-      first_w = cfg.in_width;
-      first_c = cfg.channels;
+      first_geometry = PaddedGeometry::Of(cfg);
     }
     Grow(&first, LayerShape(layout, 0, std::min(batch, kConvChunk)).out_size());
   }
@@ -310,7 +299,7 @@ void ActorCritic<T>::Forward(const T* params, int batch, const T* obs, const T* 
   if (cache == nullptr) {
     cache = &ws.acting;
     SizeCache(layout_, batch, cache);
-  } else if (!SameGeometry(cfg, *cache)) {
+  } else if (cache->geometry != PaddedGeometry::Of(cfg)) {
     throw std::invalid_argument(
         "ActorCritic::Forward: the cache was made by a network of another "
         "geometry (NewCache of this network makes one)");
@@ -484,14 +473,10 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
       dz_all.transpose() * CMapM(ws.features.data(), rows, feat);
   MapM(g(ParamIndex::Lstm(layers, 1)), g4, hid).noalias() +=
       dz_all.transpose() * CMapM(ws.h_in.data(), rows, hid);
-  // Bias gradients by plain loops: Eigen's vectorised column sums depend on the
-  // destination's alignment, which would make results differ between calls.
+  // Both LSTM biases get the column sums of dz.
   T* dbias = ws.dbias.data();
   std::fill(dbias, dbias + g4, T(0));
-  for (Eigen::Index r = 0; r < rows; ++r) {
-    const T* dzr = ws.dgates.data() + static_cast<size_t>(r) * g4;
-    for (int j = 0; j < g4; ++j) dbias[j] += dzr[j];
-  }
+  AddColumnSums(static_cast<int>(rows), g4, ws.dgates.data(), dbias);
   T* db_ih = g(ParamIndex::Lstm(layers, 2));
   T* db_hh = g(ParamIndex::Lstm(layers, 3));
   for (int j = 0; j < g4; ++j) {

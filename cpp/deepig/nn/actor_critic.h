@@ -72,11 +72,23 @@ class ActorCriticLayout {
 // nothing themselves (Eigen's GEMM still mallocs its packing panels when they exceed
 // EIGEN_STACK_ALLOCATION_LIMIT, 128 KiB, i.e. for batches above ~2). One cache per step
 // of a rollout (BPTT keeps them all).
+// What the layout of the padded activation buffers depends on. Their borders must stay
+// zero, so a buffer laid out for one geometry is cleared before another uses it.
+struct PaddedGeometry {
+  int in_height = 0, in_width = 0, channels = 0, conv_layers = 0;
+  static PaddedGeometry Of(const ActorCriticConfig& c) {
+    return {c.in_height, c.in_width, c.channels, c.conv_layers};
+  }
+  bool operator==(const PaddedGeometry& o) const {
+    return in_height == o.in_height && in_width == o.in_width && channels == o.channels &&
+           conv_layers == o.conv_layers;
+  }
+  bool operator!=(const PaddedGeometry& o) const { return !(*this == o); }
+};
+
 template <typename T>
 struct ActorCriticCache {
-  // The network geometry the padded buffers are laid out for (their borders must stay
-  // zero, so a cache is only ever used by networks of that geometry).
-  int in_height = 0, in_width = 0, channels = 0, conv_layers = 0;
+  PaddedGeometry geometry;  // the network geometry its buffers are laid out for
   int max_batch = 0;
   int batch = 0;         // robots of the step stored by the last Forward
   AlignedVector<T> obs;  // [batch][H + 2][W + 2], zero border (padded NHWC, conv3x3s2.h)

@@ -484,19 +484,6 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
   if constexpr (std::is_same_v<T, float>) {
     if (UseTiles<T>(s)) {
       EluGradTiled(s, out, dout, dz, dbias);
-    }
-  }
-  if (!UseTiles<T>(s)) {
-    ForEachPixel(s, [&](size_t q, ptrdiff_t, ptrdiff_t out_off) {
-      const T* y = out + out_off;
-      const T* g = dout + out_off;
-      T* d = dz + q * co;
-      for (int k = 0; k < co; ++k) d[k] = y[k] > T(0) ? g[k] : g[k] * (y[k] + T(1));
-      for (int k = 0; k < co; ++k) dbias[k] += d[k];
-    });
-  }
-  if constexpr (std::is_same_v<T, float>) {
-    if (UseTiles<T>(s)) {
       if (s.in_ch == 1) {
         std::fill(dwt, dwt + s.weight_size(), T(0));
         WeightGradTiledIn1(s, in, dz, dwt);
@@ -510,6 +497,13 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
       return;
     }
   }
+  ForEachPixel(s, [&](size_t q, ptrdiff_t, ptrdiff_t out_off) {
+    const T* y = out + out_off;
+    const T* g = dout + out_off;
+    T* d = dz + q * co;
+    for (int k = 0; k < co; ++k) d[k] = y[k] > T(0) ? g[k] : g[k] * (y[k] + T(1));
+    for (int k = 0; k < co; ++k) dbias[k] += d[k];
+  });
   std::fill(dwt, dwt + s.weight_size(), T(0));
   WeightGradGeneric(s, in, dz, dwt);
   AddTapMajor(s, dwt, dweight_acc);

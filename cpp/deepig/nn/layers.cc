@@ -215,9 +215,10 @@ void AddTransposedProduct(int k, int m, int n, const T* a, const T* b, T* c) {
   }
 }
 
-// out[j] += sum_i a[i][j] for a [rows][n], in row order. (Eigen's vectorised column sums
-// peel according to the destination's alignment, so their rounding would depend on
-// where the caller's buffer lies.)
+}  // namespace
+
+// (Eigen's vectorised column sums peel according to the destination's alignment, so
+// their rounding would depend on where the caller's buffer lies: plain loops.)
 template <typename T>
 void AddColumnSums(int rows, int n, const T* a, T* out) {
   for (int i = 0; i < rows; ++i) {
@@ -225,8 +226,6 @@ void AddColumnSums(int rows, int n, const T* a, T* out) {
     for (int j = 0; j < n; ++j) out[j] += r[j];
   }
 }
-
-}  // namespace
 
 int ConvShape::chunk() const {
   const size_t per_sample = static_cast<size_t>(col_rows()) * out_h() * out_w();
@@ -479,6 +478,7 @@ void LogSoftmaxBackward(int batch, int n, const T* out, const T* dout, T* din) {
 #define DEEPIG_NN_INSTANTIATE_LAYERS(T)                                                            \
   template void Conv2dForward<T>(const ConvShape&, const T*, const T*, const T*, T*, T*);          \
   template void Conv2dBackward<T>(const ConvShape&, const T*, const T*, const T*, T*, T*, T*, T*); \
+  template void AddColumnSums<T>(int, int, const T*, T*);                                          \
   template void EluForward<T>(size_t, const T*, T*);                                               \
   template void EluBackward<T>(size_t, const T*, const T*, T*);                                    \
   template void LinearForward<T>(int, int, int, const T*, const T*, const T*, T*);                 \

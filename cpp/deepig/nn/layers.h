@@ -55,6 +55,12 @@ void Conv2dBackward(const ConvShape& s, const T* in, const T* weight, const T* d
                     T* dbias, T* din, T* col);
 
 // ---------------------------------------------------------------------------------------
+// out[j] += sum_i a[i][j] for a [rows][n], adding row after row (the bias gradients: the
+// result does not depend on where the buffers lie).
+template <typename T>
+void AddColumnSums(int rows, int n, const T* a, T* out);
+
+// ---------------------------------------------------------------------------------------
 // ELU with alpha = 1: out = x > 0 ? x : expm1(x). `out` may alias `in`.
 template <typename T>
 void EluForward(size_t n, const T* in, T* out);

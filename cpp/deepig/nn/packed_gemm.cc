@@ -37,47 +37,54 @@ void GemmGeneric(const PackedShape& s, int m, const T* a, size_t lda, const T* p
   }
 }
 
-// Register tiles (simd.h): R rows x kCV vectors of one panel's columns, kCV weight loads
-// and R broadcasts feeding R kCV FMAs per inner index.
+// Register tiles (simd.h): R rows x one panel (kCV vectors), kCV weight loads and R
+// broadcasts feeding R kCV FMAs per inner index.
 using simd::VecF;
 constexpr int kW = simd::kWidth;
-constexpr int kCV = 4;                      // vectors per column block
-constexpr int kBlock = kCV * kW;            // columns per block (64, 32 or 16)
-constexpr int kMaxRows = kW == 16 ? 6 : 2;  // R kCV + kCV + 1 registers
-static_assert(kPanel % kBlock == 0, "panel of whole column blocks");
+constexpr int kCV = kPanel / kW;  // vectors per panel row
+static_assert(kCV == 2, "a panel is two vectors wide");
+constexpr int kMaxRows = kW == 16 ? 12 : 6;  // R kCV accumulators + kCV weights + 1 broadcast
+// Panel rows the tile prefetches ahead: about 3 KiB.
+constexpr int kPrefetchRows = 3072 / static_cast<int>(kPanel * sizeof(float));
+constexpr int kLineFloats = 64 / static_cast<int>(sizeof(float));
 
 template <int R>
 void GemmTile(int k, const float* a, size_t lda, const float* panel, float* out, size_t ldo, int w,
               bool accumulate) {
   VecF acc[R][kCV];
-#pragma GCC unroll 6
+#pragma GCC unroll 12
   for (int r = 0; r < R; ++r) {
-#pragma GCC unroll 4
+#pragma GCC unroll 2
     for (int v = 0; v < kCV; ++v) acc[r][v] = simd::Zero();
   }
   for (int l = 0; l < k; ++l) {
     const float* row = panel + static_cast<size_t>(l) * kPanel;
+    // Near the panel's end this touches the next panel or nothing: prefetches do not fault.
+#pragma GCC unroll 2
+    for (int q = 0; q < kPanel; q += kLineFloats) {
+      __builtin_prefetch(row + kPrefetchRows * kPanel + q);
+    }
     VecF b[kCV];
-#pragma GCC unroll 4
+#pragma GCC unroll 2
     for (int v = 0; v < kCV; ++v) b[v] = simd::Load(row + v * kW);
-#pragma GCC unroll 6
+#pragma GCC unroll 12
     for (int r = 0; r < R; ++r) {
       const VecF x = simd::Splat(a[static_cast<size_t>(r) * lda + l]);
-#pragma GCC unroll 4
+#pragma GCC unroll 2
       for (int v = 0; v < kCV; ++v) acc[r][v] = x * b[v] + acc[r][v];
     }
   }
-#pragma GCC unroll 6
+#pragma GCC unroll 12
   for (int r = 0; r < R; ++r) {
     float* o = out + static_cast<size_t>(r) * ldo;
-    if (w >= kBlock) {
-#pragma GCC unroll 4
+    if (w >= kPanel) {
+#pragma GCC unroll 2
       for (int v = 0; v < kCV; ++v) {
         const VecF val = accumulate ? simd::Load(o + v * kW) + acc[r][v] : acc[r][v];
         simd::Store(o + v * kW, val);
       }
-    } else {  // a partial last block: only w columns exist
-      float tmp[kBlock];
+    } else {  // a partial last panel: only w columns exist
+      float tmp[kPanel];
       for (int v = 0; v < kCV; ++v) simd::Store(tmp + v * kW, acc[r][v]);
       for (int j = 0; j < w; ++j) o[j] = accumulate ? o[j] + tmp[j] : tmp[j];
     }
@@ -95,19 +102,16 @@ void GemmTiled(const PackedShape& s, int m, const float* a, size_t lda, const fl
                float* out, size_t ldo, bool accumulate) {
   static constexpr auto kTiles = GemmTiles(std::make_integer_sequence<int, kMaxRows>{});
   const int tiles = (m + kMaxRows - 1) / kMaxRows;
-  const int rows = (m + tiles - 1) / tiles;  // balanced: 8 rows run as 4 + 4
+  const int rows = (m + tiles - 1) / tiles;  // balanced: 16 rows run as 8 + 8
   for (int p = 0; p < s.panels(); ++p) {
     const float* panel = packed + static_cast<size_t>(p) * s.k * kPanel;
-    for (int c0 = 0; c0 < kPanel; c0 += kBlock) {
-      const int j0 = p * kPanel + c0;
-      if (j0 >= s.n) break;
-      const int w = std::min(kBlock, s.n - j0);
-      for (int i0 = 0; i0 < m; i0 += rows) {
-        const int r = std::min(rows, m - i0);
-        kTiles[static_cast<size_t>(r - 1)](s.k, a + static_cast<size_t>(i0) * lda, lda, panel + c0,
-                                           out + static_cast<size_t>(i0) * ldo + j0, ldo, w,
-                                           accumulate);
-      }
+    const int j0 = p * kPanel;
+    const int w = std::min(kPanel, s.n - j0);
+    for (int i0 = 0; i0 < m; i0 += rows) {
+      const int r = std::min(rows, m - i0);
+      kTiles[static_cast<size_t>(r - 1)](s.k, a + static_cast<size_t>(i0) * lda, lda, panel,
+                                         out + static_cast<size_t>(i0) * ldo + j0, ldo, w,
+                                         accumulate);
     }
   }
 }

@@ -5,16 +5,22 @@
 // GEMM repacks its operands on every call, which for the LSTM's 1 MiB weight matrices
 // and 8-16 rows costs as much as the arithmetic).
 //
-// For float the kernel keeps a tile of rows x columns in registers (simd.h: 6 x 64 on
-// AVX-512, 2 x 32 on AVX2); double runs plain loops. Nothing is allocated.
+// A panel is two of the build's float vectors wide (simd.h: 32 columns on AVX-512, 16 on
+// AVX2, 8 on SSE2), so that a tile streams its panel as one contiguous run. For float the
+// kernel keeps a tile of up to 12 rows (6 without AVX-512) x one panel in registers and
+// prefetches the panel about 3 KiB ahead (the weights live in L2 or L3, and the hardware
+// prefetcher alone left the tile waiting on them half of the time); double runs plain
+// loops. Nothing is allocated.
 #ifndef DEEPIG_NN_PACKED_GEMM_H_
 #define DEEPIG_NN_PACKED_GEMM_H_
 
 #include <cstddef>
 
+#include "deepig/nn/simd.h"
+
 namespace deepig::nn {
 
-inline constexpr int kPanel = 64;
+inline constexpr int kPanel = 2 * simd::kWidth;
 
 struct PackedShape {
   int k = 0;  // rows of B (the inner dimension)

@@ -77,10 +77,11 @@ TEST(PackedGemmTest, DoubleMatchesTheDefinition) {
   }
 }
 
-// Float takes the register tiles (simd.h): every row-tile size (1..6 on AVX-512, balanced splits of
-// 7..16 rows), full and partial panels, both packings; the network's shapes last.
+// Float takes the register tiles (simd.h): every row-tile size (1..12 on AVX-512, 1..6
+// otherwise, and balanced splits of more rows), full and partial panels, both packings; the
+// network's shapes last.
 TEST(PackedGemmTest, FloatMatchesTheDefinition) {
-  for (int m = 1; m <= 16; ++m) {
+  for (int m = 1; m <= 26; ++m) {
     Check<float>(m, 11, 17, false, 1e-6);
     Check<float>(m, 5, 64, true, 1e-6);
     Check<float>(m, 33, 150, true, 1e-6);

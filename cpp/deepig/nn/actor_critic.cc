@@ -527,11 +527,7 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
         const PaddedConvShape s = LayerShape(layout_, k, nb);
         const T* in = k == 0 ? obs : act(k - 1);
         const T* out = act(k);
-        T* din = nullptr;
-        if (k > 0) {
-          din = da_prev;
-          std::fill(din, din + s.in_size(), T(0));
-        }
+        T* din = k > 0 ? da_prev : nullptr;  // overwritten: no zeroing
         const size_t wo = pack->conv_offsets[static_cast<size_t>(k)];
         Conv3x3S2EluBackward(s, in, out, da, pack->conv_backward.data() + wo,
                              ws.conv_dweight.data() + wo, g(ParamIndex::ConvBias(k)), din,

@@ -343,12 +343,13 @@ void WeightGradTiledIn32(const PaddedConvShape& s, const float* in, const float*
   }
 }
 
-// din (window rows) += backward_w^T dz for 32 input channels. A tile is P <= kDgP pixels
-// x kDgVJ vectors of one kernel row: per output channel kDgVJ weight loads and P
+// din (window rows) = or += backward_w^T dz for 32 input channels. A tile is P <= kDgP
+// pixels x kDgVJ vectors of one kernel row: per output channel kDgVJ weight loads and P
 // broadcasts feed kDgVJ P FMAs. Kernel rows are the outer loop, so one row's weights (12
-// KiB) stay in L1 across all pixels.
+// KiB) stay in L1 across all pixels. Bit j of fresh[p] says that pixel p's vector j is
+// the first write to its place (a store; otherwise an addition to what is there).
 template <int P>
-void DataGradTile(const float* dz, const float* wb_row, float* const* dst) {
+void DataGradTile(const float* dz, const float* wb_row, float* const* dst, const unsigned* fresh) {
   VecF acc[P][kDgVJ];
 #pragma GCC unroll 4
   for (int p = 0; p < P; ++p) {
@@ -373,31 +374,63 @@ void DataGradTile(const float* dz, const float* wb_row, float* const* dst) {
 #pragma GCC unroll 6
     for (int j = 0; j < kDgVJ; ++j) {
       float* o = dst[p] + j * kW;
-      simd::Store(o, simd::Load(o) + acc[p][j]);
+      simd::Store(o, (fresh[p] >> j) & 1u ? acc[p][j] : simd::Load(o) + acc[p][j]);
     }
   }
 }
 
 template <int... P>
-constexpr std::array<void (*)(const float*, const float*, float* const*), sizeof...(P)>
+constexpr std::array<void (*)(const float*, const float*, float* const*, const unsigned*),
+                     sizeof...(P)>
 DataGradTiles(std::integer_sequence<int, P...>) {
   return {&DataGradTile<P + 1>...};
 }
 
+// din = dL/din over every window (the interior and the border): each place's first write
+// stores, later ones add, so din needs no zeroing. The order of the writes is kernel row
+// ky, then vector block j0, then pixel. Place (row 2y + ky, column 2x + kx) was written
+// before by (ky - 2, y + 1) when ky == 2 and y + 1 < oh, and, in the same kernel row, by
+// (kx + 2, x - 1) when kx == 0, x > 0 and one block holds both taps, or by (kx - 2, x + 1)
+// when kx == 2, x + 1 < ow and the taps lie in blocks that run in kx order.
 void DataGradTiled(const PaddedConvShape& s, const float* dz, const float* wb, float* din) {
   static constexpr auto kTiles = DataGradTiles(std::make_integer_sequence<int, kDgP>{});
+  constexpr bool kOneBlock = kDgVJ * kW == 96;  // all three taps of a row in one block
   const Strides st(s);
+  const int oh = s.out_h(), ow = s.out_w();
   const size_t n = s.pixels();
   for (int ky = 0; ky < 3; ++ky) {
     for (int j0 = 0; j0 < kRowV; j0 += kDgVJ) {
+      // Per vector of the block, its tap and whether it is fresh for a pixel (y, x).
+      int tap[kDgVJ];
+      for (int j = 0; j < kDgVJ; ++j) tap[j] = (j0 + j) * kW / 32;
+      auto fresh_bits = [&](int y, int x) {
+        unsigned bits = 0;
+        if (ky == 2 && y + 1 < oh) return bits;
+        for (int j = 0; j < kDgVJ; ++j) {
+          const int kx = tap[j];
+          const bool fresh =
+              kx == 1 || (kOneBlock ? (kx == 2 || x == 0) : (kx == 0 || x + 1 == ow));
+          if (fresh) bits |= 1u << j;
+        }
+        return bits;
+      };
       PixelCursor cur(s);
       ptrdiff_t off[kDgP];
       float* dst[kDgP];
+      unsigned fresh[kDgP];
       for (size_t q0 = 0; q0 < n; q0 += kDgP) {
         const int m = static_cast<int>(std::min<size_t>(kDgP, n - q0));
+        const int y = cur.y, x = cur.x;
         cur.Fill(m, off);
-        for (int i = 0; i < m; ++i) dst[i] = din + off[i] + ky * st.in_row + j0 * kW;
-        kTiles[static_cast<size_t>(m - 1)](dz + q0 * 32, wb + ky * 96 + j0 * kW, dst);
+        for (int i = 0, yy = y, xx = x; i < m; ++i) {
+          dst[i] = din + off[i] + ky * st.in_row + j0 * kW;
+          fresh[i] = fresh_bits(yy, xx);
+          if (++xx == ow) {
+            xx = 0;
+            if (++yy == oh) yy = 0;
+          }
+        }
+        kTiles[static_cast<size_t>(m - 1)](dz + q0 * 32, wb + ky * 96 + j0 * kW, dst, fresh);
       }
     }
   }
@@ -489,7 +522,10 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
         WeightGradTiledIn1(s, in, dz, dwt);
         AddTapMajor(s, dwt, dweight_acc);
         // (din of the observation is never needed by the network: plain loops.)
-        if (din != nullptr) DataGradGeneric(s, dz, backward_w, din);
+        if (din != nullptr) {
+          std::fill(din, din + s.in_size(), T(0));
+          DataGradGeneric(s, dz, backward_w, din);
+        }
       } else {
         WeightGradTiledIn32(s, in, dz, dweight_acc);
         if (din != nullptr) DataGradTiled(s, dz, backward_w, din);
@@ -507,7 +543,10 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
   std::fill(dwt, dwt + s.weight_size(), T(0));
   WeightGradGeneric(s, in, dz, dwt);
   AddTapMajor(s, dwt, dweight_acc);
-  if (din != nullptr) DataGradGeneric(s, dz, backward_w, din);
+  if (din != nullptr) {
+    std::fill(din, din + s.in_size(), T(0));
+    DataGradGeneric(s, dz, backward_w, din);
+  }
 }
 
 template <typename T>

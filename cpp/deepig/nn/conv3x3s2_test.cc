@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -98,9 +99,11 @@ void CheckAgainstReference(const PaddedConvShape& s, double tol) {
   PackConv3x3S2Weights(s, wt.data(), wf.data(), wb.data());
   std::vector<T> out(s.out_size(), T(0));
   Conv3x3S2EluForward(s, pin.data(), wf.data(), bt.data(), out.data());
-  // Gradients start non-zero: the backward must add into them.
-  std::vector<T> pdin(s.in_size(), T(0.25)), gw(s.weight_size(), T(0.5)),
-      gb(static_cast<size_t>(s.out_ch), T(-1));
+  // The parameter gradients start non-zero: the backward must add into them. din starts
+  // as NaN: the backward overwrites its interior, so every entry must be stored before
+  // anything adds to it.
+  std::vector<T> pdin(s.in_size(), std::numeric_limits<T>::quiet_NaN()),
+      gw(s.weight_size(), T(0.5)), gb(static_cast<size_t>(s.out_ch), T(-1));
   std::vector<T> scratch(s.backward_scratch_size());
   std::vector<T> acc(s.weight_size(), T(0));
   Conv3x3S2EluBackward(s, pin.data(), out.data(), pdy.data(), wb.data(), acc.data(), gb.data(),
@@ -138,7 +141,7 @@ void CheckAgainstReference(const PaddedConvShape& s, double tol) {
         for (int xx = 0; xx < s.in_w; ++xx) {
           const double ref =
               din[((static_cast<size_t>(c) * s.batch + b) * s.in_h + yy) * s.in_w + xx];
-          ASSERT_NEAR(PaddedAt(pdin, s.batch, s.in_ch, s.in_h, s.in_w, c, b, yy, xx) - 0.25, ref,
+          ASSERT_NEAR(PaddedAt(pdin, s.batch, s.in_ch, s.in_h, s.in_w, c, b, yy, xx), ref,
                       tol * sin)
               << "din c " << c << " b " << b << " y " << yy << " x " << xx;
         }

@@ -313,10 +313,10 @@ inline double Expm1NonPositive(double x) { return std::expm1(x); }
 
 template <typename T>
 inline T Elu(T x) {
-  // min(x, 0) exactly, without a compare (vectorises); NaN propagates through `pos`.
-  const T neg = T(0.5) * (x - std::fabs(x));
-  const T pos = x - neg;
-  return pos + Expm1NonPositive(neg);
+  // x itself for x > 0, +inf and NaN; expm1 of x (clamped inside for float) otherwise, so
+  // -inf gives -1. simd.h's vector ELU is the same, lane by lane.
+  const T neg = x < T(0) ? x : T(0);
+  return x <= T(0) ? Expm1NonPositive(neg) : x;
 }
 
 template <typename T>

@@ -6,6 +6,8 @@
 #ifndef DEEPIG_NN_SIMD_H_
 #define DEEPIG_NN_SIMD_H_
 
+#include <immintrin.h>
+
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -41,15 +43,51 @@ inline VecF SplatLanes(float x, std::index_sequence<I...>) {
 inline VecF Splat(float x) { return SplatLanes(x, std::make_index_sequence<kWidth>{}); }
 inline VecF Zero() { return VecF{}; }
 
-// ELU (alpha 1) with expm1 of min(x, 0) as layers.cc's scalar Expm1NonPositive computes it
-// (the same range reduction x = n ln2 + r, polynomial and 2^n), lane by lane.
+// a < b ? a : b and a > b ? a : b lane by lane, as one minps / maxps (GCC will not turn the
+// conditional into one by itself). Both return b where either lane is NaN, exactly as the
+// conditional does.
+inline VecF Min(VecF a, VecF b) {
+#if defined(__AVX512F__)
+  return _mm512_min_ps(a, b);
+#elif defined(__AVX__)
+  return _mm256_min_ps(a, b);
+#elif defined(__SSE__)
+  return _mm_min_ps(a, b);
+#else
+  return a < b ? a : b;
+#endif
+}
+inline VecF Max(VecF a, VecF b) {
+#if defined(__AVX512F__)
+  return _mm512_max_ps(a, b);
+#elif defined(__AVX__)
+  return _mm256_max_ps(a, b);
+#elif defined(__SSE__)
+  return _mm_max_ps(a, b);
+#else
+  return a > b ? a : b;
+#endif
+}
+
+// 2^n for lanes n that hold integers in [-126, 0] (a normal float, exactly): one scalef on
+// AVX-512, the exponent bits otherwise.
+inline VecF Pow2(VecF n) {
+#if defined(__AVX512F__)
+  return _mm512_scalef_ps(Splat(1.0f), n);
+#else
+  const VecI bits = (__builtin_convertvector(n, VecI) + 127) << 23;
+  VecF s;
+  std::memcpy(&s, &bits, sizeof(s));
+  return s;
+#endif
+}
+
+// ELU (alpha 1), lane by lane as layers.cc's scalar ELU: x where x > 0 (and for +inf and
+// NaN), otherwise expm1 of max(x, -87) as its Expm1NonPositive computes it (the same range
+// reduction x = n ln2 + r, polynomial and 2^n), so -inf gives -1.
 inline VecF Elu(VecF x) {
-  const VecF zero = Zero();
-  const VecF neg = x < zero ? x : zero;  // a NaN lane gives 0 here and stays NaN in pos
-  const VecF pos = x - neg;
-  const VecF lo = Splat(-87.0f);
-  const VecF z = neg < lo ? lo : neg;
-  const VecF shifter = Splat(12582912.0f);  // 1.5 * 2^23: adding it rounds to an integer
+  const VecF z = Max(Min(x, Zero()), Splat(-87.0f));  // a NaN lane gives 0 here
+  const VecF shifter = Splat(12582912.0f);            // 1.5 * 2^23: adding it rounds to an integer
   const VecF nf = (z * 1.44269504f + shifter) - shifter;
   const VecF r = (z - nf * 0.693359375f) - nf * -2.12194440e-4f;
   VecF q = 1.0f / 720 + r * (1.0f / 5040);
@@ -58,11 +96,9 @@ inline VecF Elu(VecF x) {
   q = 1.0f / 6 + r * q;
   q = 0.5f + r * q;
   const VecF p = r + r * r * q;
-  const VecI n = __builtin_convertvector(nf, VecI);
-  const VecI bits = (n + 127) << 23;  // 2^n, n in [-126, 0]
-  VecF s;
-  std::memcpy(&s, &bits, sizeof(s));
-  return pos + (s * p + (s - 1.0f));
+  const VecF s = Pow2(nf);  // nf in [-126, 0]
+  const VecF e = s * p + (s - 1.0f);
+  return x <= Zero() ? e : x;  // x for x > 0, +inf and NaN
 }
 
 }  // namespace deepig::nn::simd

@@ -23,6 +23,13 @@ struct Strides {
         out_img(out_row * (s.out_h() + 2)) {}
 };
 
+// Whether kernel row ky of output row y reads a row of the zero border (padded row 0, or
+// in_h + 1 for odd in_h): its products are zero, and the tiled kernels skip them.
+inline bool BorderRow(const PaddedConvShape& s, int y, int ky) {
+  const int r = 2 * y + ky;
+  return r == 0 || r == s.in_h + 1;
+}
+
 // Visits every output pixel q = (b, y, x) in order with the offsets of its window's
 // top-left input element and of its output element.
 template <typename F>
@@ -117,14 +124,15 @@ constexpr int kNV = 32 / kW;
 constexpr int kMaxTile = std::max(1, std::min(12, (simd::kRegisters - kNV - 1) / kNV));
 
 using FwdTileFn = void (*)(const float* in, ptrdiff_t in_row, const float* wf, const float* bias,
-                           float* out, ptrdiff_t out_row);
+                           float* out, ptrdiff_t out_row, int ky0, int ky1);
 
 // A tile of RY x RX output pixels (ELU applied before the store); `in` points at the
 // window of its top-left pixel, `out` at that pixel's output. Pixel (ry, rx) reads
-// in + 2 ry in_row + 2 rx CIN.
+// in + 2 ry in_row + 2 rx CIN. Only kernel rows ky0 .. ky1 - 1 are summed (the others
+// read the zero border).
 template <int CIN, int RY, int RX>
 void FwdTile(const float* in, ptrdiff_t in_row, const float* wf, const float* bias, float* out,
-             ptrdiff_t out_row) {
+             ptrdiff_t out_row, int ky0, int ky1) {
   constexpr int kR = RY * RX;
   VecF acc[kR][kNV];
 #pragma GCC unroll 12
@@ -132,7 +140,7 @@ void FwdTile(const float* in, ptrdiff_t in_row, const float* wf, const float* bi
 #pragma GCC unroll 8
     for (int v = 0; v < kNV; ++v) acc[r][v] = simd::Load(bias + v * kW);
   }
-  for (int ky = 0; ky < 3; ++ky) {
+  for (int ky = ky0; ky < ky1; ++ky) {
     for (int kx = 0; kx < 3; ++kx) {
       const float* w = wf + (ky * 3 + kx) * CIN * 32;
       const float* p = in + ky * in_row + kx * CIN;
@@ -199,16 +207,25 @@ void ForwardTiled(const PaddedConvShape& s, const float* in, const float* wf, co
     const int tiles = (ow + kMaxTile - 1) / kMaxTile;
     rx = (ow + tiles - 1) / tiles;
   }
+  // Output rows whose window reaches the border row above or below get tiles of their own,
+  // one row high, that skip that kernel row.
+  const bool top = BorderRow(s, 0, 0), bottom = BorderRow(s, oh - 1, 2);
   for (int b = 0; b < s.batch; ++b) {
-    for (int y0 = 0; y0 < oh; y0 += ry) {
-      const int ty = std::min(ry, oh - y0);
+    for (int y0 = 0; y0 < oh;) {
+      int ty = std::min(ry, oh - y0);
+      const bool first = top && y0 == 0;
+      if (first) ty = 1;
+      if (bottom && y0 + ty == oh && ty > 1) --ty;  // the last row alone
+      const bool last = bottom && y0 + ty == oh;
+      const int ky0 = first ? 1 : 0, ky1 = last ? 2 : 3;
       for (int x0 = 0; x0 < ow; x0 += rx) {
         const int tx = std::min(rx, ow - x0);
         const float* src = in + b * st.in_img + 2 * y0 * st.in_row + 2 * x0 * CIN;
         float* dst = out + b * st.out_img + (y0 + 1) * st.out_row + (x0 + 1) * 32;
         kFwdTiles<CIN>[static_cast<size_t>(ty - 1)][static_cast<size_t>(tx - 1)](
-            src, st.in_row, wf, bias, dst, st.out_row);
+            src, st.in_row, wf, bias, dst, st.out_row, ky0, ky1);
       }
+      y0 += ty;
     }
   }
 }
@@ -220,10 +237,12 @@ struct PixelCursor {
   Strides st;
   int b = 0, y = 0, x = 0;
   explicit PixelCursor(const PaddedConvShape& shape) : s(shape), st(shape) {}
-  void Fill(int m, ptrdiff_t* off) {
+  // ys (optional) receives each pixel's output row.
+  void Fill(int m, ptrdiff_t* off, int* ys = nullptr) {
     const int oh = s.out_h(), ow = s.out_w();
     for (int i = 0; i < m; ++i) {
       off[i] = b * st.in_img + 2 * y * st.in_row + 2 * x * s.in_ch;
+      if (ys != nullptr) ys[i] = y;
       if (++x == ow) {
         x = 0;
         if (++y == oh) {
@@ -290,10 +309,11 @@ constexpr int kDgP = kW == 16 ? 4 : 2;                   // pixels per data tile
 constexpr int kDgVJ = kW == 16 ? 6 : 4;                  // window vectors per data tile
 static_assert(kRowV % kWgVJ == 0 && kRowV % kDgVJ == 0 && 32 % kWgKB == 0, "tile shapes");
 
-// rows [kWgKB][288] (the dwb rows of kWgKB output channels, at one kernel row and vector
-// offset) += sum over the chunk's pixels of dz(q) x window(q): per pixel kWgVJ vector
-// loads and kWgKB broadcasts feed kWgKB x kWgVJ FMAs.
-void WeightGradPass(int m, const ptrdiff_t* off, const float* in, const float* d, float* rows) {
+// rows [kWgKB][288] (the dwb rows of output channels k0 .. k0 + kWgKB - 1, at one kernel
+// row and vector offset) += sum over m pixels of dz(q) x window(q), dz(q) at d[q]: per
+// pixel kWgVJ vector loads and kWgKB broadcasts feed kWgKB x kWgVJ FMAs.
+void WeightGradPass(int m, const ptrdiff_t* off, const float* in, const float* const* d, int k0,
+                    float* rows) {
   VecF acc[kWgKB][kWgVJ];
 #pragma GCC unroll 4
   for (int k = 0; k < kWgKB; ++k) {
@@ -302,7 +322,7 @@ void WeightGradPass(int m, const ptrdiff_t* off, const float* in, const float* d
   }
   for (int i = 0; i < m; ++i) {
     const float* p = in + off[i];
-    const float* g = d + i * 32;
+    const float* g = d[i] + k0;
     VecF v[kWgVJ];
 #pragma GCC unroll 6
     for (int j = 0; j < kWgVJ; ++j) v[j] = simd::Load(p + j * kW);
@@ -322,20 +342,27 @@ void WeightGradPass(int m, const ptrdiff_t* off, const float* in, const float* d
 
 // dwb [32 out][tap][32 in] += sum_q dz(q) x window(q) for 32 input channels, in chunks of
 // pixels; each chunk runs every (kernel row, vector block, output block) tile over its
-// pixels.
+// pixels, less those whose kernel row lies on the zero border.
 void WeightGradTiledIn32(const PaddedConvShape& s, const float* in, const float* dz, float* dwb) {
   const Strides st(s);
   PixelCursor cur(s);
-  ptrdiff_t off[kWgradChunk];
+  ptrdiff_t off[kWgradChunk], row_off[kWgradChunk];
+  int ys[kWgradChunk];
+  const float* d[kWgradChunk];
   const size_t n = s.pixels();
   for (size_t q0 = 0; q0 < n; q0 += kWgradChunk) {
     const int m = static_cast<int>(std::min<size_t>(kWgradChunk, n - q0));
-    cur.Fill(m, off);
-    const float* d = dz + q0 * 32;
+    cur.Fill(m, off, ys);
     for (int ky = 0; ky < 3; ++ky) {
+      int mk = 0;  // the chunk's pixels whose kernel row ky is not border
+      for (int i = 0; i < m; ++i) {
+        if (BorderRow(s, ys[i], ky)) continue;
+        row_off[mk] = off[i];
+        d[mk++] = dz + (q0 + static_cast<size_t>(i)) * 32;
+      }
       for (int j0 = 0; j0 < kRowV; j0 += kWgVJ) {
         for (int k0 = 0; k0 < 32; k0 += kWgKB) {
-          WeightGradPass(m, off, in + ky * st.in_row + j0 * kW, d + k0,
+          WeightGradPass(mk, row_off, in + ky * st.in_row + j0 * kW, d, k0,
                          dwb + k0 * 288 + ky * 96 + j0 * kW);
         }
       }
@@ -349,7 +376,8 @@ void WeightGradTiledIn32(const PaddedConvShape& s, const float* in, const float*
 // KiB) stay in L1 across all pixels. Bit j of fresh[p] says that pixel p's vector j is
 // the first write to its place (a store; otherwise an addition to what is there).
 template <int P>
-void DataGradTile(const float* dz, const float* wb_row, float* const* dst, const unsigned* fresh) {
+void DataGradTile(const float* const* dz, const float* wb_row, float* const* dst,
+                  const unsigned* fresh) {
   VecF acc[P][kDgVJ];
 #pragma GCC unroll 4
   for (int p = 0; p < P; ++p) {
@@ -363,7 +391,7 @@ void DataGradTile(const float* dz, const float* wb_row, float* const* dst, const
     for (int j = 0; j < kDgVJ; ++j) v[j] = simd::Load(w + j * kW);
 #pragma GCC unroll 4
     for (int p = 0; p < P; ++p) {
-      const VecF g = simd::Splat(dz[p * 32 + k]);
+      const VecF g = simd::Splat(dz[p][k]);
 #pragma GCC unroll 6
       for (int j = 0; j < kDgVJ; ++j) acc[p][j] = g * v[j] + acc[p][j];
     }
@@ -380,7 +408,7 @@ void DataGradTile(const float* dz, const float* wb_row, float* const* dst, const
 }
 
 template <int... P>
-constexpr std::array<void (*)(const float*, const float*, float* const*, const unsigned*),
+constexpr std::array<void (*)(const float* const*, const float*, float* const*, const unsigned*),
                      sizeof...(P)>
 DataGradTiles(std::integer_sequence<int, P...>) {
   return {&DataGradTile<P + 1>...};
@@ -397,7 +425,6 @@ void DataGradTiled(const PaddedConvShape& s, const float* dz, const float* wb, f
   constexpr bool kOneBlock = kDgVJ * kW == 96;  // all three taps of a row in one block
   const Strides st(s);
   const int oh = s.out_h(), ow = s.out_w();
-  const size_t n = s.pixels();
   for (int ky = 0; ky < 3; ++ky) {
     for (int j0 = 0; j0 < kRowV; j0 += kDgVJ) {
       // Per vector of the block, its tap and whether it is fresh for a pixel (y, x).
@@ -414,24 +441,30 @@ void DataGradTiled(const PaddedConvShape& s, const float* dz, const float* wb, f
         }
         return bits;
       };
-      PixelCursor cur(s);
-      ptrdiff_t off[kDgP];
+      // Tiles of kDgP pixels, in order, less those whose kernel row ky lies on the border
+      // (their products only reach the border).
+      const float* dzp[kDgP];
       float* dst[kDgP];
       unsigned fresh[kDgP];
-      for (size_t q0 = 0; q0 < n; q0 += kDgP) {
-        const int m = static_cast<int>(std::min<size_t>(kDgP, n - q0));
-        const int y = cur.y, x = cur.x;
-        cur.Fill(m, off);
-        for (int i = 0, yy = y, xx = x; i < m; ++i) {
-          dst[i] = din + off[i] + ky * st.in_row + j0 * kW;
-          fresh[i] = fresh_bits(yy, xx);
-          if (++xx == ow) {
-            xx = 0;
-            if (++yy == oh) yy = 0;
+      int m = 0;
+      auto flush = [&] {
+        if (m > 0) kTiles[static_cast<size_t>(m - 1)](dzp, wb + ky * 96 + j0 * kW, dst, fresh);
+        m = 0;
+      };
+      for (int b = 0; b < s.batch; ++b) {
+        for (int y = 0; y < oh; ++y) {
+          if (BorderRow(s, y, ky)) continue;
+          const float* dz_row = dz + (static_cast<size_t>(b) * oh + y) * ow * 32;
+          float* din_row = din + b * st.in_img + (2 * y + ky) * st.in_row + j0 * kW;
+          for (int x = 0; x < ow; ++x) {
+            dzp[m] = dz_row + x * 32;
+            dst[m] = din_row + 2 * x * 32;
+            fresh[m] = fresh_bits(y, x);
+            if (++m == kDgP) flush();
           }
         }
-        kTiles[static_cast<size_t>(m - 1)](dz + q0 * 32, wb + ky * 96 + j0 * kW, dst, fresh);
       }
+      flush();
     }
   }
 }

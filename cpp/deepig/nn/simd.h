@@ -82,6 +82,37 @@ inline VecF Pow2(VecF n) {
 #endif
 }
 
+// One stage of the in-register transpose: rows a (bit H of its index 0) and b (bit H
+// set) swap the lanes whose index has bit H set in a's row for those that have it clear in
+// b's (element (r, c) goes to (r ^ H, c ^ H) when the bits differ).
+template <int H, size_t... C>
+inline void TransposeStage(VecF* a, VecF* b, std::index_sequence<C...>) {
+  constexpr int kW = kWidth;
+#if defined(__clang__)
+  const VecF na = __builtin_shufflevector(*a, *b, ((C & H) ? kW + C - H : C)...);
+  const VecF nb = __builtin_shufflevector(*a, *b, ((C & H) ? kW + C : C + H)...);
+#else
+  const VecF na = __builtin_shuffle(*a, *b, VecI{static_cast<int>((C & H) ? kW + C - H : C)...});
+  const VecF nb = __builtin_shuffle(*a, *b, VecI{static_cast<int>((C & H) ? kW + C : C + H)...});
+#endif
+  *a = na;
+  *b = nb;
+}
+
+template <int H>
+inline void TransposeStages(VecF* v) {
+  if constexpr (H < kWidth) {
+    for (int r = 0; r < kWidth; ++r) {
+      if ((r & H) == 0) TransposeStage<H>(v + r, v + r + H, std::make_index_sequence<kWidth>{});
+    }
+    TransposeStages<2 * H>(v);
+  }
+}
+
+// v[r][c] becomes v[c][r] for a square block of kWidth vectors (log2 kWidth stages of
+// two-vector shuffles).
+inline void Transpose(VecF* v) { TransposeStages<1>(v); }
+
 // ELU (alpha 1), lane by lane as layers.cc's scalar ELU: x where x > 0 (and for +inf and
 // NaN), otherwise expm1 of max(x, -87) as its Expm1NonPositive computes it (the same range
 // reduction x = n ln2 + r, polynomial and 2^n), so -inf gives -1.

@@ -89,5 +89,20 @@ TEST(SimdTest, Pow2IsExactOnItsRange) {
       [](float n) { return std::ldexp(1.0f, static_cast<int>(n)); });
 }
 
+TEST(SimdTest, TransposeTransposesASquareBlock) {
+  constexpr int kW = simd::kWidth;
+  float in[kW][kW], out[kW][kW];
+  for (int r = 0; r < kW; ++r) {
+    for (int c = 0; c < kW; ++c) in[r][c] = static_cast<float>(100 * r + c);
+  }
+  simd::VecF v[kW];
+  for (int r = 0; r < kW; ++r) v[r] = simd::Load(in[r]);
+  simd::Transpose(v);
+  for (int r = 0; r < kW; ++r) simd::Store(out[r], v[r]);
+  for (int r = 0; r < kW; ++r) {
+    for (int c = 0; c < kW; ++c) EXPECT_EQ(out[r][c], in[c][r]) << r << "," << c;
+  }
+}
+
 }  // namespace
 }  // namespace deepig::nn

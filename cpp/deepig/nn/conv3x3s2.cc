@@ -414,8 +414,9 @@ DataGradTiles(std::integer_sequence<int, P...>) {
   return {&DataGradTile<P + 1>...};
 }
 
-// din = dL/din over every window (the interior and the border): each place's first write
-// stores, later ones add, so din needs no zeroing. The order of the writes is kernel row
+// din = dL/din over every window row that is not the zero border (so the whole interior,
+// and some of the border): each place's first write stores, later ones add, so din needs
+// no zeroing. The order of the writes is kernel row
 // ky, then vector block j0, then pixel. Place (row 2y + ky, column 2x + kx) was written
 // before by (ky - 2, y + 1) when ky == 2 and y + 1 < oh, and, in the same kernel row, by
 // (kx + 2, x - 1) when kx == 0, x > 0 and one block holds both taps, or by (kx - 2, x + 1)

@@ -57,8 +57,7 @@ void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward
 //   dweight_acc += dL/dweight in the backward_w layout [out][tap][in] (a rollout sums
 //   every step there and converts once, with AddConv3x3S2WeightGrad),
 //   dbias += dL/dbias, din (padded, may be nullptr) = dL/din in its interior, overwritten
-//   (din needs no zeroing); its border receives the gradient of the zero padding, which
-//   has no meaning (ignore it).
+//   (din needs no zeroing); its border is left holding values of no meaning (ignore it).
 // `scratch` holds backward_scratch_size() elements.
 template <typename T>
 void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, const T* dout,

@@ -398,10 +398,43 @@ void LstmCellPointwiseForward(int batch, int hidden, const T* c, const T* b_ih, 
   MapMat<T>(h_out, batch, hidden).array() = z.rightCols(hidden).array() * tc.array();
 }
 
+// One robot's row of LstmCellPointwiseBackward with every gradient given: restrict
+// pointers, so that the loop vectorises (the same operations, lane by lane).
+template <typename T>
+void LstmRowBackward(int hidden, const T* __restrict c, const T* __restrict gates,
+                     const T* __restrict tanh_c, const T* __restrict dh_out,
+                     const T* __restrict dc_out, T* __restrict dc, T* __restrict dgates) {
+  const T* gi = gates;
+  const T* gf = gi + hidden;
+  const T* gg = gf + hidden;
+  const T* go = gg + hidden;
+  T* di = dgates;
+  T* df = di + hidden;
+  T* dg = df + hidden;
+  T* dgo = dg + hidden;
+  for (int j = 0; j < hidden; ++j) {
+    const T dho = dh_out[j];
+    const T dct = dc_out[j] + dho * go[j] * (T(1) - tanh_c[j] * tanh_c[j]);
+    dgo[j] = dho * tanh_c[j] * go[j] * (T(1) - go[j]);
+    di[j] = dct * gg[j] * gi[j] * (T(1) - gi[j]);
+    df[j] = dct * c[j] * gf[j] * (T(1) - gf[j]);
+    dg[j] = dct * gi[j] * (T(1) - gg[j] * gg[j]);
+    dc[j] += dct * gf[j];
+  }
+}
+
 template <typename T>
 void LstmCellPointwiseBackward(int batch, int hidden, const T* c, const T* gates, const T* tanh_c,
                                const T* dh_out, const T* dc_out, T* dc, T* dgates) {
   const int g4 = 4 * hidden;
+  if (dh_out != nullptr && dc_out != nullptr && dc != nullptr) {  // the trainer's case
+    for (int b = 0; b < batch; ++b) {
+      const size_t row = static_cast<size_t>(b) * hidden;
+      LstmRowBackward(hidden, c + row, gates + static_cast<size_t>(b) * g4, tanh_c + row,
+                      dh_out + row, dc_out + row, dc + row, dgates + static_cast<size_t>(b) * g4);
+    }
+    return;
+  }
   for (int b = 0; b < batch; ++b) {
     const size_t row = static_cast<size_t>(b) * hidden;
     const T* gi = gates + static_cast<size_t>(b) * g4;

@@ -109,8 +109,8 @@ void LstmCellBackward(int batch, int in_f, int hidden, const T* x, const T* h, c
 //    the biases and leaves the gates after their nonlinearities; writes h_out, c_out,
 //    tanh_c. LstmCellForward = the two products + this.
 //  * PointwiseBackward: writes dgates = dL/dz (overwrites) and adds dL/dc into dc (may be
-//    nullptr) from dh_out, dc_out (either may be nullptr = zero). LstmCellBackward = this
-//    + the products with dgates.
+//    nullptr) from dh_out, dc_out (either may be nullptr = zero); dc and dgates must not
+//    overlap each other or the inputs. LstmCellBackward = this + the products with dgates.
 template <typename T>
 void LstmCellPointwiseForward(int batch, int hidden, const T* c, const T* b_ih, const T* b_hh,
                               T* gates, T* h_out, T* c_out, T* tanh_c);

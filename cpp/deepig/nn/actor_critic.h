@@ -67,11 +67,6 @@ class ActorCriticLayout {
   std::vector<int> conv_h_, conv_w_;
 };
 
-// Scratch that Forward keeps for Backward (activations of one step of one batch).
-// Allocated once by ActorCritic::NewCache(max_batch); Forward and Backward then allocate
-// nothing themselves (Eigen's GEMM still mallocs its packing panels when they exceed
-// EIGEN_STACK_ALLOCATION_LIMIT, 128 KiB, i.e. for batches above ~2). One cache per step
-// of a rollout (BPTT keeps them all).
 // What the layout of the padded activation buffers depends on. Their borders must stay
 // zero, so a buffer laid out for one geometry is cleared before another uses it.
 struct PaddedGeometry {
@@ -86,6 +81,11 @@ struct PaddedGeometry {
   bool operator!=(const PaddedGeometry& o) const { return !(*this == o); }
 };
 
+// Scratch that Forward keeps for Backward (activations of one step of one batch).
+// Allocated once by ActorCritic::NewCache(max_batch); Forward and Backward then allocate
+// nothing themselves (Eigen's GEMM still mallocs its packing panels when they exceed
+// EIGEN_STACK_ALLOCATION_LIMIT, 128 KiB, i.e. for batches above ~2). One cache per step
+// of a rollout (BPTT keeps them all).
 template <typename T>
 struct ActorCriticCache {
   PaddedGeometry geometry;  // the network geometry its buffers are laid out for

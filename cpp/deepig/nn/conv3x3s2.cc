@@ -30,8 +30,16 @@ inline bool BorderRow(const PaddedConvShape& s, int y, int ky) {
   return r == 0 || r == s.in_h + 1;
 }
 
-// Visits every output pixel q = (b, y, x) in order with the offsets of its window's
-// top-left input element and of its output element.
+// An output pixel: its index q over (b, y, x), its row and column, and the offsets of its
+// window's top-left input element and of its output element.
+struct Pixel {
+  size_t q;
+  int y, x;
+  ptrdiff_t in_off, out_off;
+};
+
+// Visits every output pixel in order (the one place that lays pixels out in the padded
+// buffers).
 template <typename F>
 void ForEachPixel(const PaddedConvShape& s, F&& f) {
   const Strides st(s);
@@ -40,9 +48,8 @@ void ForEachPixel(const PaddedConvShape& s, F&& f) {
   for (int b = 0; b < s.batch; ++b) {
     for (int y = 0; y < oh; ++y) {
       for (int x = 0; x < ow; ++x, ++q) {
-        const ptrdiff_t in_off = b * st.in_img + 2 * y * st.in_row + 2 * x * s.in_ch;
-        const ptrdiff_t out_off = b * st.out_img + (y + 1) * st.out_row + (x + 1) * s.out_ch;
-        f(q, in_off, out_off);
+        f(Pixel{q, y, x, b * st.in_img + 2 * y * st.in_row + 2 * x * s.in_ch,
+                b * st.out_img + (y + 1) * st.out_row + (x + 1) * s.out_ch});
       }
     }
   }
@@ -54,12 +61,12 @@ template <typename T>
 void ForwardGeneric(const PaddedConvShape& s, const T* in, const T* wf, const T* bias, T* out) {
   const Strides st(s);
   const int ci = s.in_ch, co = s.out_ch;
-  ForEachPixel(s, [&](size_t, ptrdiff_t in_off, ptrdiff_t out_off) {
-    T* o = out + out_off;
+  ForEachPixel(s, [&](const Pixel& px) {
+    T* o = out + px.out_off;
     std::copy(bias, bias + co, o);
     for (int ky = 0; ky < 3; ++ky) {
       for (int kx = 0; kx < 3; ++kx) {
-        const T* src = in + in_off + ky * st.in_row + kx * ci;
+        const T* src = in + px.in_off + ky * st.in_row + kx * ci;
         const T* w = wf + static_cast<ptrdiff_t>(ky * 3 + kx) * ci * co;
         for (int c = 0; c < ci; ++c) {
           const T a = src[c];
@@ -77,11 +84,11 @@ template <typename T>
 void WeightGradGeneric(const PaddedConvShape& s, const T* in, const T* dz, T* dwt) {
   const Strides st(s);
   const int ci = s.in_ch, co = s.out_ch;
-  ForEachPixel(s, [&](size_t q, ptrdiff_t in_off, ptrdiff_t) {
-    const T* d = dz + q * co;
+  ForEachPixel(s, [&](const Pixel& px) {
+    const T* d = dz + px.q * co;
     for (int ky = 0; ky < 3; ++ky) {
       for (int kx = 0; kx < 3; ++kx) {
-        const T* src = in + in_off + ky * st.in_row + kx * ci;
+        const T* src = in + px.in_off + ky * st.in_row + kx * ci;
         T* row = dwt + static_cast<ptrdiff_t>(ky * 3 + kx) * ci * co;
         for (int c = 0; c < ci; ++c) {
           const T a = src[c];
@@ -98,14 +105,14 @@ template <typename T>
 void DataGradGeneric(const PaddedConvShape& s, const T* dz, const T* wb, T* din) {
   const Strides st(s);
   const int ci = s.in_ch, co = s.out_ch;
-  ForEachPixel(s, [&](size_t q, ptrdiff_t in_off, ptrdiff_t) {
-    const T* d = dz + q * co;
+  ForEachPixel(s, [&](const Pixel& px) {
+    const T* d = dz + px.q * co;
     for (int k = 0; k < co; ++k) {
       const T g = d[k];
       const T* w = wb + static_cast<ptrdiff_t>(k) * 9 * ci;
       for (int ky = 0; ky < 3; ++ky) {
         for (int kx = 0; kx < 3; ++kx) {
-          T* dst = din + in_off + ky * st.in_row + kx * ci;
+          T* dst = din + px.in_off + ky * st.in_row + kx * ci;
           const T* wt = w + (ky * 3 + kx) * ci;
           for (int c = 0; c < ci; ++c) dst[c] += g * wt[c];
         }
@@ -230,31 +237,7 @@ void ForwardTiled(const PaddedConvShape& s, const float* in, const float* wf, co
   }
 }
 
-// Window offsets (into the padded input) of pixels q0 .. q0 + m - 1; (b, y, x) is q0's
-// position and advances past the last one.
-struct PixelCursor {
-  const PaddedConvShape& s;
-  Strides st;
-  int b = 0, y = 0, x = 0;
-  explicit PixelCursor(const PaddedConvShape& shape) : s(shape), st(shape) {}
-  // ys (optional) receives each pixel's output row.
-  void Fill(int m, ptrdiff_t* off, int* ys = nullptr) {
-    const int oh = s.out_h(), ow = s.out_w();
-    for (int i = 0; i < m; ++i) {
-      off[i] = b * st.in_img + 2 * y * st.in_row + 2 * x * s.in_ch;
-      if (ys != nullptr) ys[i] = y;
-      if (++x == ow) {
-        x = 0;
-        if (++y == oh) {
-          y = 0;
-          ++b;
-        }
-      }
-    }
-  }
-};
-
-// Pixels per pass of the weight-gradient kernels: their dz and windows stay in L1.
+// Pixels per pass of the 32-channel weight-gradient kernel: their dz and windows stay in L1.
 constexpr int kWgradChunk = 48;
 
 // dwt [tap][1][32] += sum_q window(q) x dz(q) for one input channel (the observation):
@@ -262,8 +245,6 @@ constexpr int kWgradChunk = 48;
 void WeightGradTiledIn1(const PaddedConvShape& s, const float* in, const float* dz, float* dwt) {
   constexpr int kG = kW == 16 ? 2 : 1;
   const Strides st(s);
-  const size_t n = s.pixels();
-  ptrdiff_t off[kWgradChunk];
   for (int g0 = 0; g0 < kNV; g0 += kG) {
     VecF acc[9][kG];
 #pragma GCC unroll 9
@@ -271,27 +252,22 @@ void WeightGradTiledIn1(const PaddedConvShape& s, const float* in, const float* 
 #pragma GCC unroll 2
       for (int g = 0; g < kG; ++g) acc[t][g] = simd::Load(dwt + t * 32 + (g0 + g) * kW);
     }
-    PixelCursor cur(s);
-    for (size_t q0 = 0; q0 < n; q0 += kWgradChunk) {
-      const int m = static_cast<int>(std::min<size_t>(kWgradChunk, n - q0));
-      cur.Fill(m, off);
-      const float* d = dz + q0 * 32 + g0 * kW;
-      for (int i = 0; i < m; ++i) {
-        VecF dv[kG];
+    ForEachPixel(s, [&](const Pixel& px) {
+      const float* d = dz + px.q * 32 + g0 * kW;
+      VecF dv[kG];
 #pragma GCC unroll 2
-        for (int g = 0; g < kG; ++g) dv[g] = simd::Load(d + i * 32 + g * kW);
+      for (int g = 0; g < kG; ++g) dv[g] = simd::Load(d + g * kW);
 #pragma GCC unroll 3
-        for (int ky = 0; ky < 3; ++ky) {
-          const float* p = in + off[i] + ky * st.in_row;
+      for (int ky = 0; ky < 3; ++ky) {
+        const float* p = in + px.in_off + ky * st.in_row;
 #pragma GCC unroll 3
-          for (int kx = 0; kx < 3; ++kx) {
-            const VecF v = simd::Splat(p[kx]);
+        for (int kx = 0; kx < 3; ++kx) {
+          const VecF v = simd::Splat(p[kx]);
 #pragma GCC unroll 2
-            for (int g = 0; g < kG; ++g) acc[ky * 3 + kx][g] = v * dv[g] + acc[ky * 3 + kx][g];
-          }
+          for (int g = 0; g < kG; ++g) acc[ky * 3 + kx][g] = v * dv[g] + acc[ky * 3 + kx][g];
         }
       }
-    }
+    });
 #pragma GCC unroll 9
     for (int t = 0; t < 9; ++t) {
 #pragma GCC unroll 2
@@ -345,29 +321,32 @@ void WeightGradPass(int m, const ptrdiff_t* off, const float* in, const float* c
 // pixels, less those whose kernel row lies on the zero border.
 void WeightGradTiledIn32(const PaddedConvShape& s, const float* in, const float* dz, float* dwb) {
   const Strides st(s);
-  PixelCursor cur(s);
-  ptrdiff_t off[kWgradChunk], row_off[kWgradChunk];
-  int ys[kWgradChunk];
+  Pixel chunk[kWgradChunk];
+  ptrdiff_t off[kWgradChunk];
   const float* d[kWgradChunk];
-  const size_t n = s.pixels();
-  for (size_t q0 = 0; q0 < n; q0 += kWgradChunk) {
-    const int m = static_cast<int>(std::min<size_t>(kWgradChunk, n - q0));
-    cur.Fill(m, off, ys);
+  int m = 0;
+  auto flush = [&] {
     for (int ky = 0; ky < 3; ++ky) {
       int mk = 0;  // the chunk's pixels whose kernel row ky is not border
       for (int i = 0; i < m; ++i) {
-        if (BorderRow(s, ys[i], ky)) continue;
-        row_off[mk] = off[i];
-        d[mk++] = dz + (q0 + static_cast<size_t>(i)) * 32;
+        if (BorderRow(s, chunk[i].y, ky)) continue;
+        off[mk] = chunk[i].in_off;
+        d[mk++] = dz + chunk[i].q * 32;
       }
       for (int j0 = 0; j0 < kRowV; j0 += kWgVJ) {
         for (int k0 = 0; k0 < 32; k0 += kWgKB) {
-          WeightGradPass(mk, row_off, in + ky * st.in_row + j0 * kW, d, k0,
+          WeightGradPass(mk, off, in + ky * st.in_row + j0 * kW, d, k0,
                          dwb + k0 * 288 + ky * 96 + j0 * kW);
         }
       }
     }
-  }
+    m = 0;
+  };
+  ForEachPixel(s, [&](const Pixel& px) {
+    chunk[m++] = px;
+    if (m == kWgradChunk) flush();
+  });
+  if (m > 0) flush();
 }
 
 // din (window rows) = or += backward_w^T dz for 32 input channels. A tile is P <= kDgP
@@ -452,19 +431,13 @@ void DataGradTiled(const PaddedConvShape& s, const float* dz, const float* wb, f
         if (m > 0) kTiles[static_cast<size_t>(m - 1)](dzp, wb + ky * 96 + j0 * kW, dst, fresh);
         m = 0;
       };
-      for (int b = 0; b < s.batch; ++b) {
-        for (int y = 0; y < oh; ++y) {
-          if (BorderRow(s, y, ky)) continue;
-          const float* dz_row = dz + (static_cast<size_t>(b) * oh + y) * ow * 32;
-          float* din_row = din + b * st.in_img + (2 * y + ky) * st.in_row + j0 * kW;
-          for (int x = 0; x < ow; ++x) {
-            dzp[m] = dz_row + x * 32;
-            dst[m] = din_row + 2 * x * 32;
-            fresh[m] = fresh_bits(y, x);
-            if (++m == kDgP) flush();
-          }
-        }
-      }
+      ForEachPixel(s, [&](const Pixel& px) {
+        if (BorderRow(s, px.y, ky)) return;
+        dzp[m] = dz + px.q * 32;
+        dst[m] = din + px.in_off + ky * st.in_row + j0 * kW;
+        fresh[m] = fresh_bits(px.y, px.x);
+        if (++m == kDgP) flush();
+      });
       flush();
     }
   }
@@ -489,13 +462,13 @@ void EluGradTiled(const PaddedConvShape& s, const float* out, const float* dout,
   VecF sum[kNV];
   for (int v = 0; v < kNV; ++v) sum[v] = simd::Zero();
   const VecF zero = simd::Zero(), one = simd::Splat(1.0f);
-  ForEachPixel(s, [&](size_t q, ptrdiff_t, ptrdiff_t out_off) {
+  ForEachPixel(s, [&](const Pixel& px) {
 #pragma GCC unroll 8
     for (int v = 0; v < kNV; ++v) {
-      const VecF y = simd::Load(out + out_off + v * kW);
-      const VecF g = simd::Load(dout + out_off + v * kW);
+      const VecF y = simd::Load(out + px.out_off + v * kW);
+      const VecF g = simd::Load(dout + px.out_off + v * kW);
       const VecF d = y > zero ? g : g * (y + one);
-      simd::Store(dz + q * 32 + v * kW, d);
+      simd::Store(dz + px.q * 32 + v * kW, d);
       sum[v] += d;
     }
   });
@@ -567,10 +540,10 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
       return;
     }
   }
-  ForEachPixel(s, [&](size_t q, ptrdiff_t, ptrdiff_t out_off) {
-    const T* y = out + out_off;
-    const T* g = dout + out_off;
-    T* d = dz + q * co;
+  ForEachPixel(s, [&](const Pixel& px) {
+    const T* y = out + px.out_off;
+    const T* g = dout + px.out_off;
+    T* d = dz + px.q * co;
     for (int k = 0; k < co; ++k) d[k] = y[k] > T(0) ? g[k] : g[k] * (y[k] + T(1));
     for (int k = 0; k < co; ++k) dbias[k] += d[k];
   });

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <vector>
 
 namespace deepig::nn {
 
@@ -398,8 +399,8 @@ void LstmCellPointwiseForward(int batch, int hidden, const T* c, const T* b_ih, 
   MapMat<T>(h_out, batch, hidden).array() = z.rightCols(hidden).array() * tc.array();
 }
 
-// One robot's row of LstmCellPointwiseBackward with every gradient given: restrict
-// pointers, so that the loop vectorises (the same operations, lane by lane).
+// One robot's row of LstmCellPointwiseBackward: restrict pointers, so that the loop
+// vectorises.
 template <typename T>
 void LstmRowBackward(int hidden, const T* __restrict c, const T* __restrict gates,
                      const T* __restrict tanh_c, const T* __restrict dh_out,
@@ -427,36 +428,17 @@ template <typename T>
 void LstmCellPointwiseBackward(int batch, int hidden, const T* c, const T* gates, const T* tanh_c,
                                const T* dh_out, const T* dc_out, T* dc, T* dgates) {
   const int g4 = 4 * hidden;
-  if (dh_out != nullptr && dc_out != nullptr && dc != nullptr) {  // the trainer's case
-    for (int b = 0; b < batch; ++b) {
-      const size_t row = static_cast<size_t>(b) * hidden;
-      LstmRowBackward(hidden, c + row, gates + static_cast<size_t>(b) * g4, tanh_c + row,
-                      dh_out + row, dc_out + row, dc + row, dgates + static_cast<size_t>(b) * g4);
-    }
-    return;
-  }
+  // A missing gradient is a row of zeros (a missing dc receives into a discarded row): one
+  // row kernel serves every case, the trainer's (everything given) without any buffer.
+  std::vector<T> zeros, sink;
+  if (dh_out == nullptr || dc_out == nullptr) zeros.assign(static_cast<size_t>(hidden), T(0));
+  if (dc == nullptr) sink.resize(static_cast<size_t>(hidden));
   for (int b = 0; b < batch; ++b) {
     const size_t row = static_cast<size_t>(b) * hidden;
-    const T* gi = gates + static_cast<size_t>(b) * g4;
-    const T* gf = gi + hidden;
-    const T* gg = gf + hidden;
-    const T* go = gg + hidden;
-    T* di = dgates + static_cast<size_t>(b) * g4;
-    T* df = di + hidden;
-    T* dg = df + hidden;
-    T* dgo = dg + hidden;
-    const T* tc = tanh_c + row;
-    const T* cb = c + row;
-    for (int j = 0; j < hidden; ++j) {
-      const T dho = dh_out != nullptr ? dh_out[row + j] : T(0);
-      const T dco = dc_out != nullptr ? dc_out[row + j] : T(0);
-      const T dct = dco + dho * go[j] * (T(1) - tc[j] * tc[j]);
-      dgo[j] = dho * tc[j] * go[j] * (T(1) - go[j]);
-      di[j] = dct * gg[j] * gi[j] * (T(1) - gi[j]);
-      df[j] = dct * cb[j] * gf[j] * (T(1) - gf[j]);
-      dg[j] = dct * gi[j] * (T(1) - gg[j] * gg[j]);
-      if (dc != nullptr) dc[row + j] += dct * gf[j];
-    }
+    LstmRowBackward(hidden, c + row, gates + static_cast<size_t>(b) * g4, tanh_c + row,
+                    dh_out != nullptr ? dh_out + row : zeros.data(),
+                    dc_out != nullptr ? dc_out + row : zeros.data(),
+                    dc != nullptr ? dc + row : sink.data(), dgates + static_cast<size_t>(b) * g4);
   }
 }
 

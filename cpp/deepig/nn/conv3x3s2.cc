@@ -100,11 +100,13 @@ void WeightGradGeneric(const PaddedConvShape& s, const T* in, const T* dz, T* dw
   });
 }
 
-// din (window of q) += backward_w^T dz(q).
+// din = sum over pixels q of backward_w^T dz(q) on q's window (din zeroed first, as
+// DataGradTiled overwrites).
 template <typename T>
 void DataGradGeneric(const PaddedConvShape& s, const T* dz, const T* wb, T* din) {
   const Strides st(s);
   const int ci = s.in_ch, co = s.out_ch;
+  std::fill(din, din + s.in_size(), T(0));
   ForEachPixel(s, [&](const Pixel& px) {
     const T* d = dz + px.q * co;
     for (int k = 0; k < co; ++k) {
@@ -529,10 +531,7 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
         WeightGradTiledIn1(s, in, dz, dwt);
         AddTapMajor(s, dwt, dweight_acc);
         // (din of the observation is never needed by the network: plain loops.)
-        if (din != nullptr) {
-          std::fill(din, din + s.in_size(), T(0));
-          DataGradGeneric(s, dz, backward_w, din);
-        }
+        if (din != nullptr) DataGradGeneric(s, dz, backward_w, din);
       } else {
         WeightGradTiledIn32(s, in, dz, dweight_acc);
         if (din != nullptr) DataGradTiled(s, dz, backward_w, din);
@@ -550,10 +549,7 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
   std::fill(dwt, dwt + s.weight_size(), T(0));
   WeightGradGeneric(s, in, dz, dwt);
   AddTapMajor(s, dwt, dweight_acc);
-  if (din != nullptr) {
-    std::fill(din, din + s.in_size(), T(0));
-    DataGradGeneric(s, dz, backward_w, din);
-  }
+  if (din != nullptr) DataGradGeneric(s, dz, backward_w, din);
 }
 
 template <typename T>

@@ -133,25 +133,27 @@ void PackB(const PackedShape& s, const T* b, size_t ldb, bool transpose, T* pack
       }
       continue;
     }
-    // B = b^T. For float, whole kW x kW blocks by the in-register transpose (simd.h): kW
-    // rows of b, kW inner indices each, become kW panel rows of kW columns.
+    // B = b^T. For float and a full panel, whole kW x kW blocks by the in-register
+    // transpose (simd.h): kW rows of b, kW inner indices each, become kW panel rows of kW
+    // columns.
     int l_done = 0;
     if constexpr (std::is_same_v<T, float>) {
       constexpr int kW = simd::kWidth;
-      l_done = s.k / kW * kW;
-      for (int jb = 0; jb + kW <= w; jb += kW) {
-        for (int l0 = 0; l0 < l_done; l0 += kW) {
-          simd::VecF v[kW];
-          for (int i = 0; i < kW; ++i) {
-            v[i] = simd::Load(b + static_cast<size_t>(j0 + jb + i) * ldb + l0);
-          }
-          simd::Transpose(v);
-          for (int i = 0; i < kW; ++i) {
-            simd::Store(panel + static_cast<size_t>(l0 + i) * kPanel + jb, v[i]);
+      if (w == kPanel) {
+        l_done = s.k / kW * kW;
+        for (int jb = 0; jb < kPanel; jb += kW) {
+          for (int l0 = 0; l0 < l_done; l0 += kW) {
+            simd::VecF v[kW];
+            for (int i = 0; i < kW; ++i) {
+              v[i] = simd::Load(b + static_cast<size_t>(j0 + jb + i) * ldb + l0);
+            }
+            simd::Transpose(v);
+            for (int i = 0; i < kW; ++i) {
+              simd::Store(panel + static_cast<size_t>(l0 + i) * kPanel + jb, v[i]);
+            }
           }
         }
       }
-      if (w < kPanel) l_done = 0;  // a partial panel: the loops below do all of it
     }
     // Otherwise (and for the rows left over) blocks of 16 inner indices, so that each of
     // the panel's columns reads one contiguous run of b's row.

@@ -12,7 +12,8 @@
 // results up to rounding.
 //
 // Conventions as in layers.h: nothing is allocated (scratch is passed in); backward
-// functions ADD into the gradients they are given.
+// functions ADD into the parameter gradients they are given (the input gradient din is
+// overwritten, see Conv3x3S2EluBackward).
 #ifndef DEEPIG_NN_CONV3X3S2_H_
 #define DEEPIG_NN_CONV3X3S2_H_
 

@@ -15,33 +15,35 @@
 
 #include "deepig/a3c/global_network.h"
 #include "deepig/a3c/gradient_worker.h"
+#include "deepig/a3c/rollout_worker.h"
 #include "deepig/nn/actor_critic.h"
 
 int main(int argc, char** argv) {
   using deepig::a3c::GradientWorker;
+  using deepig::a3c::RolloutWorker;
   using deepig::a3c::TrainerConfig;
   const double seconds = argc > 1 ? std::atof(argv[1]) : 5.0;
   TrainerConfig config;
   config.units_per_thread = argc > 2 ? std::atoi(argv[2]) : 8;
   config.threads = argc > 3 ? std::atoi(argv[3]) : 1;
-  std::vector<std::unique_ptr<GradientWorker>> workers;
+  // The trainer's worker loop (RolloutWorker::RunRollout: re-sync, rollout, update).
+  const GradientWorker probe(config, 0);
+  std::vector<float> init(probe.num_params());
+  deepig::nn::ActorCritic<float>(probe.layout().config()).Initialize(1, init.data());
+  deepig::a3c::GlobalNetwork global(probe.layout(), init, config.adam);
+  std::vector<std::unique_ptr<RolloutWorker>> workers;
   for (int i = 0; i < config.threads; ++i) {
-    workers.push_back(std::make_unique<GradientWorker>(config, i));
+    workers.push_back(std::make_unique<RolloutWorker>(config, &global, i));
   }
-  std::vector<float> init(workers[0]->num_params());
-  deepig::nn::ActorCritic<float>(workers[0]->layout().config()).Initialize(1, init.data());
-  deepig::a3c::GlobalNetwork global(workers[0]->layout(), init, config.adam);
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   std::vector<long long> steps(static_cast<size_t>(config.threads), 0);
   std::vector<std::thread> threads;
   for (int i = 0; i < config.threads; ++i) {
     threads.emplace_back([&, i] {
-      GradientWorker& w = *workers[static_cast<size_t>(i)];
+      RolloutWorker& w = *workers[static_cast<size_t>(i)];
       while (std::chrono::duration<double>(Clock::now() - start).count() < seconds) {
-        global.CopyParams(w.mutable_params());
-        steps[static_cast<size_t>(i)] += w.Rollout().agent_steps;
-        global.ApplyGradients(w.grads().data());
+        steps[static_cast<size_t>(i)] += w.RunRollout();
       }
     });
   }

@@ -25,11 +25,13 @@ void GlobalNetwork::CopyParams(float* out) const {
   }
 }
 
-void GlobalNetwork::ApplyGradients(const float* grads) {
+void GlobalNetwork::ApplyGradients(const float* grads, float* params_out) {
   const auto& specs = layout_.params();
   for (size_t k = 0; k < specs.size(); ++k) {
     std::lock_guard<std::mutex> lock(*locks_[k]);
-    adam_states_[k].Step(adam_, params_.data() + specs[k].offset, grads + specs[k].offset);
+    const size_t off = specs[k].offset;
+    adam_states_[k].Step(adam_, params_.data() + off, grads + off,
+                         params_out != nullptr ? params_out + off : nullptr);
   }
   updates_.fetch_add(1, std::memory_order_relaxed);
 }

@@ -33,8 +33,11 @@ class GlobalNetwork {
 
   // Copies the current parameters into out[0..num_params).
   void CopyParams(float* out) const;
-  // One shared-Adam step with grads[0..num_params), tensor by tensor.
-  void ApplyGradients(const float* grads);
+  // One shared-Adam step with grads[0..num_params), tensor by tensor. With params_out,
+  // each tensor's updated parameters are also written there under the same lock, in the
+  // same pass (a worker's re-sync fused into its update; what CopyParams would give right
+  // after, less updates of other workers that land on a tensor in between).
+  void ApplyGradients(const float* grads, float* params_out = nullptr);
 
   // Counters (updated atomically by the workers).
   std::atomic<int64_t>& updates() { return updates_; }

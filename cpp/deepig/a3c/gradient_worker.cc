@@ -120,10 +120,9 @@ RolloutResult GradientWorker::Rollout() {
   result.loss = nn::A3cLoss<float>(steps, batch_, actions_, values_.data(), log_probs_.data(),
                                    actions_taken_.data(), rewards_.data(), bootstrap_.data(),
                                    config_.hyper, dvalues_.data(), dlogits_.data());
-  std::fill(grads_.begin(), grads_.end(), 0.0f);
   model_.BackwardRollout(params_.data(), cache_ptrs_.data(), steps, dvalues_.data(),
-                         dlogits_.data(), nullptr, nullptr, grads_.data(), nullptr, nullptr,
-                         &pack_);
+                         dlogits_.data(), nullptr, nullptr, grads_.data(), nullptr, nullptr, &pack_,
+                         /*accumulate=*/false);
   result.grad_norm = nn::ClipGradNorm<float>(grads_.data(), grads_.size(),
                                              static_cast<float>(config_.max_grad_norm));
   result.agent_steps = steps * batch_;

@@ -6,10 +6,12 @@ RolloutWorker::RolloutWorker(const TrainerConfig& config, GlobalNetwork* global,
     : global_(global), worker_(config, index) {}
 
 int RolloutWorker::RunRollout() {
-  global_->CopyParams(worker_.mutable_params());
+  // The first rollout syncs by a copy; later ones were synced by the previous update.
+  if (!synced_) global_->CopyParams(worker_.mutable_params());
   const RolloutResult r = worker_.Rollout();
   last_loss_ = r.loss;
-  global_->ApplyGradients(worker_.grads().data());
+  global_->ApplyGradients(worker_.grads().data(), worker_.mutable_params());
+  synced_ = true;
   global_->env_steps().fetch_add(r.agent_steps, std::memory_order_relaxed);
   if (r.episodes > 0) global_->episodes().fetch_add(r.episodes, std::memory_order_relaxed);
   return r.agent_steps;

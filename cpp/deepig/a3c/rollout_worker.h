@@ -2,7 +2,9 @@
 // of its GradientWorker (its basic units and network) from the global network; the
 // GradientWorker runs the rollout and computes the clipped gradient of the sum of its
 // robots' losses; the worker applies it with one shared-Adam update and counts the
-// agent-steps and finished episodes.
+// agent-steps and finished episodes. The re-sync before a rollout is fused into the
+// previous rollout's update (GlobalNetwork::ApplyGradients with params_out: the local copy
+// receives each tensor's parameters as that update leaves them); the first rollout copies.
 #ifndef DEEPIG_A3C_ROLLOUT_WORKER_H_
 #define DEEPIG_A3C_ROLLOUT_WORKER_H_
 
@@ -29,6 +31,7 @@ class RolloutWorker {
   GlobalNetwork* global_;
   GradientWorker worker_;
   double last_loss_ = 0.0;
+  bool synced_ = false;  // the local copy holds the global parameters of our last update
 };
 
 }  // namespace deepig::a3c

@@ -1,6 +1,5 @@
 #include "deepig/nn/actor_critic.h"
 
-#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -9,6 +8,7 @@
 #include "deepig/nn/conv3x3s2.h"
 #include "deepig/nn/layers.h"
 #include "deepig/nn/packed_gemm.h"
+#include "deepig/nn/row_gemm.h"
 
 namespace deepig::nn {
 
@@ -88,7 +88,7 @@ struct Workspace {
   AlignedVector<T> conv_dweight;  // the conv layers' weight gradients, [out][tap][in] each
   AlignedVector<T> dh_cur, dc_cur, dc_prev, dh_total;  // [batch][hidden]
   // Whole-rollout buffers of BackwardRollout, [steps * batch][...].
-  AlignedVector<T> dgates, dfeatures, features, h_in;
+  AlignedVector<T> dgates, dgates_t, dfeatures, features, h_in;
   AlignedVector<T> dbias;        // [4 hidden]
   AlignedVector<T> da, da_prev;  // padded activation gradients
   // One chunk's first-layer output (padded, zero border) for first_geometry.
@@ -112,6 +112,7 @@ struct Workspace {
     Grow(&conv_scratch, scratch);
     for (auto* v : {&dh_cur, &dc_cur, &dc_prev, &dh_total}) Grow(v, b * hid);
     Grow(&dgates, 4 * rows * hid);
+    Grow(&dgates_t, 4 * rows * hid);
     Grow(&dfeatures, rows * layout.feature_size());
     Grow(&features, rows * layout.feature_size());
     Grow(&h_in, rows * hid);
@@ -397,11 +398,11 @@ template <typename T>
 void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>* const* caches,
                                      int steps, const T* dvalue, const T* dlogits, const T* dh_out,
                                      const T* dc_out, T* grads, T* dh, T* dc,
-                                     const PackedWeights<T>* pack) const {
-  using Mat = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  using MapM = Eigen::Map<Mat>;
-  using CMapM = Eigen::Map<const Mat>;
-  if (steps < 1) return;
+                                     const PackedWeights<T>* pack, bool accumulate) const {
+  if (steps < 1) {
+    if (!accumulate) std::fill(grads, grads + layout_.num_params(), T(0));
+    return;
+  }
   const auto& cfg = layout_.config();
   const auto& specs = layout_.params();
   const int batch = caches[0]->batch;
@@ -413,7 +414,7 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
   const int layers = cfg.conv_layers;
   const int hid = cfg.hidden, g4 = 4 * hid, na = cfg.actions;
   const size_t state = static_cast<size_t>(batch) * hid;
-  const Eigen::Index rows = static_cast<Eigen::Index>(steps) * batch;
+  const int rows = steps * batch;
   Workspace<T>& ws = ThreadWorkspace<T>();
   ws.Size(layout_, batch, steps);
   if (pack == nullptr) {
@@ -423,6 +424,13 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
   auto p = [&](size_t i) { return params + specs[i].offset; };
   auto g = [&](size_t i) { return grads + specs[i].offset; };
   const int feat = layout_.feature_size();
+  if (!accumulate) {
+    // Everything but the LSTM's two weight matrices (96% of the parameters, overwritten by
+    // their products below) is accumulated into, so it starts from zero.
+    const size_t ih = ParamIndex::Lstm(layers, 0), hh = ParamIndex::Lstm(layers, 1);
+    std::fill(grads, g(ih), T(0));
+    std::fill(g(hh) + specs[hh].size, grads + layout_.num_params(), T(0));
+  }
 
   // Backward through time: heads and the LSTM's pointwise part step by step, the state
   // gradient dh = dz W_hh carried from step to step; dz of every step kept for the
@@ -467,24 +475,28 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
   if (dc != nullptr) std::copy(dc_cur, dc_cur + state, dc);
 
   // The LSTM's parameter gradients and the features' gradient, each one product over all
-  // steps x robots.
-  CMapM dz_all(ws.dgates.data(), rows, g4);
-  MapM(g(ParamIndex::Lstm(layers, 0)), g4, feat).noalias() +=
-      dz_all.transpose() * CMapM(ws.features.data(), rows, feat);
-  MapM(g(ParamIndex::Lstm(layers, 1)), g4, hid).noalias() +=
-      dz_all.transpose() * CMapM(ws.h_in.data(), rows, hid);
+  // steps x robots: dW_ih = dz^T features, dW_hh = dz^T h_in (on dz transposed once),
+  // dfeatures = dz W_ih.
+  T* dz_t = ws.dgates_t.data();
+  TransposeMatrix(rows, g4, ws.dgates.data(), static_cast<size_t>(g4), dz_t,
+                  static_cast<size_t>(rows));
+  RowGemm(g4, feat, rows, dz_t, static_cast<size_t>(rows), ws.features.data(),
+          static_cast<size_t>(feat), g(ParamIndex::Lstm(layers, 0)), static_cast<size_t>(feat),
+          accumulate);
+  RowGemm(g4, hid, rows, dz_t, static_cast<size_t>(rows), ws.h_in.data(), static_cast<size_t>(hid),
+          g(ParamIndex::Lstm(layers, 1)), static_cast<size_t>(hid), accumulate);
   // Both LSTM biases get the column sums of dz.
   T* dbias = ws.dbias.data();
   std::fill(dbias, dbias + g4, T(0));
-  AddColumnSums(static_cast<int>(rows), g4, ws.dgates.data(), dbias);
+  AddColumnSums(rows, g4, ws.dgates.data(), dbias);
   T* db_ih = g(ParamIndex::Lstm(layers, 2));
   T* db_hh = g(ParamIndex::Lstm(layers, 3));
   for (int j = 0; j < g4; ++j) {
     db_ih[j] += dbias[j];
     db_hh[j] += dbias[j];
   }
-  MapM(ws.dfeatures.data(), rows, feat).noalias() =
-      dz_all * CMapM(p(ParamIndex::Lstm(layers, 0)), g4, feat);
+  RowGemm(rows, feat, g4, ws.dgates.data(), static_cast<size_t>(g4), p(ParamIndex::Lstm(layers, 0)),
+          static_cast<size_t>(feat), ws.dfeatures.data(), static_cast<size_t>(feat), false);
 
   // The conv stack of each step (no recurrence: any order), its weight gradients summed
   // over the rollout in the kernels' layout and converted once at the end.

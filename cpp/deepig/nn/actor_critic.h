@@ -164,10 +164,13 @@ class ActorCritic {
   // Forward (step t + 1's input state being step t's output state), all of one batch;
   // dvalue [steps][batch], dlogits [steps][batch][actions]; dh_out, dc_out: the gradient
   // into the last step's output state (nullptr: zero); dh, dc (nullptr: not needed)
-  // receive the gradient with respect to the first step's input state.
+  // receive the gradient with respect to the first step's input state. With accumulate
+  // (the default) dL/dparams is added into grads, as Backward does; without, grads is
+  // overwritten (no need to zero it first).
   void BackwardRollout(const T* params, const ActorCriticCache<T>* const* caches, int steps,
                        const T* dvalue, const T* dlogits, const T* dh_out, const T* dc_out,
-                       T* grads, T* dh, T* dc, const PackedWeights<T>* pack = nullptr) const;
+                       T* grads, T* dh, T* dc, const PackedWeights<T>* pack = nullptr,
+                       bool accumulate = true) const;
 
   // Rearranges the weights of `params` for Forward / Backward.
   void Pack(const T* params, PackedWeights<T>* pack) const;

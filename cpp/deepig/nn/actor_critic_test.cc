@@ -440,6 +440,20 @@ void CheckRolloutBackward(const ActorCriticConfig& config, int steps, int batch,
     ASSERT_NEAR(static_cast<double>(dh_r[i]), static_cast<double>(dh[i]), tol) << i;
     ASSERT_NEAR(static_cast<double>(dc_r[i]), static_cast<double>(dc[i]), tol) << i;
   }
+  // Accumulating adds into what grads holds; overwriting (the trainer's use) ignores it,
+  // even NaN, and gives the same bits as accumulating into zeros.
+  std::vector<T> g_plus(net.num_params(), T(0.5)), g_over(net.num_params(), std::nan(""));
+  net.BackwardRollout(in.params.data(), ptrs.data(), steps, dvalue.data(), dlogits.data(),
+                      dh_out.data(), dc_out.data(), g_plus.data(), nullptr, nullptr, &pack);
+  net.BackwardRollout(in.params.data(), ptrs.data(), steps, dvalue.data(), dlogits.data(),
+                      dh_out.data(), dc_out.data(), g_over.data(), nullptr, nullptr, &pack,
+                      /*accumulate=*/false);
+  for (size_t i = 0; i < g_roll.size(); ++i) {
+    ASSERT_EQ(g_over[i], g_roll[i]) << i;
+    ASSERT_NEAR(static_cast<double>(g_plus[i]), static_cast<double>(g_roll[i]) + 0.5,
+                1e-6 * (1.0 + std::abs(static_cast<double>(g_roll[i]))))
+        << i;
+  }
   // Without state outputs and with zero state inputs it runs too (the trainer's use).
   std::vector<T> g0(net.num_params(), T(0));
   net.BackwardRollout(in.params.data(), ptrs.data(), steps, dvalue.data(), dlogits.data(), nullptr,

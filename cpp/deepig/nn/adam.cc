@@ -7,7 +7,26 @@ namespace deepig::nn {
 // Mirrors torch.optim.Adam's single-tensor update (torch/optim/adam.py):
 //   bias_correction1 = 1 - b1^t, step_size = lr / bias_correction1
 //   denom = sqrt(v) / sqrt(1 - b2^t) + eps;  p -= step_size * m / denom
-void AdamState::Step(const AdamConfig& config, float* params, const float* grads) {
+namespace {
+
+template <bool kCopy>
+void AdamLoop(size_t n, float b2, float one_minus_b1, float one_minus_b2, float step_size,
+              float bc2_sqrt, float eps, float* m, float* v, float* params, const float* grads,
+              float* params_copy) {
+  for (size_t i = 0; i < n; ++i) {
+    const float g = grads[i];
+    m[i] += one_minus_b1 * (g - m[i]);  // torch: exp_avg.lerp_(grad, 1 - beta1)
+    v[i] = b2 * v[i] + one_minus_b2 * g * g;
+    const float p = params[i] + (-step_size * m[i]) / (std::sqrt(v[i]) / bc2_sqrt + eps);
+    params[i] = p;
+    if constexpr (kCopy) params_copy[i] = p;
+  }
+}
+
+}  // namespace
+
+void AdamState::Step(const AdamConfig& config, float* params, const float* grads,
+                     float* params_copy) {
   ++step_;
   const double t = static_cast<double>(step_);
   const float b2 = static_cast<float>(config.beta2);
@@ -17,13 +36,12 @@ void AdamState::Step(const AdamConfig& config, float* params, const float* grads
   const float bc2_sqrt = static_cast<float>(std::sqrt(1.0 - std::pow(config.beta2, t)));
   const float eps = static_cast<float>(config.eps);
   const size_t n = m_.size();
-  float* m = m_.data();
-  float* v = v_.data();
-  for (size_t i = 0; i < n; ++i) {
-    const float g = grads[i];
-    m[i] += one_minus_b1 * (g - m[i]);  // torch: exp_avg.lerp_(grad, 1 - beta1)
-    v[i] = b2 * v[i] + one_minus_b2 * g * g;
-    params[i] += (-step_size * m[i]) / (std::sqrt(v[i]) / bc2_sqrt + eps);
+  if (params_copy != nullptr) {
+    AdamLoop<true>(n, b2, one_minus_b1, one_minus_b2, step_size, bc2_sqrt, eps, m_.data(),
+                   v_.data(), params, grads, params_copy);
+  } else {
+    AdamLoop<false>(n, b2, one_minus_b1, one_minus_b2, step_size, bc2_sqrt, eps, m_.data(),
+                    v_.data(), params, grads, nullptr);
   }
 }
 

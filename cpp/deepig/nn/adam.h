@@ -24,8 +24,10 @@ class AdamState {
  public:
   AdamState() = default;
   explicit AdamState(size_t size) : m_(size, 0.0f), v_(size, 0.0f) {}
-  // Updates params[0..size) with grads[0..size).
-  void Step(const AdamConfig& config, float* params, const float* grads);
+  // Updates params[0..size) with grads[0..size); with params_copy, also writes the updated
+  // parameters there (a worker's re-sync fused into the update: one pass over memory).
+  void Step(const AdamConfig& config, float* params, const float* grads,
+            float* params_copy = nullptr);
   int64_t step() const { return step_; }
   std::vector<float>& m() { return m_; }
   std::vector<float>& v() { return v_; }

@@ -56,6 +56,26 @@ TEST(AdamTest, ResumedStateContinuesTheSameTrajectory) {
   EXPECT_NEAR(q[1], 1e-4, 1e-9);
 }
 
+TEST(AdamTest, TheCopyReceivesTheUpdatedParameters) {
+  AdamConfig cfg;
+  std::vector<float> grads(37), p1(37), p2(37), copy(37, -7.0f);
+  for (size_t i = 0; i < grads.size(); ++i) {
+    grads[i] = 0.1f * static_cast<float>(i % 7) - 0.3f;
+    p1[i] = p2[i] = 0.01f * static_cast<float>(i);
+  }
+  AdamState a(37), b(37);
+  for (int step = 0; step < 3; ++step) {
+    a.Step(cfg, p1.data(), grads.data());
+    b.Step(cfg, p2.data(), grads.data(), copy.data());
+    for (size_t i = 0; i < p1.size(); ++i) {
+      ASSERT_EQ(p2[i], p1[i]) << i;  // the same update, bit for bit
+      ASSERT_EQ(copy[i], p2[i]) << i;
+    }
+  }
+  EXPECT_EQ(a.m(), b.m());
+  EXPECT_EQ(a.v(), b.v());
+}
+
 TEST(ClipGradNormTest, ClipsLikeTorch) {
   std::vector<float> g = {3.0f, 4.0f};
   const float norm = ClipGradNorm(g.data(), g.size(), 1.0f);

@@ -1,0 +1,62 @@
+// The global network: Adam steps tensor by tensor, and the fused re-sync of
+// ApplyGradients(grads, params_out).
+#include "deepig/a3c/global_network.h"
+
+#include <gtest/gtest.h>
+
+#include <vector>
+
+namespace deepig::a3c {
+namespace {
+
+nn::ActorCriticLayout SmallLayout() {
+  nn::ActorCriticConfig net;
+  net.in_height = 8;
+  net.in_width = 8;
+  net.hidden = 16;
+  return nn::ActorCriticLayout(net);
+}
+
+std::vector<float> Ramp(size_t n, float scale) {
+  std::vector<float> v(n);
+  for (size_t i = 0; i < n; ++i) v[i] = scale * static_cast<float>((i * 37) % 11) - 5 * scale;
+  return v;
+}
+
+TEST(GlobalNetworkTest, ApplyGradientsMovesEveryTensorAndCounts) {
+  const auto layout = SmallLayout();
+  const auto init = Ramp(layout.num_params(), 0.01f);
+  GlobalNetwork net(layout, init, nn::AdamConfig{});
+  net.ApplyGradients(Ramp(layout.num_params(), 1.0f).data());
+  std::vector<float> p(layout.num_params());
+  net.CopyParams(p.data());
+  EXPECT_EQ(net.updates().load(), 1);
+  for (const auto& spec : layout.params()) {
+    bool moved = false;
+    for (size_t i = 0; i < spec.size; ++i) moved |= p[spec.offset + i] != init[spec.offset + i];
+    EXPECT_TRUE(moved) << spec.name;
+  }
+}
+
+TEST(GlobalNetworkTest, FusedResyncEqualsACopyAfterTheUpdate) {
+  const auto layout = SmallLayout();
+  const size_t n = layout.num_params();
+  const auto init = Ramp(n, 0.01f);
+  GlobalNetwork plain(layout, init, nn::AdamConfig{}), fused(layout, init, nn::AdamConfig{});
+  std::vector<float> local(n, -3.0f), copied(n);
+  for (int step = 0; step < 3; ++step) {
+    const auto g = Ramp(n, 0.5f * static_cast<float>(step + 1));
+    plain.ApplyGradients(g.data());
+    fused.ApplyGradients(g.data(), local.data());
+    plain.CopyParams(copied.data());
+    for (size_t i = 0; i < n; ++i) ASSERT_EQ(local[i], copied[i]) << "step " << step << " at " << i;
+  }
+  const auto a = plain.Snapshot(), b = fused.Snapshot();
+  EXPECT_EQ(a.params, b.params);
+  EXPECT_EQ(a.m, b.m);
+  EXPECT_EQ(a.v, b.v);
+  EXPECT_EQ(a.steps, b.steps);
+}
+
+}  // namespace
+}  // namespace deepig::a3c

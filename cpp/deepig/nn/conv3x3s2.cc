@@ -242,23 +242,33 @@ void ForwardTiled(const PaddedConvShape& s, const float* in, const float* wf, co
 // Pixels per pass of the 32-channel weight-gradient kernel: their dz and windows stay in L1.
 constexpr int kWgradChunk = 48;
 
-// dwt [tap][1][32] += sum_q window(q) x dz(q) for one input channel (the observation):
-// the 9 taps x kG vectors of outputs in registers, kNV / kG passes.
-void WeightGradTiledIn1(const PaddedConvShape& s, const float* in, const float* dz, float* dwt) {
+// For one input channel (the observation), the ELU's gradient and the weight gradient
+// in one pass over the pixels (no dz buffer): dz(q) = dout * elu'(out) at q,
+// dbias += sum_q dz(q), dwt [tap][1][32] += sum_q window(q) x dz(q). The 9 taps x kG
+// vectors of outputs stay in registers, kNV / kG passes (one on AVX-512).
+void WeightGradEluTiledIn1(const PaddedConvShape& s, const float* in, const float* out,
+                           const float* dout, float* dwt, float* dbias) {
   constexpr int kG = kW == 16 ? 2 : 1;
   const Strides st(s);
+  const VecF zero = simd::Zero(), one = simd::Splat(1.0f);
   for (int g0 = 0; g0 < kNV; g0 += kG) {
-    VecF acc[9][kG];
+    VecF acc[9][kG], sum[kG];
 #pragma GCC unroll 9
     for (int t = 0; t < 9; ++t) {
 #pragma GCC unroll 2
       for (int g = 0; g < kG; ++g) acc[t][g] = simd::Load(dwt + t * 32 + (g0 + g) * kW);
     }
+#pragma GCC unroll 2
+    for (int g = 0; g < kG; ++g) sum[g] = simd::Zero();
     ForEachPixel(s, [&](const Pixel& px) {
-      const float* d = dz + px.q * 32 + g0 * kW;
       VecF dv[kG];
 #pragma GCC unroll 2
-      for (int g = 0; g < kG; ++g) dv[g] = simd::Load(d + g * kW);
+      for (int g = 0; g < kG; ++g) {
+        const VecF y = simd::Load(out + px.out_off + (g0 + g) * kW);
+        const VecF gr = simd::Load(dout + px.out_off + (g0 + g) * kW);
+        dv[g] = y > zero ? gr : gr * (y + one);  // as EluGradTiled
+        sum[g] += dv[g];
+      }
 #pragma GCC unroll 3
       for (int ky = 0; ky < 3; ++ky) {
         const float* p = in + px.in_off + ky * st.in_row;
@@ -274,6 +284,11 @@ void WeightGradTiledIn1(const PaddedConvShape& s, const float* in, const float* 
     for (int t = 0; t < 9; ++t) {
 #pragma GCC unroll 2
       for (int g = 0; g < kG; ++g) simd::Store(dwt + t * 32 + (g0 + g) * kW, acc[t][g]);
+    }
+#pragma GCC unroll 2
+    for (int g = 0; g < kG; ++g) {
+      float* b = dbias + (g0 + g) * kW;
+      simd::Store(b, simd::Load(b) + sum[g]);
     }
   }
 }
@@ -458,7 +473,8 @@ void AddTapMajor(const PaddedConvShape& s, const T* dwt, T* acc) {
 }
 
 // dz [pixels][32] = dout * elu'(out) (elu' = out > 0 ? 1 : out + 1, from the padded
-// interiors) and dbias += the sum of dz over pixels, kept in registers.
+// interiors) and, unless dbias is nullptr, dbias += the sum of dz over pixels, kept in
+// registers.
 void EluGradTiled(const PaddedConvShape& s, const float* out, const float* dout, float* dz,
                   float* dbias) {
   VecF sum[kNV];
@@ -474,6 +490,7 @@ void EluGradTiled(const PaddedConvShape& s, const float* out, const float* dout,
       sum[v] += d;
     }
   });
+  if (dbias == nullptr) return;
   for (int v = 0; v < kNV; ++v) simd::Store(dbias + v * kW, simd::Load(dbias + v * kW) + sum[v]);
 }
 
@@ -525,14 +542,17 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
   // dz = dout * elu'(out), elu' = out > 0 ? 1 : out + 1; dbias += sum of dz.
   if constexpr (std::is_same_v<T, float>) {
     if (UseTiles<T>(s)) {
-      EluGradTiled(s, out, dout, dz, dbias);
       if (s.in_ch == 1) {
         std::fill(dwt, dwt + s.weight_size(), T(0));
-        WeightGradTiledIn1(s, in, dz, dwt);
+        WeightGradEluTiledIn1(s, in, out, dout, dwt, dbias);
         AddTapMajor(s, dwt, dweight_acc);
-        // (din of the observation is never needed by the network: plain loops.)
-        if (din != nullptr) DataGradGeneric(s, dz, backward_w, din);
+        // (din of the observation is never needed by the network: dz, then plain loops.)
+        if (din != nullptr) {
+          EluGradTiled(s, out, dout, dz, nullptr);
+          DataGradGeneric(s, dz, backward_w, din);
+        }
       } else {
+        EluGradTiled(s, out, dout, dz, dbias);
         WeightGradTiledIn32(s, in, dz, dweight_acc);
         if (din != nullptr) DataGradTiled(s, dz, backward_w, din);
       }

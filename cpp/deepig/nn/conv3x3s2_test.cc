@@ -164,6 +164,9 @@ void CheckAgainstReference(const PaddedConvShape& s, double tol) {
   for (size_t i = 0; i < dw.size(); ++i) {
     ASSERT_NEAR(static_cast<double>(gw2[i]), 2 * dw[i], 2 * tol * sw);
   }
+  for (size_t i = 0; i < db.size(); ++i) {
+    ASSERT_NEAR(static_cast<double>(gb2[i]), db[i], tol * sb) << "dbias without din " << i;
+  }
 }
 
 TEST_P(Conv3x3S2Test, DoubleMatchesReference) {

@@ -1,6 +1,7 @@
 #include "deepig/a3c/gradient_worker.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "deepig/a3c/policy.h"
 #include "deepig/nn/a3c_loss.h"
@@ -120,11 +121,14 @@ RolloutResult GradientWorker::Rollout() {
   result.loss = nn::A3cLoss<float>(steps, batch_, actions_, values_.data(), log_probs_.data(),
                                    actions_taken_.data(), rewards_.data(), bootstrap_.data(),
                                    config_.hyper, dvalues_.data(), dlogits_.data());
+  double sq_norm = 0.0;
   model_.BackwardRollout(params_.data(), cache_ptrs_.data(), steps, dvalues_.data(),
                          dlogits_.data(), nullptr, nullptr, grads_.data(), nullptr, nullptr, &pack_,
-                         /*accumulate=*/false);
-  result.grad_norm = nn::ClipGradNorm<float>(grads_.data(), grads_.size(),
-                                             static_cast<float>(config_.max_grad_norm));
+                         /*accumulate=*/false, &sq_norm);
+  const double norm = std::sqrt(sq_norm);
+  nn::ClipGradToNorm<float>(grads_.data(), grads_.size(), norm,
+                            static_cast<float>(config_.max_grad_norm));
+  result.grad_norm = static_cast<float>(norm);
   result.agent_steps = steps * batch_;
   if (done) {
     result.episodes = units_;

@@ -398,9 +398,22 @@ template <typename T>
 void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>* const* caches,
                                      int steps, const T* dvalue, const T* dlogits, const T* dh_out,
                                      const T* dc_out, T* grads, T* dh, T* dc,
-                                     const PackedWeights<T>* pack, bool accumulate) const {
+                                     const PackedWeights<T>* pack, bool accumulate,
+                                     double* grad_sq_norm) const {
+  auto sum_squares = [](const T* v, size_t n) {
+    double lanes[8] = {};  // eight partial sums: one would be a chain of n dependent adds
+    size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+      for (size_t j = 0; j < 8; ++j) lanes[j] += static_cast<double>(v[i + j]) * v[i + j];
+    }
+    for (; i < n; ++i) lanes[0] += static_cast<double>(v[i]) * v[i];
+    double s = 0.0;
+    for (double l : lanes) s += l;
+    return s;
+  };
   if (steps < 1) {
     if (!accumulate) std::fill(grads, grads + layout_.num_params(), T(0));
+    if (grad_sq_norm != nullptr) *grad_sq_norm = sum_squares(grads, layout_.num_params());
     return;
   }
   const auto& cfg = layout_.config();
@@ -480,11 +493,14 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
   T* dz_t = ws.dgates_t.data();
   TransposeMatrix(rows, g4, ws.dgates.data(), static_cast<size_t>(g4), dz_t,
                   static_cast<size_t>(rows));
+  // (Nothing else writes these two: their squares are taken as the products store them.)
+  double lstm_sq = 0.0;
+  double* sq = grad_sq_norm != nullptr ? &lstm_sq : nullptr;
   RowGemm(g4, feat, rows, dz_t, static_cast<size_t>(rows), ws.features.data(),
           static_cast<size_t>(feat), g(ParamIndex::Lstm(layers, 0)), static_cast<size_t>(feat),
-          accumulate);
+          accumulate, sq);
   RowGemm(g4, hid, rows, dz_t, static_cast<size_t>(rows), ws.h_in.data(), static_cast<size_t>(hid),
-          g(ParamIndex::Lstm(layers, 1)), static_cast<size_t>(hid), accumulate);
+          g(ParamIndex::Lstm(layers, 1)), static_cast<size_t>(hid), accumulate, sq);
   // Both LSTM biases get the column sums of dz.
   T* dbias = ws.dbias.data();
   std::fill(dbias, dbias + g4, T(0));
@@ -552,6 +568,13 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
     AddConv3x3S2WeightGrad(LayerShape(layout_, k, 1),
                            ws.conv_dweight.data() + pack->conv_offsets[static_cast<size_t>(k)],
                            g(ParamIndex::ConvWeight(k)));
+  }
+  if (grad_sq_norm != nullptr) {
+    // The rest of the gradient: before W_ih (the conv layers) and after W_hh.
+    const size_t ih = ParamIndex::Lstm(layers, 0), hh = ParamIndex::Lstm(layers, 1);
+    const T* after = g(hh) + specs[hh].size;
+    *grad_sq_norm = lstm_sq + sum_squares(grads, specs[ih].offset) +
+                    sum_squares(after, layout_.num_params() - (after - grads));
   }
 }
 

@@ -166,11 +166,13 @@ class ActorCritic {
   // into the last step's output state (nullptr: zero); dh, dc (nullptr: not needed)
   // receive the gradient with respect to the first step's input state. With accumulate
   // (the default) dL/dparams is added into grads, as Backward does; without, grads is
-  // overwritten (no need to zero it first).
+  // overwritten (no need to zero it first). With grad_sq_norm, *grad_sq_norm receives the
+  // squared L2 norm of all of grads after the call (for clipping without another pass over
+  // the 2.2 MB: the LSTM weights' part comes from the products that write it).
   void BackwardRollout(const T* params, const ActorCriticCache<T>* const* caches, int steps,
                        const T* dvalue, const T* dlogits, const T* dh_out, const T* dc_out,
                        T* grads, T* dh, T* dc, const PackedWeights<T>* pack = nullptr,
-                       bool accumulate = true) const;
+                       bool accumulate = true, double* grad_sq_norm = nullptr) const;
 
   // Rearranges the weights of `params` for Forward / Backward.
   void Pack(const T* params, PackedWeights<T>* pack) const;

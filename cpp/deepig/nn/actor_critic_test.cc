@@ -445,9 +445,20 @@ void CheckRolloutBackward(const ActorCriticConfig& config, int steps, int batch,
   std::vector<T> g_plus(net.num_params(), T(0.5)), g_over(net.num_params(), std::nan(""));
   net.BackwardRollout(in.params.data(), ptrs.data(), steps, dvalue.data(), dlogits.data(),
                       dh_out.data(), dc_out.data(), g_plus.data(), nullptr, nullptr, &pack);
+  double sq = -1.0;
   net.BackwardRollout(in.params.data(), ptrs.data(), steps, dvalue.data(), dlogits.data(),
                       dh_out.data(), dc_out.data(), g_over.data(), nullptr, nullptr, &pack,
-                      /*accumulate=*/false);
+                      /*accumulate=*/false, &sq);
+  double want_sq = 0.0;
+  for (T x : g_roll) want_sq += static_cast<double>(x) * static_cast<double>(x);
+  EXPECT_NEAR(sq, want_sq, 1e-5 * want_sq);  // the squared norm of the whole gradient
+  double sq_plus = -1.0, want_plus = 0.0;
+  std::vector<T> g_plus2(net.num_params(), T(0.5));
+  net.BackwardRollout(in.params.data(), ptrs.data(), steps, dvalue.data(), dlogits.data(),
+                      dh_out.data(), dc_out.data(), g_plus2.data(), nullptr, nullptr, &pack,
+                      /*accumulate=*/true, &sq_plus);
+  for (T x : g_plus2) want_plus += static_cast<double>(x) * static_cast<double>(x);
+  EXPECT_NEAR(sq_plus, want_plus, 1e-5 * want_plus);  // of what grads holds after the call
   for (size_t i = 0; i < g_roll.size(); ++i) {
     ASSERT_EQ(g_over[i], g_roll[i]) << i;
     ASSERT_NEAR(static_cast<double>(g_plus[i]), static_cast<double>(g_roll[i]) + 0.5,

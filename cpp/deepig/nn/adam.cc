@@ -61,16 +61,23 @@ T ClipGradNorm(T* grads, size_t n, T max_norm) {
   double sq = 0.0;
   for (double l : lanes) sq += l;
   const double norm = std::sqrt(sq);
+  ClipGradToNorm(grads, n, norm, max_norm);
+  return static_cast<T>(norm);
+}
+
+template <typename T>
+void ClipGradToNorm(T* grads, size_t n, double norm, T max_norm) {
   // torch: clip_coef = max_norm / (norm + 1e-6), applied when it is below 1.
   const double coef = static_cast<double>(max_norm) / (norm + 1e-6);
   if (coef < 1.0) {
     const T c = static_cast<T>(coef);
     for (size_t k = 0; k < n; ++k) grads[k] *= c;
   }
-  return static_cast<T>(norm);
 }
 
 template float ClipGradNorm<float>(float*, size_t, float);
 template double ClipGradNorm<double>(double*, size_t, double);
+template void ClipGradToNorm<float>(float*, size_t, double, float);
+template void ClipGradToNorm<double>(double*, size_t, double, double);
 
 }  // namespace deepig::nn

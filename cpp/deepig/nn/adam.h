@@ -46,6 +46,11 @@ class AdamState {
 template <typename T>
 T ClipGradNorm(T* grads, size_t n, T max_norm);
 
+// The scaling step of ClipGradNorm for a norm computed elsewhere (see
+// ActorCritic::BackwardRollout's grad_sq_norm).
+template <typename T>
+void ClipGradToNorm(T* grads, size_t n, double norm, T max_norm);
+
 }  // namespace deepig::nn
 
 #endif  // DEEPIG_NN_ADAM_H_

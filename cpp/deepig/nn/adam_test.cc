@@ -76,6 +76,17 @@ TEST(AdamTest, TheCopyReceivesTheUpdatedParameters) {
   EXPECT_EQ(a.v(), b.v());
 }
 
+TEST(ClipGradNormTest, ClipToAGivenNormIsClipGradNormsScaling) {
+  std::vector<float> a = {3.0f, 4.0f, -12.0f}, b = a;  // norm 13
+  const float norm = ClipGradNorm(a.data(), a.size(), 6.5f);
+  ClipGradToNorm(b.data(), b.size(), 13.0, 6.5f);
+  EXPECT_FLOAT_EQ(norm, 13.0f);
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i], b[i]);
+  EXPECT_NEAR(b[2], -6.0f, 1e-5);
+  ClipGradToNorm(b.data(), b.size(), 6.5, 100.0f);  // below max_norm: untouched
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i], b[i]);
+}
+
 TEST(ClipGradNormTest, ClipsLikeTorch) {
   std::vector<float> g = {3.0f, 4.0f};
   const float norm = ClipGradNorm(g.data(), g.size(), 1.0f);

@@ -18,10 +18,12 @@ namespace deepig::nn {
 
 // c[i * ldc + j] (+)= sum_l a[i * lda + l] * b[l * ldb + j] for i < m, j < n;
 // accumulate chooses += over =. Each entry's sum runs over l in increasing order, in blocks
-// whose partial sums are added to c one after the other.
+// whose partial sums are added to c one after the other. With sum_squares, also adds the
+// sum of the squares of c's m x n entries as stored (for a gradient's norm without another
+// pass over it; summed in float per register tile, in double across tiles).
 template <typename T>
 void RowGemm(int m, int n, int k, const T* a, size_t lda, const T* b, size_t ldb, T* c, size_t ldc,
-             bool accumulate);
+             bool accumulate, double* sum_squares = nullptr);
 
 // dst[j * ldd + i] = src[i * lds + j] for i < rows, j < cols.
 template <typename T>

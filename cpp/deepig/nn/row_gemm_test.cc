@@ -46,7 +46,13 @@ void Check(int m, int n, int k, bool accumulate, double tol) {
   for (int i = 0; i < m; ++i) {
     for (size_t j = static_cast<size_t>(n); j < ldc; ++j) c[i * ldc + j] = T(7);
   }
-  RowGemm(m, n, k, at.data(), lda, bt.data(), ldb, c.data(), ldc, accumulate);
+  double sq = 0.25;  // added to
+  RowGemm(m, n, k, at.data(), lda, bt.data(), ldb, c.data(), ldc, accumulate, &sq);
+  double want_sq = 0.25;
+  for (int i = 0; i < m; ++i) {
+    for (int j = 0; j < n; ++j) want_sq += static_cast<double>(c[i * ldc + j]) * c[i * ldc + j];
+  }
+  ASSERT_NEAR(sq, want_sq, 1e-5 * want_sq) << "m " << m << " n " << n << " k " << k;
   for (int i = 0; i < m; ++i) {
     for (int j = 0; j < n; ++j) {
       const double r = ref[static_cast<size_t>(i) * n + j];

@@ -6,6 +6,8 @@
 
 #include <vector>
 
+#include "deepig/a3c/test_support.h"
+
 namespace deepig::a3c {
 namespace {
 
@@ -17,11 +19,7 @@ nn::ActorCriticLayout SmallLayout() {
   return nn::ActorCriticLayout(net);
 }
 
-std::vector<float> Ramp(size_t n, float scale) {
-  std::vector<float> v(n);
-  for (size_t i = 0; i < n; ++i) v[i] = scale * static_cast<float>((i * 37) % 11) - 5 * scale;
-  return v;
-}
+using testing::Ramp;
 
 TEST(GlobalNetworkTest, ApplyGradientsMovesEveryTensorAndCounts) {
   const auto layout = SmallLayout();

@@ -13,29 +13,17 @@
 #include "deepig/a3c/global_network.h"
 #include "deepig/a3c/parameter_server.h"
 #include "deepig/a3c/rollout_worker.h"
+#include "deepig/a3c/test_support.h"
 
 namespace deepig::a3c {
 namespace {
 
+using testing::NetOf;
+
 TrainerConfig Small(int robots) {
-  TrainerConfig c;
-  c.env.rows = 6;
-  c.env.cols = 6;
-  c.env.num_robots = robots;
-  c.env.nt = 12;  // rollouts of 5, 5 and 2 steps per episode
-  c.env.obs_height = 8;
-  c.env.obs_width = 8;
-  c.units_per_thread = 2;
-  c.tmax = 5;
+  TrainerConfig c = testing::TinyConfig(robots, /*size=*/6);
   c.seed = 7;
   return c;
-}
-
-nn::ActorCriticConfig NetOf(const TrainerConfig& c) {
-  nn::ActorCriticConfig net;
-  net.in_height = c.env.obs_height;
-  net.in_width = c.env.obs_width;
-  return net;
 }
 
 double Norm(const std::vector<float>& v) {

@@ -14,43 +14,26 @@
 #include <vector>
 
 #include "deepig/a3c/gradient_worker.h"
+#include "deepig/a3c/test_support.h"
 #include "deepig/a3c/trainer.h"
 
 namespace deepig::a3c {
 namespace {
 
+using testing::NetOf;
+using testing::Ramp;
+
 TrainerConfig Tiny() {
-  TrainerConfig c;
-  c.env.rows = 4;
-  c.env.cols = 4;
-  c.env.num_robots = 2;
-  c.env.nt = 12;
-  c.env.obs_height = 8;
-  c.env.obs_width = 8;
+  TrainerConfig c = testing::TinyConfig();
   c.threads = 2;
-  c.units_per_thread = 2;
-  c.tmax = 5;
   c.max_agent_steps = 400;
   c.eval_episodes = 2;
   c.seed = 3;
   return c;
 }
 
-nn::ActorCriticConfig NetOf(const TrainerConfig& c) {
-  nn::ActorCriticConfig net;
-  net.in_height = c.env.obs_height;
-  net.in_width = c.env.obs_width;
-  return net;
-}
-
 std::string TempPath(const std::string& name) {
   return "/tmp/deepig_ps_" + std::to_string(::getpid()) + "_" + name;
-}
-
-std::vector<float> Gradient(size_t n, float scale) {
-  std::vector<float> g(n);
-  for (size_t i = 0; i < n; ++i) g[i] = scale * static_cast<float>((i * 37) % 11) - 5 * scale;
-  return g;
 }
 
 TEST(ParameterServerTest, StartsFromTheTrainersNetworkAndCounts) {
@@ -60,8 +43,8 @@ TEST(ParameterServerTest, StartsFromTheTrainersNetworkAndCounts) {
   EXPECT_EQ(server.Params(), trainer.params());
   EXPECT_EQ(server.num_params(), trainer.params().size());
   const auto before = server.Params();
-  EXPECT_EQ(server.Apply(Gradient(server.num_params(), 1e-3f).data(), 40, 0), 1);
-  EXPECT_EQ(server.Apply(Gradient(server.num_params(), 1e-3f).data(), 40, 2), 2);
+  EXPECT_EQ(server.Apply(Ramp(server.num_params(), 1e-3f).data(), 40, 0), 1);
+  EXPECT_EQ(server.Apply(Ramp(server.num_params(), 1e-3f).data(), 40, 2), 2);
   EXPECT_EQ(server.updates(), 2);
   EXPECT_EQ(server.env_steps(), 80);
   EXPECT_EQ(server.episodes(), 2);
@@ -77,7 +60,7 @@ TEST(ParameterServerTest, CheckpointResumesTheOptimiserExactly) {
   const std::string path = TempPath("resume.ckpt");
   ParameterServer a(NetOf(c), c.adam, c.seed, "meta");
   for (int i = 0; i < 3; ++i)
-    a.Apply(Gradient(a.num_params(), 1e-2f * static_cast<float>(i + 1)).data(), 10, 1);
+    a.Apply(Ramp(a.num_params(), 1e-2f * static_cast<float>(i + 1)).data(), 10, 1);
   a.set_wall_seconds(12.5);
   a.Save(path);
 
@@ -90,7 +73,7 @@ TEST(ParameterServerTest, CheckpointResumesTheOptimiserExactly) {
   EXPECT_DOUBLE_EQ(b.wall_seconds(), 12.5);
   // The same next gradient gives the same parameters only if the Adam moments and step
   // counts came back too (a fresh Adam would take a step of lr in every coordinate).
-  const auto g = Gradient(a.num_params(), -3e-2f);
+  const auto g = Ramp(a.num_params(), -3e-2f);
   a.Apply(g.data(), 0, 0);
   b.Apply(g.data(), 0, 0);
   EXPECT_EQ(b.Params(), a.Params());
@@ -104,7 +87,7 @@ TEST(ParameterServerTest, TrainerAndServerReadEachOthersCheckpoints) {
   TrainerConfig c = Tiny();
   const std::string from_server = TempPath("server.ckpt"), from_trainer = TempPath("trainer.ckpt");
   ParameterServer server(NetOf(c), c.adam, c.seed);
-  server.Apply(Gradient(server.num_params(), 1e-2f).data(), 20, 0);
+  server.Apply(Ramp(server.num_params(), 1e-2f).data(), 20, 0);
   server.Save(from_server);
   Trainer trainer(c);
   trainer.Resume(from_server);

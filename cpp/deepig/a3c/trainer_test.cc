@@ -9,20 +9,14 @@
 #include <fstream>
 #include <string>
 
+#include "deepig/a3c/test_support.h"
+
 namespace deepig::a3c {
 namespace {
 
 TrainerConfig Tiny() {
-  TrainerConfig c;
-  c.env.rows = 4;
-  c.env.cols = 4;
-  c.env.num_robots = 2;
-  c.env.nt = 12;
-  c.env.obs_height = 8;
-  c.env.obs_width = 8;
+  TrainerConfig c = testing::TinyConfig();
   c.threads = 2;
-  c.units_per_thread = 2;
-  c.tmax = 5;
   c.max_agent_steps = 800;
   c.eval_episodes = 3;
   c.eval_interval_seconds = 0.05;

@@ -1,0 +1,46 @@
+// Shared fixtures of the a3c tests (test-only, header-only): a tiny task, the network of
+// a trainer config, and a deterministic gradient-like vector.
+#ifndef DEEPIG_A3C_TEST_SUPPORT_H_
+#define DEEPIG_A3C_TEST_SUPPORT_H_
+
+#include <cstddef>
+#include <vector>
+
+#include "deepig/a3c/trainer_config.h"
+#include "deepig/nn/actor_critic.h"
+
+namespace deepig::a3c::testing {
+
+// A task that trains in milliseconds: `size` x `size` cells, nt = 12, 8x8 observations,
+// 2 units per thread, rollouts of tmax = 5 steps.
+inline TrainerConfig TinyConfig(int robots = 2, int size = 4) {
+  TrainerConfig c;
+  c.env.rows = size;
+  c.env.cols = size;
+  c.env.num_robots = robots;
+  c.env.nt = 12;  // rollouts of 5, 5 and 2 steps per episode
+  c.env.obs_height = 8;
+  c.env.obs_width = 8;
+  c.units_per_thread = 2;
+  c.tmax = 5;
+  return c;
+}
+
+// The actor-critic that trains on c's observations.
+inline nn::ActorCriticConfig NetOf(const TrainerConfig& c) {
+  nn::ActorCriticConfig net;
+  net.in_height = c.env.obs_height;
+  net.in_width = c.env.obs_width;
+  return net;
+}
+
+// scale * ((37 i) mod 11 - 5): entries of both signs, no two neighbours equal.
+inline std::vector<float> Ramp(size_t n, float scale) {
+  std::vector<float> v(n);
+  for (size_t i = 0; i < n; ++i) v[i] = scale * static_cast<float>((i * 37) % 11) - 5 * scale;
+  return v;
+}
+
+}  // namespace deepig::a3c::testing
+
+#endif  // DEEPIG_A3C_TEST_SUPPORT_H_

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "deepig/common/rng.h"
+#include "deepig/nn/adam.h"
 #include "deepig/nn/conv3x3s2.h"
 #include "deepig/nn/layers.h"
 #include "deepig/nn/packed_gemm.h"
@@ -400,20 +401,9 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
                                      const T* dc_out, T* grads, T* dh, T* dc,
                                      const PackedWeights<T>* pack, bool accumulate,
                                      double* grad_sq_norm) const {
-  auto sum_squares = [](const T* v, size_t n) {
-    double lanes[8] = {};  // eight partial sums: one would be a chain of n dependent adds
-    size_t i = 0;
-    for (; i + 8 <= n; i += 8) {
-      for (size_t j = 0; j < 8; ++j) lanes[j] += static_cast<double>(v[i + j]) * v[i + j];
-    }
-    for (; i < n; ++i) lanes[0] += static_cast<double>(v[i]) * v[i];
-    double s = 0.0;
-    for (double l : lanes) s += l;
-    return s;
-  };
   if (steps < 1) {
     if (!accumulate) std::fill(grads, grads + layout_.num_params(), T(0));
-    if (grad_sq_norm != nullptr) *grad_sq_norm = sum_squares(grads, layout_.num_params());
+    if (grad_sq_norm != nullptr) *grad_sq_norm = SumOfSquares(grads, layout_.num_params());
     return;
   }
   const auto& cfg = layout_.config();
@@ -437,12 +427,15 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
   auto p = [&](size_t i) { return params + specs[i].offset; };
   auto g = [&](size_t i) { return grads + specs[i].offset; };
   const int feat = layout_.feature_size();
+  // The LSTM's two weight matrices (96% of the parameters, adjacent) are written by their
+  // products below; the rest of grads lies before and after them.
+  T* const lstm_w_begin = g(ParamIndex::Lstm(layers, 0));
+  T* const lstm_w_end = g(ParamIndex::Lstm(layers, 1)) + specs[ParamIndex::Lstm(layers, 1)].size;
+  T* const grads_end = grads + layout_.num_params();
   if (!accumulate) {
-    // Everything but the LSTM's two weight matrices (96% of the parameters, overwritten by
-    // their products below) is accumulated into, so it starts from zero.
-    const size_t ih = ParamIndex::Lstm(layers, 0), hh = ParamIndex::Lstm(layers, 1);
-    std::fill(grads, g(ih), T(0));
-    std::fill(g(hh) + specs[hh].size, grads + layout_.num_params(), T(0));
+    // The rest is accumulated into, so it starts from zero.
+    std::fill(grads, lstm_w_begin, T(0));
+    std::fill(lstm_w_end, grads_end, T(0));
   }
 
   // Backward through time: heads and the LSTM's pointwise part step by step, the state
@@ -570,11 +563,8 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
                            g(ParamIndex::ConvWeight(k)));
   }
   if (grad_sq_norm != nullptr) {
-    // The rest of the gradient: before W_ih (the conv layers) and after W_hh.
-    const size_t ih = ParamIndex::Lstm(layers, 0), hh = ParamIndex::Lstm(layers, 1);
-    const T* after = g(hh) + specs[hh].size;
-    *grad_sq_norm = lstm_sq + sum_squares(grads, specs[ih].offset) +
-                    sum_squares(after, layout_.num_params() - (after - grads));
+    *grad_sq_norm = lstm_sq + SumOfSquares(grads, static_cast<size_t>(lstm_w_begin - grads)) +
+                    SumOfSquares(lstm_w_end, static_cast<size_t>(grads_end - lstm_w_end));
   }
 }
 

@@ -46,7 +46,7 @@ void AdamState::Step(const AdamConfig& config, float* params, const float* grads
 }
 
 template <typename T>
-T ClipGradNorm(T* grads, size_t n, T max_norm) {
+double SumOfSquares(const T* v, size_t n) {
   // Eight partial sums (in double): one running sum would be a chain of n dependent
   // additions, which the compiler may not reorder or vectorise.
   constexpr size_t kLanes = 8;
@@ -54,13 +54,18 @@ T ClipGradNorm(T* grads, size_t n, T max_norm) {
   size_t i = 0;
   for (; i + kLanes <= n; i += kLanes) {
     for (size_t j = 0; j < kLanes; ++j) {
-      lanes[j] += static_cast<double>(grads[i + j]) * static_cast<double>(grads[i + j]);
+      lanes[j] += static_cast<double>(v[i + j]) * static_cast<double>(v[i + j]);
     }
   }
-  for (; i < n; ++i) lanes[0] += static_cast<double>(grads[i]) * static_cast<double>(grads[i]);
+  for (; i < n; ++i) lanes[0] += static_cast<double>(v[i]) * static_cast<double>(v[i]);
   double sq = 0.0;
   for (double l : lanes) sq += l;
-  const double norm = std::sqrt(sq);
+  return sq;
+}
+
+template <typename T>
+T ClipGradNorm(T* grads, size_t n, T max_norm) {
+  const double norm = std::sqrt(SumOfSquares(grads, n));
   ClipGradToNorm(grads, n, norm, max_norm);
   return static_cast<T>(norm);
 }
@@ -75,6 +80,8 @@ void ClipGradToNorm(T* grads, size_t n, double norm, T max_norm) {
   }
 }
 
+template double SumOfSquares<float>(const float*, size_t);
+template double SumOfSquares<double>(const double*, size_t);
 template float ClipGradNorm<float>(float*, size_t, float);
 template double ClipGradNorm<double>(double*, size_t, double);
 template void ClipGradToNorm<float>(float*, size_t, double, float);

@@ -40,6 +40,10 @@ class AdamState {
   int64_t step_ = 0;
 };
 
+// sum_i v[i]^2 in double (eight partial sums, added in order at the end).
+template <typename T>
+double SumOfSquares(const T* v, size_t n);
+
 // Scales grads in place so that their global L2 norm is at most max_norm (like
 // torch.nn.utils.clip_grad_norm_, which multiplies by max_norm / (norm + 1e-6) when
 // norm > max_norm); returns the norm before clipping.

@@ -83,9 +83,10 @@ struct PaddedGeometry {
 
 // Scratch that Forward keeps for Backward (activations of one step of one batch).
 // Allocated once by ActorCritic::NewCache(max_batch); Forward and Backward then allocate
-// nothing themselves (Eigen's GEMM still mallocs its packing panels when they exceed
-// EIGEN_STACK_ALLOCATION_LIMIT, 128 KiB, i.e. for batches above ~2). One cache per step
-// of a rollout (BPTT keeps them all).
+// nothing themselves, except what Eigen's products in the linear heads may allocate for
+// their packing panels at large batches (above EIGEN_STACK_ALLOCATION_LIMIT, 128 KiB; the
+// LSTM's products no longer go through Eigen). One cache per step of a rollout (BPTT
+// keeps them all).
 template <typename T>
 struct ActorCriticCache {
   PaddedGeometry geometry;  // the network geometry its buffers are laid out for

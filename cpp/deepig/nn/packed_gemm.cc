@@ -5,6 +5,7 @@
 #include <type_traits>
 #include <utility>
 
+#include "deepig/nn/row_gemm.h"
 #include "deepig/nn/simd.h"
 
 namespace deepig::nn {
@@ -133,32 +134,17 @@ void PackB(const PackedShape& s, const T* b, size_t ldb, bool transpose, T* pack
       }
       continue;
     }
-    // B = b^T. For float and a full panel, whole kW x kW blocks by the in-register
-    // transpose (simd.h): kW rows of b, kW inner indices each, become kW panel rows of kW
-    // columns.
-    int l_done = 0;
-    if constexpr (std::is_same_v<T, float>) {
-      constexpr int kW = simd::kWidth;
-      if (w == kPanel) {
-        l_done = s.k / kW * kW;
-        for (int jb = 0; jb < kPanel; jb += kW) {
-          for (int l0 = 0; l0 < l_done; l0 += kW) {
-            simd::VecF v[kW];
-            for (int i = 0; i < kW; ++i) {
-              v[i] = simd::Load(b + static_cast<size_t>(j0 + jb + i) * ldb + l0);
-            }
-            simd::Transpose(v);
-            for (int i = 0; i < kW; ++i) {
-              simd::Store(panel + static_cast<size_t>(l0 + i) * kPanel + jb, v[i]);
-            }
-          }
-        }
-      }
+    // B = b^T. A full panel is b's kPanel rows from j0 transposed (TransposeMatrix: whole
+    // blocks by the in-register transpose for float).
+    if (w == kPanel) {
+      TransposeMatrix(kPanel, s.k, b + static_cast<size_t>(j0) * ldb, ldb, panel,
+                      static_cast<size_t>(kPanel));
+      continue;
     }
-    // Otherwise (and for the rows left over) blocks of 16 inner indices, so that each of
-    // the panel's columns reads one contiguous run of b's row.
+    // A partial last panel: blocks of 16 inner indices, so that each of the panel's
+    // columns reads one contiguous run of b's row, and zeros past its w columns.
     constexpr int kBlock = 16;
-    for (int l0 = l_done; l0 < s.k; l0 += kBlock) {
+    for (int l0 = 0; l0 < s.k; l0 += kBlock) {
       const int l1 = std::min(s.k, l0 + kBlock);
       for (int jj = 0; jj < kPanel; ++jj) {
         if (jj >= w) {

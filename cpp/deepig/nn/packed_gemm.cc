@@ -68,12 +68,7 @@ void GemmTile(int k, const float* a, size_t lda, const float* panel, float* out,
     VecF b[kCV];
 #pragma GCC unroll 2
     for (int v = 0; v < kCV; ++v) b[v] = simd::Load(row + v * kW);
-#pragma GCC unroll 12
-    for (int r = 0; r < R; ++r) {
-      const VecF x = simd::Splat(a[static_cast<size_t>(r) * lda + l]);
-#pragma GCC unroll 2
-      for (int v = 0; v < kCV; ++v) acc[r][v] = x * b[v] + acc[r][v];
-    }
+    simd::BroadcastFma(a + l, lda, b, acc);
   }
 #pragma GCC unroll 12
   for (int r = 0; r < R; ++r) {

@@ -59,12 +59,7 @@ void Tile(int k, const float* a, size_t lda, const float* b, size_t ldb, float* 
     VecF bv[V];
 #pragma GCC unroll 3
     for (int v = 0; v < V; ++v) bv[v] = simd::Load(bl + v * kW);
-#pragma GCC unroll 8
-    for (int r = 0; r < R; ++r) {
-      const VecF x = simd::Splat(a[static_cast<size_t>(r) * lda + l]);
-#pragma GCC unroll 3
-      for (int v = 0; v < V; ++v) acc[r][v] = x * bv[v] + acc[r][v];
-    }
+    simd::BroadcastFma(a + l, lda, bv, acc);
   }
 #pragma GCC unroll 8
   for (int r = 0; r < R; ++r) {

@@ -82,6 +82,19 @@ inline VecF Pow2(VecF n) {
 #endif
 }
 
+// One inner index of a register tile's product: acc[r][v] += a[r * lda] * b[v] for r < R,
+// v < V (R broadcasts of a column of a against V vectors of a row of b), the step that
+// packed_gemm's and row_gemm's tiles repeat along their inner index.
+template <int R, int V>
+inline void BroadcastFma(const float* a, size_t lda, const VecF (&b)[V], VecF (&acc)[R][V]) {
+#pragma GCC unroll 12
+  for (int r = 0; r < R; ++r) {
+    const VecF x = Splat(a[static_cast<size_t>(r) * lda]);
+#pragma GCC unroll 3
+    for (int v = 0; v < V; ++v) acc[r][v] = x * b[v] + acc[r][v];
+  }
+}
+
 // One stage of the in-register transpose: rows a (bit H of its index 0) and b (bit H
 // set) swap the lanes whose index has bit H set in a's row for those that have it clear in
 // b's (element (r, c) goes to (r ^ H, c ^ H) when the bits differ).

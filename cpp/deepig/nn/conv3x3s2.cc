@@ -242,6 +242,10 @@ void ForwardTiled(const PaddedConvShape& s, const float* in, const float* wf, co
 // Pixels per pass of the 32-channel weight-gradient kernel: their dz and windows stay in L1.
 constexpr int kWgradChunk = 48;
 
+// dL/d(pre-activation) from the ELU's output y and dL/dy: g where y > 0, else g (y + 1)
+// (elu' = exp(x) = y + 1 there).
+inline VecF EluGrad(VecF y, VecF g) { return y > simd::Zero() ? g : g * (y + 1.0f); }
+
 // For one input channel (the observation), the ELU's gradient and the weight gradient
 // in one pass over the pixels (no dz buffer): dz(q) = dout * elu'(out) at q,
 // dbias += sum_q dz(q), dwt [tap][1][32] += sum_q window(q) x dz(q). The 9 taps x kG
@@ -250,7 +254,6 @@ void WeightGradEluTiledIn1(const PaddedConvShape& s, const float* in, const floa
                            const float* dout, float* dwt, float* dbias) {
   constexpr int kG = kW == 16 ? 2 : 1;
   const Strides st(s);
-  const VecF zero = simd::Zero(), one = simd::Splat(1.0f);
   for (int g0 = 0; g0 < kNV; g0 += kG) {
     VecF acc[9][kG], sum[kG];
 #pragma GCC unroll 9
@@ -266,7 +269,7 @@ void WeightGradEluTiledIn1(const PaddedConvShape& s, const float* in, const floa
       for (int g = 0; g < kG; ++g) {
         const VecF y = simd::Load(out + px.out_off + (g0 + g) * kW);
         const VecF gr = simd::Load(dout + px.out_off + (g0 + g) * kW);
-        dv[g] = y > zero ? gr : gr * (y + one);  // as EluGradTiled
+        dv[g] = EluGrad(y, gr);
         sum[g] += dv[g];
       }
 #pragma GCC unroll 3
@@ -479,13 +482,12 @@ void EluGradTiled(const PaddedConvShape& s, const float* out, const float* dout,
                   float* dbias) {
   VecF sum[kNV];
   for (int v = 0; v < kNV; ++v) sum[v] = simd::Zero();
-  const VecF zero = simd::Zero(), one = simd::Splat(1.0f);
   ForEachPixel(s, [&](const Pixel& px) {
 #pragma GCC unroll 8
     for (int v = 0; v < kNV; ++v) {
       const VecF y = simd::Load(out + px.out_off + v * kW);
       const VecF g = simd::Load(dout + px.out_off + v * kW);
-      const VecF d = y > zero ? g : g * (y + one);
+      const VecF d = EluGrad(y, g);
       simd::Store(dz + px.q * 32 + v * kW, d);
       sum[v] += d;
     }

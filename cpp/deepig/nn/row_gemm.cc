@@ -37,7 +37,7 @@ constexpr int kW = simd::kWidth;
 // and one broadcast: 8 x 3 + 4 = 28 of AVX-512's 32 registers, 4 x 3 + 4 = 16 otherwise.
 constexpr int kVecs = 3;
 constexpr int kRows = simd::kRegisters == 32 ? 8 : 4;
-// Inner indices per block: a block of b's rows (kBlockK x kVecs vectors, 24 KiB on
+// Inner indices per block: a block of b's rows (kBlockK x kVecs vectors, 36 KiB on
 // AVX-512) stays in L1 while every row tile of c passes over it.
 constexpr int kBlockK = 192;
 

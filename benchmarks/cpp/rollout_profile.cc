@@ -5,7 +5,10 @@
 //   perf record -g build/bench/rollout_profile 10 8
 // Arguments: seconds (default 5), units (default 8), threads (default 1: each thread a
 // worker of its own on one shared GlobalNetwork, as in the trainer). Prints agent-steps
-// per second.
+// per second, and the rate of the thread's fastest tenth of rollouts (the 10th percentile
+// of the time per agent-step): on a shared machine it moves far less from run to run than
+// the mean, so it is the number to compare two builds by.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -38,12 +41,18 @@ int main(int argc, char** argv) {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   std::vector<long long> steps(static_cast<size_t>(config.threads), 0);
+  // Seconds per agent-step of every rollout, per thread.
+  std::vector<std::vector<double>> per_step(static_cast<size_t>(config.threads));
   std::vector<std::thread> threads;
   for (int i = 0; i < config.threads; ++i) {
     threads.emplace_back([&, i] {
       RolloutWorker& w = *workers[static_cast<size_t>(i)];
       while (std::chrono::duration<double>(Clock::now() - start).count() < seconds) {
-        steps[static_cast<size_t>(i)] += w.RunRollout();
+        const auto t0 = Clock::now();
+        const int n = w.RunRollout();
+        const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+        steps[static_cast<size_t>(i)] += n;
+        if (n > 0) per_step[static_cast<size_t>(i)].push_back(dt / n);
       }
     });
   }
@@ -54,5 +63,13 @@ int main(int argc, char** argv) {
   std::printf("%lld agent-steps in %.2f s: %.0f agent-steps/s (%d threads, %d units each)\n", total,
               elapsed, static_cast<double>(total) / elapsed, config.threads,
               config.units_per_thread);
+  std::vector<double> all;
+  for (const auto& v : per_step) all.insert(all.end(), v.begin(), v.end());
+  if (!all.empty()) {
+    const size_t k = all.size() / 10;
+    std::nth_element(all.begin(), all.begin() + static_cast<ptrdiff_t>(k), all.end());
+    std::printf("fastest tenth of %zu rollouts: %.0f agent-steps/s per thread\n", all.size(),
+                1.0 / all[k]);
+  }
   return 0;
 }

@@ -44,6 +44,15 @@ PaddedConvShape LayerShape(const ActorCriticLayout& layout, int k, int batch) {
   return s;
 }
 
+// Elements per row of a rollout-wide buffer of rows of n that RowGemm streams as its b
+// operand: n, plus one cache line when rows would lie a multiple of 512 bytes apart (the
+// hidden state's 256 floats are 1 KiB): such rows map onto a few of L1's 64 sets, and a
+// block of them no longer stays in L1 (dW_hh ran 12% slower unpadded).
+template <typename T>
+size_t RowStride(size_t n) {
+  return (n * sizeof(T)) % 512 == 0 ? n + 64 / sizeof(T) : n;
+}
+
 // Samples per pass of the conv stack (forward and backward): their activations, about
 // 110 KiB per sample for 42 x 42 inputs, stay in L2 from layer to layer.
 constexpr int kConvChunk = 4;
@@ -116,7 +125,7 @@ struct Workspace {
     Grow(&dgates_t, 4 * rows * hid);
     Grow(&dfeatures, rows * layout.feature_size());
     Grow(&features, rows * layout.feature_size());
-    Grow(&h_in, rows * hid);
+    Grow(&h_in, rows * RowStride<T>(hid));
     Grow(&dbias, 4 * hid);
     Grow(&da, act_size);
     Grow(&da_prev, act_size);
@@ -427,6 +436,7 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
   auto p = [&](size_t i) { return params + specs[i].offset; };
   auto g = [&](size_t i) { return grads + specs[i].offset; };
   const int feat = layout_.feature_size();
+  const size_t ld_h = RowStride<T>(static_cast<size_t>(hid));  // ws.h_in's rows
   // The LSTM's two weight matrices (96% of the parameters, adjacent) are written by their
   // products below; the rest of grads lies before and after them.
   T* const lstm_w_begin = g(ParamIndex::Lstm(layers, 0));
@@ -474,8 +484,10 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
     dc_cur = ws.dc_cur.data();
     std::copy(cache.features.begin(), cache.features.begin() + static_cast<size_t>(batch) * feat,
               ws.features.begin() + static_cast<size_t>(t) * batch * feat);
-    std::copy(cache.h_in.begin(), cache.h_in.begin() + state,
-              ws.h_in.begin() + static_cast<size_t>(t) * state);
+    for (int b = 0; b < batch; ++b) {
+      const auto row = cache.h_in.begin() + static_cast<size_t>(b) * hid;
+      std::copy(row, row + hid, ws.h_in.begin() + (static_cast<size_t>(t) * batch + b) * ld_h);
+    }
   }
   if (dh != nullptr) std::copy(dh_cur, dh_cur + state, dh);
   if (dc != nullptr) std::copy(dc_cur, dc_cur + state, dc);
@@ -492,7 +504,7 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
   RowGemm(g4, feat, rows, dz_t, static_cast<size_t>(rows), ws.features.data(),
           static_cast<size_t>(feat), g(ParamIndex::Lstm(layers, 0)), static_cast<size_t>(feat),
           accumulate, sq);
-  RowGemm(g4, hid, rows, dz_t, static_cast<size_t>(rows), ws.h_in.data(), static_cast<size_t>(hid),
+  RowGemm(g4, hid, rows, dz_t, static_cast<size_t>(rows), ws.h_in.data(), ld_h,
           g(ParamIndex::Lstm(layers, 1)), static_cast<size_t>(hid), accumulate, sq);
   // Both LSTM biases get the column sums of dz.
   T* dbias = ws.dbias.data();

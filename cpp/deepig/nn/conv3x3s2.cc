@@ -310,6 +310,7 @@ static_assert(kRowV % kWgVJ == 0 && kRowV % kDgVJ == 0 && 32 % kWgKB == 0, "tile
 // pixel kWgVJ vector loads and kWgKB broadcasts feed kWgKB x kWgVJ FMAs.
 void WeightGradPass(int m, const ptrdiff_t* off, const float* in, const float* const* d, int k0,
                     float* rows) {
+  if (m <= 0) return;
   VecF acc[kWgKB][kWgVJ];
 #pragma GCC unroll 4
   for (int k = 0; k < kWgKB; ++k) {

@@ -239,8 +239,11 @@ void ForwardTiled(const PaddedConvShape& s, const float* in, const float* wf, co
   }
 }
 
-// Pixels per pass of the 32-channel weight-gradient kernel: their dz and windows stay in L1.
-constexpr int kWgradChunk = 48;
+// Pixels per pass of the 32-channel weight-gradient kernel: their dz (9 KiB) and one kernel
+// row of their windows (about 18 KiB, neighbours sharing a column) stay in L1 across the
+// passes. 72 rather than 48 spreads each pass's tile load and store over more pixels: the
+// second layer's weight gradient 3% faster in isolation (min of 3000 calls), 64 - 80 alike.
+constexpr int kWgradChunk = 72;
 
 // dL/d(pre-activation) from the ELU's output y and dL/dy: g where y > 0, else g (y + 1)
 // (elu' = exp(x) = y + 1 there).

@@ -130,8 +130,14 @@ inline void Transpose(VecF* v) { TransposeStages<1>(v); }
 // NaN), otherwise expm1 of max(x, -87) as its Expm1NonPositive computes it (the same range
 // reduction x = n ln2 + r, polynomial and 2^n), so -inf gives -1.
 inline VecF Elu(VecF x) {
+#if defined(__AVX512F__)
+  // Lanes x > 0 are replaced by x below, so z need not be clamped at 0 (scalef takes any
+  // exponent); a NaN lane gives -87 here.
+  const VecF z = Max(x, Splat(-87.0f));
+#else
   const VecF z = Max(Min(x, Zero()), Splat(-87.0f));  // a NaN lane gives 0 here
-  const VecF shifter = Splat(12582912.0f);            // 1.5 * 2^23: adding it rounds to an integer
+#endif
+  const VecF shifter = Splat(12582912.0f);  // 1.5 * 2^23: adding it rounds to an integer
   const VecF nf = (z * 1.44269504f + shifter) - shifter;
   const VecF r = (z - nf * 0.693359375f) - nf * -2.12194440e-4f;
   VecF q = 1.0f / 720 + r * (1.0f / 5040);
@@ -140,7 +146,7 @@ inline VecF Elu(VecF x) {
   q = 1.0f / 6 + r * q;
   q = 0.5f + r * q;
   const VecF p = r + r * r * q;
-  const VecF s = Pow2(nf);  // nf in [-126, 0]
+  const VecF s = Pow2(nf);  // nf in [-126, 0] in the lanes that are kept
   const VecF e = s * p + (s - 1.0f);
   return x <= Zero() ? e : x;  // x for x > 0, +inf and NaN
 }

@@ -380,6 +380,25 @@ void WeightGradTiledIn32(const PaddedConvShape& s, const float* in, const float*
 // (kTwo: dz1 = the pixels one output row up, weights wb_row1) before its one store, so
 // every input row is written by one pass. Bit j of fresh[p] says that pixel p's vector j
 // is the first write to its place (a store; otherwise an addition to what is there).
+// acc[p] += sum_k dz[p][offset + k] x the kDgVJ vectors of wb_row + 288 k: one kernel row's
+// products for the tile's P pixels.
+template <int P>
+inline void AddKernelRow(const float* const* dz, ptrdiff_t offset, const float* wb_row,
+                         VecF (&acc)[P][kDgVJ]) {
+  for (int k = 0; k < 32; ++k) {
+    const float* w = wb_row + k * 288;
+    VecF v[kDgVJ];
+#pragma GCC unroll 6
+    for (int j = 0; j < kDgVJ; ++j) v[j] = simd::Load(w + j * kW);
+#pragma GCC unroll 4
+    for (int p = 0; p < P; ++p) {
+      const VecF g = simd::Splat(dz[p][offset + k]);
+#pragma GCC unroll 6
+      for (int j = 0; j < kDgVJ; ++j) acc[p][j] = g * v[j] + acc[p][j];
+    }
+  }
+}
+
 template <int P, bool kTwo>
 void DataGradTile(const float* const* dz, const float* wb_row, ptrdiff_t dz1_offset,
                   const float* wb_row1, float* const* dst, const unsigned* fresh) {
@@ -389,33 +408,9 @@ void DataGradTile(const float* const* dz, const float* wb_row, ptrdiff_t dz1_off
 #pragma GCC unroll 6
     for (int j = 0; j < kDgVJ; ++j) acc[p][j] = simd::Zero();
   }
-  for (int k = 0; k < 32; ++k) {
-    const float* w = wb_row + k * 288;
-    VecF v[kDgVJ];
-#pragma GCC unroll 6
-    for (int j = 0; j < kDgVJ; ++j) v[j] = simd::Load(w + j * kW);
-#pragma GCC unroll 4
-    for (int p = 0; p < P; ++p) {
-      const VecF g = simd::Splat(dz[p][k]);
-#pragma GCC unroll 6
-      for (int j = 0; j < kDgVJ; ++j) acc[p][j] = g * v[j] + acc[p][j];
-    }
-  }
-  if constexpr (kTwo) {
-    for (int k = 0; k < 32; ++k) {
-      const float* w = wb_row1 + k * 288;
-      VecF v[kDgVJ];
-#pragma GCC unroll 6
-      for (int j = 0; j < kDgVJ; ++j) v[j] = simd::Load(w + j * kW);
-#pragma GCC unroll 4
-      for (int p = 0; p < P; ++p) {
-        const VecF g = simd::Splat(dz[p][dz1_offset + k]);
-#pragma GCC unroll 6
-        for (int j = 0; j < kDgVJ; ++j) acc[p][j] = g * v[j] + acc[p][j];
-      }
-    }
-  }
-  // In pixel order: neighbouring windows overlap by one column.
+  AddKernelRow(dz, 0, wb_row, acc);
+  if constexpr (kTwo) AddKernelRow(dz, dz1_offset, wb_row1, acc);
+    // In pixel order: neighbouring windows overlap by one column.
 #pragma GCC unroll 4
   for (int p = 0; p < P; ++p) {
 #pragma GCC unroll 6

@@ -409,8 +409,10 @@ void DataGradTile(const float* const* dz, const float* wb_row, ptrdiff_t dz1_off
     for (int j = 0; j < kDgVJ; ++j) acc[p][j] = simd::Zero();
   }
   AddKernelRow(dz, 0, wb_row, acc);
-  if constexpr (kTwo) AddKernelRow(dz, dz1_offset, wb_row1, acc);
-    // In pixel order: neighbouring windows overlap by one column.
+  if constexpr (kTwo) {
+    AddKernelRow(dz, dz1_offset, wb_row1, acc);
+  }
+  // In pixel order: neighbouring windows overlap by one column.
 #pragma GCC unroll 4
   for (int p = 0; p < P; ++p) {
 #pragma GCC unroll 6

@@ -66,10 +66,14 @@ int main(int argc, char** argv) {
   std::vector<double> all;
   for (const auto& v : per_step) all.insert(all.end(), v.begin(), v.end());
   if (!all.empty()) {
-    const size_t k = all.size() / 10;
-    std::nth_element(all.begin(), all.begin() + static_cast<ptrdiff_t>(k), all.end());
+    std::sort(all.begin(), all.end());
+    const auto at = [&all](double q) {
+      return 1.0 / all[static_cast<size_t>(q * static_cast<double>(all.size() - 1))];
+    };
     std::printf("fastest tenth of %zu rollouts: %.0f agent-steps/s per thread\n", all.size(),
-                1.0 / all[k]);
+                at(0.1));
+    std::printf("per-thread rate by rollout: p10 %.0f, median %.0f, p90 %.0f, slowest %.0f\n",
+                at(0.1), at(0.5), at(0.9), at(1.0));
   }
   return 0;
 }

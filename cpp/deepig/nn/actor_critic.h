@@ -106,13 +106,13 @@ struct ActorCriticCache {
 // Weights rearranged for the kernels, made by ActorCritic::Pack from one parameter
 // vector: the convolutions' (conv3x3s2.h; layer k's forward layout at
 // conv_forward[conv_offsets[k]], its backward layout at conv_backward[conv_offsets[k]])
-// and the LSTM's as packed GEMM operands (packed_gemm.h): W_ih^T and W_hh^T for the
-// forward, W_hh for the backward of the state.
+// and W_hh as a packed GEMM operand (packed_gemm.h) for the backward of the state. The
+// forward's LSTM product reads W_ih and W_hh where they lie (dot_gemm.h).
 template <typename T>
 struct PackedWeights {
   AlignedVector<T> conv_forward, conv_backward;
   std::vector<size_t> conv_offsets;
-  AlignedVector<T> lstm_ih, lstm_hh, lstm_hh_back;
+  AlignedVector<T> lstm_hh_back;
 };
 
 template <typename T>

@@ -79,7 +79,10 @@ RolloutResult GradientWorker::Rollout() {
   const size_t b = static_cast<size_t>(batch_);
   int steps = 0;
   bool done = false;
-  model_.Pack(params_.data(), &pack_);
+  // Up to kDotLstmMaxBatch robots the LSTM's forward runs on the weights in place, with
+  // nothing packed for it (PackedWeights).
+  model_.Pack(params_.data(), &pack_,
+              /*lstm_panels=*/batch_ > nn::ActorCritic<float>::kDotLstmMaxBatch);
   for (int t = 0; t < config_.tmax; ++t) {
     for (int u = 0; u < units_; ++u) {
       worlds_[u]->RenderObservations(obs_.data() + static_cast<size_t>(u) * robots_ * plane_);

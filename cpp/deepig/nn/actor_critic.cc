@@ -271,7 +271,7 @@ std::unique_ptr<ActorCriticCache<T>> ActorCritic<T>::NewCache(int max_batch) con
 }
 
 template <typename T>
-void ActorCritic<T>::Pack(const T* params, PackedWeights<T>* pack) const {
+void ActorCritic<T>::Pack(const T* params, PackedWeights<T>* pack, bool lstm_panels) const {
   const auto& cfg = layout_.config();
   const auto& specs = layout_.params();
   pack->conv_offsets.assign(static_cast<size_t>(cfg.conv_layers) + 1, 0);
@@ -292,6 +292,16 @@ void ActorCritic<T>::Pack(const T* params, PackedWeights<T>* pack) const {
   const PackedShape hh_back{g4, hid};
   Grow(&pack->lstm_hh_back, hh_back.size());
   PackB(hh_back, w_hh, static_cast<size_t>(hid), /*transpose=*/false, pack->lstm_hh_back.data());
+  pack->lstm_panels = lstm_panels;
+  if (lstm_panels) {
+    const int feat = layout_.feature_size();
+    const T* w_ih = params + specs[ParamIndex::Lstm(layers, 0)].offset;
+    const PackedShape ih{feat, g4}, hh{hid, g4};
+    Grow(&pack->lstm_ih, ih.size());
+    Grow(&pack->lstm_hh, hh.size());
+    PackB(ih, w_ih, static_cast<size_t>(feat), /*transpose=*/true, pack->lstm_ih.data());
+    PackB(hh, w_hh, static_cast<size_t>(hid), /*transpose=*/true, pack->lstm_hh.data());
+  }
 }
 
 template <typename T>
@@ -369,15 +379,22 @@ void ActorCritic<T>::Forward(const T* params, int batch, const T* obs, const T* 
   const size_t state = static_cast<size_t>(batch) * hid;
   std::copy(h, h + state, cache->h_in.begin());
   std::copy(c, c + state, cache->c_in.begin());
-  // z = x W_ih^T + h W_hh^T, on the weights where they lie (dot_gemm.h), then the cell's
-  // pointwise part.
+  // z = x W_ih^T + h W_hh^T, on the packed panels or on the weights where they lie
+  // (PackedWeights), then the cell's pointwise part.
   const int g4 = 4 * hid;
-  DotGemm<T>(batch, g4,
-             {cache->features.data(), feat, params + specs[ParamIndex::Lstm(layers, 0)].offset,
-              feat, static_cast<int>(feat)},
-             {cache->h_in.data(), static_cast<size_t>(hid),
-              params + specs[ParamIndex::Lstm(layers, 1)].offset, static_cast<size_t>(hid), hid},
-             cache->gates.data(), static_cast<size_t>(g4), false);
+  if (pack->lstm_panels) {
+    PackedGemm(PackedShape{static_cast<int>(feat), g4}, batch, cache->features.data(), feat,
+               pack->lstm_ih.data(), cache->gates.data(), static_cast<size_t>(g4), false);
+    PackedGemm(PackedShape{hid, g4}, batch, cache->h_in.data(), static_cast<size_t>(hid),
+               pack->lstm_hh.data(), cache->gates.data(), static_cast<size_t>(g4), true);
+  } else {
+    DotGemm<T>(batch, g4,
+               {cache->features.data(), feat, params + specs[ParamIndex::Lstm(layers, 0)].offset,
+                feat, static_cast<int>(feat)},
+               {cache->h_in.data(), static_cast<size_t>(hid),
+                params + specs[ParamIndex::Lstm(layers, 1)].offset, static_cast<size_t>(hid), hid},
+               cache->gates.data(), static_cast<size_t>(g4), false);
+  }
   LstmCellPointwiseForward(batch, hid, cache->c_in.data(),
                            params + specs[ParamIndex::Lstm(layers, 2)].offset,
                            params + specs[ParamIndex::Lstm(layers, 3)].offset, cache->gates.data(),

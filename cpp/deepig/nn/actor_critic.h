@@ -106,13 +106,18 @@ struct ActorCriticCache {
 // Weights rearranged for the kernels, made by ActorCritic::Pack from one parameter
 // vector: the convolutions' (conv3x3s2.h; layer k's forward layout at
 // conv_forward[conv_offsets[k]], its backward layout at conv_backward[conv_offsets[k]])
-// and W_hh as a packed GEMM operand (packed_gemm.h) for the backward of the state. The
-// forward's LSTM product reads W_ih and W_hh where they lie (dot_gemm.h).
+// and the LSTM's as packed GEMM operands (packed_gemm.h): W_hh for the backward of the
+// state and, with lstm_panels, W_ih^T and W_hh^T for the forward. Without them the
+// forward's LSTM product reads W_ih and W_hh where they lie (dot_gemm.h): as fast for up
+// to about 8 robots, where the 2.2 MB of weights stream from memory either way, and
+// nothing to pack (the trainer packs once per rollout); the panels win for larger batches
+// (a batch of 32 twice as fast), where the product is bound by arithmetic.
 template <typename T>
 struct PackedWeights {
   AlignedVector<T> conv_forward, conv_backward;
   std::vector<size_t> conv_offsets;
-  AlignedVector<T> lstm_hh_back;
+  AlignedVector<T> lstm_ih, lstm_hh, lstm_hh_back;
+  bool lstm_panels = false;  // lstm_ih and lstm_hh hold this pack's weights
 };
 
 template <typename T>
@@ -175,8 +180,12 @@ class ActorCritic {
                        T* grads, T* dh, T* dc, const PackedWeights<T>* pack = nullptr,
                        bool accumulate = true, double* grad_sq_norm = nullptr) const;
 
-  // Rearranges the weights of `params` for Forward / Backward.
-  void Pack(const T* params, PackedWeights<T>* pack) const;
+  // Rearranges the weights of `params` for Forward / Backward; lstm_panels chooses the
+  // forward's LSTM product (PackedWeights).
+  void Pack(const T* params, PackedWeights<T>* pack, bool lstm_panels = true) const;
+
+  // The largest batch for which Pack's callers should leave out the LSTM panels.
+  static constexpr int kDotLstmMaxBatch = 8;
 
  private:
   ActorCriticLayout layout_;

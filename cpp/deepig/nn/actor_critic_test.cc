@@ -185,6 +185,51 @@ TEST(ActorCriticTest, BatchedForwardEqualsPerRobotForward) {
                std::invalid_argument);
 }
 
+// The forward's two LSTM products (PackedWeights: packed panels, or the weights where they
+// lie) give the same outputs up to float rounding, and the backward that follows the
+// same gradient.
+TEST(ActorCriticTest, LstmPanelsAndInPlaceWeightsAgree) {
+  ActorCritic<float> net;
+  const int hid = net.hidden(), na = net.actions();
+  for (int batch : {1, 8, 13}) {
+    const auto in = RandomInputs(net, batch, 50 + static_cast<uint64_t>(batch));
+    PackedWeights<float> panels, in_place;
+    net.Pack(in.params.data(), &panels, /*lstm_panels=*/true);
+    net.Pack(in.params.data(), &in_place, /*lstm_panels=*/false);
+    // A pack that had panels before and is repacked without them does not use them.
+    PackedWeights<float> repacked;
+    net.Pack(in.params.data(), &repacked, true);
+    net.Pack(in.params.data(), &repacked, false);
+    EXPECT_FALSE(repacked.lstm_panels);
+    std::vector<float> v[2], lp[2], h[2], c[2], g[2];
+    for (int k = 0; k < 2; ++k) {
+      const PackedWeights<float>* pack = k == 0 ? &panels : &repacked;
+      v[k].resize(batch);
+      lp[k].resize(static_cast<size_t>(batch) * na);
+      h[k].resize(static_cast<size_t>(batch) * hid);
+      c[k].resize(static_cast<size_t>(batch) * hid);
+      auto cache = net.NewCache(batch);
+      net.Forward(in.params.data(), batch, in.obs.data(), in.h.data(), in.c.data(), v[k].data(),
+                  lp[k].data(), h[k].data(), c[k].data(), cache.get(), pack);
+      std::vector<float> dv(static_cast<size_t>(batch), 1.0f), dl(lp[k].size(), 0.25f);
+      g[k].assign(net.num_params(), 0.0f);
+      net.Backward(in.params.data(), *cache, dv.data(), dl.data(), nullptr, nullptr, g[k].data(),
+                   nullptr, nullptr, pack);
+    }
+    for (int b = 0; b < batch; ++b) EXPECT_NEAR(v[0][b], v[1][b], 1e-5) << batch;
+    for (size_t i = 0; i < lp[0].size(); ++i) ASSERT_NEAR(lp[0][i], lp[1][i], 1e-5) << batch;
+    for (size_t i = 0; i < h[0].size(); ++i) {
+      ASSERT_NEAR(h[0][i], h[1][i], 1e-5) << batch;
+      ASSERT_NEAR(c[0][i], c[1][i], 1e-5) << batch;
+    }
+    double scale = 0.0;
+    for (float x : g[0]) scale = std::max(scale, std::abs(static_cast<double>(x)));
+    for (size_t i = 0; i < g[0].size(); ++i) {
+      ASSERT_NEAR(g[0][i], g[1][i], 1e-5 * scale) << batch << " at " << i;
+    }
+  }
+}
+
 // Scalar test loss of one step: random projections of every output.
 struct StepProjection {
   std::vector<double> wv, wl, wh, wc;

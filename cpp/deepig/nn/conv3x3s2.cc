@@ -30,6 +30,12 @@ inline bool BorderRow(const PaddedConvShape& s, int y, int ky) {
   return r == 0 || r == s.in_h + 1;
 }
 
+// Whether kernel column kx of output column x reads the zero border column.
+inline bool BorderCol(const PaddedConvShape& s, int x, int kx) {
+  const int c = 2 * x + kx;
+  return c == 0 || c == s.in_w + 1;
+}
+
 // An output pixel: its index q over (b, y, x), its row and column, and the offsets of its
 // window's top-left input element and of its output element.
 struct Pixel {
@@ -133,15 +139,37 @@ constexpr int kNV = 32 / kW;
 constexpr int kMaxTile = std::max(1, std::min(12, (simd::kRegisters - kNV - 1) / kNV));
 
 using FwdTileFn = void (*)(const float* in, ptrdiff_t in_row, const float* wf, const float* bias,
-                           float* out, ptrdiff_t out_row, int ky0, int ky1);
+                           float* out, ptrdiff_t out_row, int ky0, int ky1, bool left, bool right);
+
+// One kernel tap of a tile: acc[ry * RX + rx] += w^T window tap for the tile's columns
+// X0 <= rx < X1 (the others read the zero border at this tap).
+template <int CIN, int RY, int RX, int X0, int X1>
+inline void FwdTap(const float* p, ptrdiff_t in_row, const float* w, VecF (&acc)[RY * RX][kNV]) {
+  for (int c = 0; c < CIN; ++c) {
+    VecF wv[kNV];
+#pragma GCC unroll 8
+    for (int v = 0; v < kNV; ++v) wv[v] = simd::Load(w + c * 32 + v * kW);
+#pragma GCC unroll 3
+    for (int ry = 0; ry < RY; ++ry) {
+      const float* pr = p + 2 * ry * in_row + c;
+#pragma GCC unroll 12
+      for (int rx = X0; rx < X1; ++rx) {
+        const VecF x = simd::Splat(pr[2 * rx * CIN]);
+#pragma GCC unroll 8
+        for (int v = 0; v < kNV; ++v) acc[ry * RX + rx][v] = x * wv[v] + acc[ry * RX + rx][v];
+      }
+    }
+  }
+}
 
 // A tile of RY x RX output pixels (ELU applied before the store); `in` points at the
 // window of its top-left pixel, `out` at that pixel's output. Pixel (ry, rx) reads
 // in + 2 ry in_row + 2 rx CIN. Only kernel rows ky0 .. ky1 - 1 are summed (the others
-// read the zero border).
+// read the zero border); with `left`, the first column's kernel column 0 is left out, and
+// with `right` the last column's kernel column 2 (they read the border column).
 template <int CIN, int RY, int RX>
 void FwdTile(const float* in, ptrdiff_t in_row, const float* wf, const float* bias, float* out,
-             ptrdiff_t out_row, int ky0, int ky1) {
+             ptrdiff_t out_row, int ky0, int ky1, bool left, bool right) {
   constexpr int kR = RY * RX;
   VecF acc[kR][kNV];
 #pragma GCC unroll 12
@@ -150,24 +178,18 @@ void FwdTile(const float* in, ptrdiff_t in_row, const float* wf, const float* bi
     for (int v = 0; v < kNV; ++v) acc[r][v] = simd::Load(bias + v * kW);
   }
   for (int ky = ky0; ky < ky1; ++ky) {
-    for (int kx = 0; kx < 3; ++kx) {
-      const float* w = wf + (ky * 3 + kx) * CIN * 32;
-      const float* p = in + ky * in_row + kx * CIN;
-      for (int c = 0; c < CIN; ++c) {
-        VecF wv[kNV];
-#pragma GCC unroll 8
-        for (int v = 0; v < kNV; ++v) wv[v] = simd::Load(w + c * 32 + v * kW);
-#pragma GCC unroll 3
-        for (int ry = 0; ry < RY; ++ry) {
-          const float* pr = p + 2 * ry * in_row + c;
-#pragma GCC unroll 12
-          for (int rx = 0; rx < RX; ++rx) {
-            const VecF x = simd::Splat(pr[2 * rx * CIN]);
-#pragma GCC unroll 8
-            for (int v = 0; v < kNV; ++v) acc[ry * RX + rx][v] = x * wv[v] + acc[ry * RX + rx][v];
-          }
-        }
-      }
+    const float* w = wf + ky * 3 * CIN * 32;
+    const float* p = in + ky * in_row;
+    if (left) {
+      FwdTap<CIN, RY, RX, 1, RX>(p, in_row, w, acc);
+    } else {
+      FwdTap<CIN, RY, RX, 0, RX>(p, in_row, w, acc);
+    }
+    FwdTap<CIN, RY, RX, 0, RX>(p + CIN, in_row, w + CIN * 32, acc);
+    if (right) {
+      FwdTap<CIN, RY, RX, 0, RX - 1>(p + 2 * CIN, in_row, w + 2 * CIN * 32, acc);
+    } else {
+      FwdTap<CIN, RY, RX, 0, RX>(p + 2 * CIN, in_row, w + 2 * CIN * 32, acc);
     }
   }
 #pragma GCC unroll 3
@@ -219,6 +241,11 @@ void ForwardTiled(const PaddedConvShape& s, const float* in, const float* wf, co
   // Output rows whose window reaches the border row above or below get tiles of their own,
   // one row high, that skip that kernel row.
   const bool top = BorderRow(s, 0, 0), bottom = BorderRow(s, oh - 1, 2);
+  // Likewise the first and last output columns (kernel column 0 of the first always reads
+  // the border, column 2 of the last where the input width is odd): their tiles leave out
+  // the kernel column (for one input channel the saving is too small to be worth a
+  // branch, and the first layer's tiles sum all nine taps).
+  const bool left = CIN > 1 && BorderCol(s, 0, 0), right = CIN > 1 && BorderCol(s, ow - 1, 2);
   for (int b = 0; b < s.batch; ++b) {
     for (int y0 = 0; y0 < oh;) {
       int ty = std::min(ry, oh - y0);
@@ -232,7 +259,8 @@ void ForwardTiled(const PaddedConvShape& s, const float* in, const float* wf, co
         const float* src = in + b * st.in_img + 2 * y0 * st.in_row + 2 * x0 * CIN;
         float* dst = out + b * st.out_img + (y0 + 1) * st.out_row + (x0 + 1) * 32;
         kFwdTiles<CIN>[static_cast<size_t>(ty - 1)][static_cast<size_t>(tx - 1)](
-            src, st.in_row, wf, bias, dst, st.out_row, ky0, ky1);
+            src, st.in_row, wf, bias, dst, st.out_row, ky0, ky1, x0 == 0 && left,
+            x0 + tx == ow && right);
       }
       y0 += ty;
     }

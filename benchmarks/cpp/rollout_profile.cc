@@ -72,8 +72,8 @@ int main(int argc, char** argv) {
     };
     std::printf("fastest tenth of %zu rollouts: %.0f agent-steps/s per thread\n", all.size(),
                 at(0.1));
-    std::printf("per-thread rate by rollout: p10 %.0f, median %.0f, p90 %.0f, slowest %.0f\n",
-                at(0.1), at(0.5), at(0.9), at(1.0));
+    std::printf("per-thread rate by rollout: median %.0f, p90 %.0f, slowest %.0f\n", at(0.5),
+                at(0.9), at(1.0));
   }
   return 0;
 }

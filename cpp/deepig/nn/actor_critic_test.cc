@@ -193,10 +193,10 @@ TEST(ActorCriticTest, LstmPanelsAndInPlaceWeightsAgree) {
   const int hid = net.hidden(), na = net.actions();
   for (int batch : {1, 8, 13}) {
     const auto in = RandomInputs(net, batch, 50 + static_cast<uint64_t>(batch));
-    PackedWeights<float> panels, in_place;
+    PackedWeights<float> panels;
     net.Pack(in.params.data(), &panels, /*lstm_panels=*/true);
-    net.Pack(in.params.data(), &in_place, /*lstm_panels=*/false);
-    // A pack that had panels before and is repacked without them does not use them.
+    // The in-place path, from a pack that had panels before and is repacked without them
+    // (it must not use the stale ones).
     PackedWeights<float> repacked;
     net.Pack(in.params.data(), &repacked, true);
     net.Pack(in.params.data(), &repacked, false);

@@ -43,6 +43,8 @@ int main(int argc, char** argv) {
   std::vector<long long> steps(static_cast<size_t>(config.threads), 0);
   // Seconds per agent-step of every rollout, per thread.
   std::vector<std::vector<double>> per_step(static_cast<size_t>(config.threads));
+  // Start time (seconds since the run began) of every rollout, for DEEPIG_ROLLOUT_TRACE.
+  std::vector<std::vector<double>> begin_at(static_cast<size_t>(config.threads));
   std::vector<std::thread> threads;
   for (int i = 0; i < config.threads; ++i) {
     threads.emplace_back([&, i] {
@@ -52,7 +54,11 @@ int main(int argc, char** argv) {
         const int n = w.RunRollout();
         const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
         steps[static_cast<size_t>(i)] += n;
-        if (n > 0) per_step[static_cast<size_t>(i)].push_back(dt / n);
+        if (n > 0) {
+          per_step[static_cast<size_t>(i)].push_back(dt / n);
+          begin_at[static_cast<size_t>(i)].push_back(
+              std::chrono::duration<double>(t0 - start).count());
+        }
       }
     });
   }
@@ -63,6 +69,18 @@ int main(int argc, char** argv) {
   std::printf("%lld agent-steps in %.2f s: %.0f agent-steps/s (%d threads, %d units each)\n", total,
               elapsed, static_cast<double>(total) / elapsed, config.threads,
               config.units_per_thread);
+  // DEEPIG_ROLLOUT_TRACE=path writes "thread start_s agent_steps_per_s" per rollout, to
+  // see whether slow rollouts come in phases shared by the threads.
+  if (const char* trace = std::getenv("DEEPIG_ROLLOUT_TRACE")) {
+    if (FILE* f = std::fopen(trace, "w")) {
+      for (size_t t = 0; t < per_step.size(); ++t) {
+        for (size_t r = 0; r < per_step[t].size(); ++r) {
+          std::fprintf(f, "%zu %.6f %.1f\n", t, begin_at[t][r], 1.0 / per_step[t][r]);
+        }
+      }
+      std::fclose(f);
+    }
+  }
   std::vector<double> all;
   for (const auto& v : per_step) all.insert(all.end(), v.begin(), v.end());
   if (!all.empty()) {

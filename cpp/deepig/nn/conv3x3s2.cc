@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cstddef>
+#include <cstring>
 #include <type_traits>
 #include <utility>
 
@@ -265,6 +266,151 @@ void ForwardTiled(const PaddedConvShape& s, const float* in, const float* wf, co
       y0 += ty;
     }
   }
+}
+
+// ---------------------------------------------------------------------------------------
+// One input channel (the observation): most windows are uniform. The observation is a
+// picture of the grid's cells, each cell a few pixels of one grey, so that most 3 x 3
+// windows see a single value (72-88% of them over episodes of a random walk on boxes,
+// 2-4 distinct values per picture). Such a window's output depends on that value only, so
+// it is computed once per value (and set of kernel rows) and copied; the other windows are
+// computed in gather tiles. Every pixel's sum is the one FwdTile<1, ...> forms (the bias,
+// then the taps of kernel rows ky0 .. ky1 - 1 in order, each one multiply-add per vector,
+// then the ELU), so the result is the same bit for bit as computing every window.
+
+// P windows at arbitrary places: win[r] points at window r's top-left input, dst[r] at its
+// output.
+template <int P>
+void FwdGather1(const float* const* win, float* const* dst, ptrdiff_t in_row, const float* wf,
+                const float* bias, int ky0, int ky1) {
+  VecF acc[P][kNV];
+#pragma GCC unroll 12
+  for (int r = 0; r < P; ++r) {
+#pragma GCC unroll 8
+    for (int v = 0; v < kNV; ++v) acc[r][v] = simd::Load(bias + v * kW);
+  }
+  for (int ky = ky0; ky < ky1; ++ky) {
+#pragma GCC unroll 3
+    for (int kx = 0; kx < 3; ++kx) {
+      const float* w = wf + (ky * 3 + kx) * 32;
+      VecF wv[kNV];
+#pragma GCC unroll 8
+      for (int v = 0; v < kNV; ++v) wv[v] = simd::Load(w + v * kW);
+      const ptrdiff_t off = ky * in_row + kx;
+#pragma GCC unroll 12
+      for (int r = 0; r < P; ++r) {
+        const VecF x = simd::Splat(win[r][off]);
+#pragma GCC unroll 8
+        for (int v = 0; v < kNV; ++v) acc[r][v] = x * wv[v] + acc[r][v];
+      }
+    }
+  }
+#pragma GCC unroll 12
+  for (int r = 0; r < P; ++r) {
+#pragma GCC unroll 8
+    for (int v = 0; v < kNV; ++v) simd::Store(dst[r] + v * kW, simd::Elu(acc[r][v]));
+  }
+}
+
+using FwdGatherFn = void (*)(const float* const*, float* const*, ptrdiff_t, const float*,
+                             const float*, int, int);
+
+template <int... P>
+constexpr std::array<FwdGatherFn, sizeof...(P)> GatherTable(std::integer_sequence<int, P...>) {
+  return {&FwdGather1<P + 1>...};
+}
+// kFwdGather[n - 1] computes n windows, n <= kMaxTile.
+constexpr std::array<FwdGatherFn, kMaxTile> kFwdGather =
+    GatherTable(std::make_integer_sequence<int, kMaxTile>{});
+
+inline uint32_t Bits(float x) {
+  uint32_t b;
+  std::memcpy(&b, &x, sizeof(b));
+  return b;
+}
+
+// The outputs of uniform windows met so far in one call: the value's bits, the window's
+// kernel rows, and its 32 outputs.
+struct UniformOutputs {
+  static constexpr int kCapacity = 32;
+  int size = 0, last = -1;
+  uint32_t bits[kCapacity];
+  int rows[kCapacity];  // ky0 * 4 + ky1
+  alignas(64) float out[kCapacity][32];
+
+  // The entry of (value bits, kernel rows), or -1.
+  int Find(uint32_t b, int r) {
+    if (last >= 0 && bits[last] == b && rows[last] == r) return last;
+    for (int i = 0; i < size; ++i) {
+      if (bits[i] == b && rows[i] == r) return last = i;
+    }
+    return -1;
+  }
+};
+
+void ForwardIn1(const PaddedConvShape& s, const float* in, const float* wf, const float* bias,
+                float* out) {
+  const Strides st(s);
+  const int oh = s.out_h(), ow = s.out_w();
+  UniformOutputs uniform;
+  const float* win[kMaxTile];
+  float* dst[kMaxTile];
+  int pending = 0, pending_ky0 = 0, pending_ky1 = 3;
+  const auto flush = [&] {
+    if (pending > 0) {
+      kFwdGather[static_cast<size_t>(pending - 1)](win, dst, st.in_row, wf, bias, pending_ky0,
+                                                   pending_ky1);
+      pending = 0;
+    }
+  };
+  for (int b = 0; b < s.batch; ++b) {
+    for (int y = 0; y < oh; ++y) {
+      // Kernel rows that read the zero border row are left out, as in ForwardTiled.
+      const int ky0 = BorderRow(s, y, 0) ? 1 : 0, ky1 = BorderRow(s, y, 2) ? 2 : 3;
+      if (ky0 != pending_ky0 || ky1 != pending_ky1) {
+        flush();
+        pending_ky0 = ky0;
+        pending_ky1 = ky1;
+      }
+      const int row_key = ky0 * 4 + ky1;
+      const float* row_in = in + b * st.in_img + 2 * y * st.in_row;
+      float* row_out = out + b * st.out_img + (y + 1) * st.out_row + 32;
+      for (int x = 0; x < ow; ++x) {
+        const float* w = row_in + 2 * x;
+        float* o = row_out + x * 32;
+        // Uniform: every tap summed holds the same bits (so -0 and +0 differ, and a NaN
+        // matches only itself).
+        const uint32_t v = Bits(w[ky0 * st.in_row]);
+        bool same = true;
+        for (int ky = ky0; ky < ky1 && same; ++ky) {
+          const float* r = w + ky * st.in_row;
+          same = Bits(r[0]) == v && Bits(r[1]) == v && Bits(r[2]) == v;
+        }
+        if (same) {
+          const int e = uniform.Find(v, row_key);
+          if (e >= 0) {
+            std::memcpy(o, uniform.out[e], sizeof(uniform.out[e]));
+            continue;
+          }
+          if (uniform.size < UniformOutputs::kCapacity) {
+            // The first window of this value: computed alone, kept, then copied out.
+            const int n = uniform.size++;
+            uniform.bits[n] = v;
+            uniform.rows[n] = row_key;
+            uniform.last = n;
+            float* keep = uniform.out[n];
+            kFwdGather[0](&w, &keep, st.in_row, wf, bias, ky0, ky1);
+            std::memcpy(o, keep, sizeof(uniform.out[n]));
+            continue;
+          }
+        }
+        win[pending] = w;
+        dst[pending] = o;
+        if (++pending == kMaxTile) flush();
+      }
+    }
+  }
+  flush();
 }
 
 // Pixels per pass of the 32-channel weight-gradient kernel: their dz (9 KiB) and one kernel
@@ -590,7 +736,7 @@ void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward
   if constexpr (std::is_same_v<T, float>) {
     if (UseTiles<T>(s)) {
       if (s.in_ch == 1) {
-        ForwardTiled<1>(s, in, forward_w, bias, out);
+        ForwardIn1(s, in, forward_w, bias, out);
       } else {
         ForwardTiled<32>(s, in, forward_w, bias, out);
       }
@@ -598,6 +744,15 @@ void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward
     }
   }
   ForwardGeneric(s, in, forward_w, bias, out);
+}
+
+void Conv3x3S2EluForwardEveryWindow(const PaddedConvShape& s, const float* in,
+                                    const float* forward_w, const float* bias, float* out) {
+  if (UseTiles<float>(s) && s.in_ch == 1) {
+    ForwardTiled<1>(s, in, forward_w, bias, out);
+  } else {
+    Conv3x3S2EluForward(s, in, forward_w, bias, out);
+  }
 }
 
 template <typename T>

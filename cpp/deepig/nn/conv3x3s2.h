@@ -53,6 +53,12 @@ template <typename T>
 void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward_w, const T* bias,
                          T* out);
 
+// The same for float, but with one input channel every window is computed: the default
+// path computes a window whose taps all hold one value once per value and copies it (the
+// same bits). For tests and benchmarks.
+void Conv3x3S2EluForwardEveryWindow(const PaddedConvShape& s, const float* in,
+                                    const float* forward_w, const float* bias, float* out);
+
 // Backward of Conv3x3S2EluForward, from its input `in`, its output `out` and dout, the
 // gradient with respect to `out` (interior read, border ignored):
 //   dweight_acc += dL/dweight in the backward_w layout [out][tap][in] (a rollout sums

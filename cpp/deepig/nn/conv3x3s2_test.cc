@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <ostream>
 #include <string>
@@ -193,6 +194,67 @@ INSTANTIATE_TEST_SUITE_P(
         Case{Shape(2, 3, 5, 7, 6), "generic_3_to_5"}, Case{Shape(2, 16, 32, 8, 8), "generic_in16"},
         Case{Shape(2, 32, 8, 6, 6), "generic_out8"}),
     [](const ::testing::TestParamInfo<Case>& p) { return std::string(p.param.name); });
+
+// A picture of grid cells, as the renderer draws observations: cells of `cell` pixels,
+// each one value of `palette` (chosen at random), in the interior of a zero-bordered
+// padded input of one channel.
+std::vector<float> CellPicture(Rng* rng, const PaddedConvShape& s, int cell,
+                               const std::vector<float>& palette) {
+  std::vector<float> in(s.in_size(), 0.0f);
+  const int cells_y = (s.in_h + cell - 1) / cell, cells_x = (s.in_w + cell - 1) / cell;
+  for (int b = 0; b < s.batch; ++b) {
+    std::vector<float> value(static_cast<size_t>(cells_y) * cells_x);
+    for (float& v : value) {
+      v = palette[static_cast<size_t>(
+          rng->UniformInt(0, static_cast<int64_t>(palette.size()) - 1))];
+    }
+    for (int y = 0; y < s.in_h; ++y) {
+      for (int x = 0; x < s.in_w; ++x) {
+        in[(static_cast<size_t>(b) * (s.in_h + 2) + y + 1) * (s.in_w + 2) + x + 1] =
+            value[static_cast<size_t>(y / cell) * cells_x + x / cell];
+      }
+    }
+  }
+  return in;
+}
+
+// With one input channel, a window whose taps all hold one value is computed once per
+// value and copied; the result must be the same bits as computing every window, for the
+// first row (which leaves out the border's kernel row), odd sizes (a last row that leaves
+// out its third kernel row), +0 against -0, a NaN, and more distinct values than the
+// kept outputs hold.
+TEST(Conv3x3S2UniformTest, SameBitsAsEveryWindow) {
+  Rng rng(8);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<float> many;
+  for (int i = 0; i < 80; ++i) many.push_back(static_cast<float>(rng.Uniform(-2.0, 2.0)));
+  struct Picture {
+    PaddedConvShape shape;
+    int cell;
+    std::vector<float> palette;
+  };
+  const std::vector<Picture> pictures = {
+      {Shape(3, 1, 32, 42, 42), 4, {1.0f, 0.0f, 0.25f, 0.5f, 0.75f}},
+      {Shape(2, 1, 32, 42, 42), 5, many},
+      {Shape(2, 1, 32, 9, 13), 3, {1.0f, 0.0f, -0.0f, 0.3f}},
+      {Shape(1, 1, 32, 50, 7), 6, {1.0f, nan, -1.5f}},
+      {Shape(2, 1, 32, 1, 1), 1, {1.0f, 0.0f}},
+      {Shape(1, 1, 32, 2, 3), 2, {0.0f, 2.0f}}};
+  for (const Picture& p : pictures) {
+    const PaddedConvShape& s = p.shape;
+    const std::vector<float> in = CellPicture(&rng, s, p.cell, p.palette);
+    const auto wd = RandomVector(&rng, s.weight_size());
+    const auto bd = RandomVector(&rng, static_cast<size_t>(s.out_ch));
+    const std::vector<float> weight(wd.begin(), wd.end()), bias(bd.begin(), bd.end());
+    std::vector<float> forward_w(s.weight_size()), backward_w(s.weight_size());
+    PackConv3x3S2Weights(s, weight.data(), forward_w.data(), backward_w.data());
+    std::vector<float> reused(s.out_size(), 7.0f), every(s.out_size(), 7.0f);
+    Conv3x3S2EluForward(s, in.data(), forward_w.data(), bias.data(), reused.data());
+    Conv3x3S2EluForwardEveryWindow(s, in.data(), forward_w.data(), bias.data(), every.data());
+    ASSERT_EQ(0, std::memcmp(reused.data(), every.data(), reused.size() * sizeof(float)))
+        << s.batch << "x" << s.in_h << "x" << s.in_w << " cells of " << p.cell;
+  }
+}
 
 // An independent check of the fused ELU: central differences of a projection of the
 // output, in double.

@@ -413,6 +413,178 @@ void ForwardIn1(const PaddedConvShape& s, const float* in, const float* wf, cons
   flush();
 }
 
+// ---------------------------------------------------------------------------------------
+// 32 input channels: the windows of the first layer's output that lie inside one uniform
+// region of the observation see one vector of 32 values at all nine taps (about half of
+// the second layer's windows over a random walk's episodes, a fifth of the third's).
+// As for one channel, such a window is computed once per vector and copied, the others in
+// gather tiles with the per-pixel sums of FwdTile<32, ...> (the same bits). Windows that
+// read the zero border are never taken as uniform; they are gathered by their border
+// (which kernel rows and columns they leave out), so that their sums are FwdTile's too.
+
+// P windows that all leave out kernel column 0 (LEFT) or 2 (RIGHT) or neither, and the
+// kernel rows outside ky0 .. ky1 - 1.
+template <int P, bool LEFT, bool RIGHT>
+void FwdGather32(const float* const* win, float* const* dst, ptrdiff_t in_row, const float* wf,
+                 const float* bias, int ky0, int ky1) {
+  VecF acc[P][kNV];
+#pragma GCC unroll 12
+  for (int r = 0; r < P; ++r) {
+#pragma GCC unroll 8
+    for (int v = 0; v < kNV; ++v) acc[r][v] = simd::Load(bias + v * kW);
+  }
+  const float* base[P];
+#pragma GCC unroll 12
+  for (int r = 0; r < P; ++r) base[r] = win[r];
+  for (int ky = ky0; ky < ky1; ++ky) {
+#pragma GCC unroll 3
+    for (int kx = LEFT ? 1 : 0; kx < (RIGHT ? 2 : 3); ++kx) {
+      const float* w = wf + (ky * 3 + kx) * 32 * 32;
+      const ptrdiff_t off = ky * in_row + kx * 32;
+      for (int c = 0; c < 32; ++c) {
+        VecF wv[kNV];
+#pragma GCC unroll 8
+        for (int v = 0; v < kNV; ++v) wv[v] = simd::Load(w + c * 32 + v * kW);
+#pragma GCC unroll 12
+        for (int r = 0; r < P; ++r) {
+          const VecF x = simd::Splat(base[r][off + c]);
+#pragma GCC unroll 8
+          for (int v = 0; v < kNV; ++v) acc[r][v] = x * wv[v] + acc[r][v];
+        }
+      }
+    }
+  }
+#pragma GCC unroll 12
+  for (int r = 0; r < P; ++r) {
+#pragma GCC unroll 8
+    for (int v = 0; v < kNV; ++v) simd::Store(dst[r] + v * kW, simd::Elu(acc[r][v]));
+  }
+}
+
+template <bool LEFT, bool RIGHT, int... P>
+constexpr std::array<FwdGatherFn, sizeof...(P)> Gather32Table(std::integer_sequence<int, P...>) {
+  return {&FwdGather32<P + 1, LEFT, RIGHT>...};
+}
+// kFwdGather32[left + 2 right][n - 1] computes n windows, n <= kMaxTile.
+const std::array<std::array<FwdGatherFn, kMaxTile>, 4> kFwdGather32 = {
+    Gather32Table<false, false>(std::make_integer_sequence<int, kMaxTile>{}),
+    Gather32Table<true, false>(std::make_integer_sequence<int, kMaxTile>{}),
+    Gather32Table<false, true>(std::make_integer_sequence<int, kMaxTile>{}),
+    Gather32Table<true, true>(std::make_integer_sequence<int, kMaxTile>{})};
+
+// Whether the 32 floats at a and at b are the same bits.
+inline bool SameBits32(const float* a, const float* b) {
+  simd::VecI diff{};
+#pragma GCC unroll 8
+  for (int v = 0; v < kNV; ++v) {
+    simd::VecI x, y;
+    std::memcpy(&x, a + v * kW, sizeof(x));
+    std::memcpy(&y, b + v * kW, sizeof(y));
+    diff |= x ^ y;
+  }
+#if defined(__AVX512F__)
+  return _mm512_test_epi32_mask(reinterpret_cast<__m512i>(diff), reinterpret_cast<__m512i>(diff)) ==
+         0;
+#else
+  int32_t any = 0;
+  for (int i = 0; i < kW; ++i) any |= diff[i];
+  return any == 0;
+#endif
+}
+
+// Whether all nine taps of the window at w (row stride in_row) hold the same 32 values
+// (tap by tap, so that most other windows are told apart at the first).
+inline bool UniformWindow32(const float* w, ptrdiff_t in_row) {
+  for (int ky = 0; ky < 3; ++ky) {
+    for (int kx = ky == 0 ? 1 : 0; kx < 3; ++kx) {
+      if (!SameBits32(w + ky * in_row + kx * 32, w)) return false;
+    }
+  }
+  return true;
+}
+
+void ForwardIn32(const PaddedConvShape& s, const float* in, const float* wf, const float* bias,
+                 float* out) {
+  const Strides st(s);
+  const int oh = s.out_h(), ow = s.out_w();
+  // Pending windows by border: [kernel-row case (top 1, bottom 2)][column case (left 1,
+  // right 2)], so that a gather tile's windows all sum the same taps.
+  struct Pending {
+    int n = 0;
+    const float* win[kMaxTile];
+    float* dst[kMaxTile];
+  };
+  Pending pending[4][4];
+  // The uniform windows' vectors met so far: the window (input) and its output, once that
+  // output is computed (it is the first such window's own, in the output).
+  constexpr int kKept = 16;
+  int kept = 0;
+  const float* kept_in[kKept];
+  float* kept_out[kKept];
+  // Copies waiting for their source's gather tile.
+  constexpr int kCopies = 256;
+  int copies = 0;
+  float* copy_dst[kCopies];
+  const float* copy_src[kCopies];
+  const auto flush = [&](int rows, int cols) {
+    Pending& p = pending[rows][cols];
+    if (p.n == 0) return;
+    const int ky0 = (rows & 1) ? 1 : 0, ky1 = (rows & 2) ? 2 : 3;
+    kFwdGather32[static_cast<size_t>(cols)][static_cast<size_t>(p.n - 1)](p.win, p.dst, st.in_row,
+                                                                          wf, bias, ky0, ky1);
+    p.n = 0;
+  };
+  const auto copy_all = [&] {
+    flush(0, 0);  // the sources are interior windows
+    for (int i = 0; i < copies; ++i) std::memcpy(copy_dst[i], copy_src[i], 32 * sizeof(float));
+    copies = 0;
+  };
+  const auto add = [&](int rows, int cols, const float* w, float* o) {
+    Pending& p = pending[rows][cols];
+    p.win[p.n] = w;
+    p.dst[p.n] = o;
+    if (++p.n == kMaxTile) flush(rows, cols);
+  };
+  const bool left_border = BorderCol(s, 0, 0), right_border = BorderCol(s, ow - 1, 2);
+  for (int b = 0; b < s.batch; ++b) {
+    for (int y = 0; y < oh; ++y) {
+      const int rows = (BorderRow(s, y, 0) ? 1 : 0) | (BorderRow(s, y, 2) ? 2 : 0);
+      const float* row_in = in + b * st.in_img + 2 * y * st.in_row;
+      float* row_out = out + b * st.out_img + (y + 1) * st.out_row + 32;
+      for (int x = 0; x < ow; ++x) {
+        const float* w = row_in + 2 * x * 32;
+        float* o = row_out + x * 32;
+        const int cols = (x == 0 && left_border ? 1 : 0) | (x == ow - 1 && right_border ? 2 : 0);
+        if (rows == 0 && cols == 0 && UniformWindow32(w, st.in_row)) {
+          int e = -1;
+          for (int i = kept - 1; i >= 0; --i) {
+            if (SameBits32(kept_in[i], w)) {
+              e = i;
+              break;
+            }
+          }
+          if (e >= 0) {
+            copy_dst[copies] = o;
+            copy_src[copies] = kept_out[e];
+            if (++copies == kCopies) copy_all();
+            continue;
+          }
+          if (kept < kKept) {
+            kept_in[kept] = w;
+            kept_out[kept] = o;
+            ++kept;
+          }
+        }
+        add(rows, cols, w, o);
+      }
+    }
+  }
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) flush(r, c);
+  }
+  copy_all();
+}
+
 // Pixels per pass of the 32-channel weight-gradient kernel: their dz (9 KiB) and one kernel
 // row of their windows (about 18 KiB, neighbours sharing a column) stay in L1 across the
 // passes. 72 rather than 48 spreads each pass's tile load and store over more pixels: the
@@ -738,7 +910,7 @@ void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward
       if (s.in_ch == 1) {
         ForwardIn1(s, in, forward_w, bias, out);
       } else {
-        ForwardTiled<32>(s, in, forward_w, bias, out);
+        ForwardIn32(s, in, forward_w, bias, out);
       }
       return;
     }
@@ -750,6 +922,8 @@ void Conv3x3S2EluForwardEveryWindow(const PaddedConvShape& s, const float* in,
                                     const float* forward_w, const float* bias, float* out) {
   if (UseTiles<float>(s) && s.in_ch == 1) {
     ForwardTiled<1>(s, in, forward_w, bias, out);
+  } else if (UseTiles<float>(s)) {
+    ForwardTiled<32>(s, in, forward_w, bias, out);
   } else {
     Conv3x3S2EluForward(s, in, forward_w, bias, out);
   }

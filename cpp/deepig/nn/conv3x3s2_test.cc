@@ -256,6 +256,63 @@ TEST(Conv3x3S2UniformTest, SameBitsAsEveryWindow) {
   }
 }
 
+// The same for 32 input channels: pictures whose cells each hold one vector of 32 values
+// (from a palette that includes the zero vector), as the first layer's output does over
+// uniform regions; with more vectors than are kept, pictures of one cell each (so that
+// the copies waiting for their source are flushed in the middle of a call), and specks
+// (single pixels of another vector, so that windows differ from uniform at one tap).
+TEST(Conv3x3S2UniformTest, SameBitsAsEveryWindow32) {
+  Rng rng(9);
+  struct Picture {
+    PaddedConvShape shape;
+    int cell, colours;
+    double specks = 0.0;  // the chance that a pixel is the last colour instead
+  };
+  const std::vector<Picture> pictures = {
+      {Shape(6, 32, 32, 21, 21), 21, 2}, {Shape(8, 32, 32, 21, 21), 21, 3, 0.04},
+      {Shape(3, 32, 32, 21, 21), 5, 4},  {Shape(8, 32, 32, 21, 21), 9, 3},
+      {Shape(2, 32, 32, 21, 21), 3, 40}, {Shape(2, 32, 32, 11, 11), 4, 3},
+      {Shape(3, 32, 32, 6, 6), 4, 2},    {Shape(1, 32, 32, 9, 30), 5, 5},
+      {Shape(2, 32, 32, 3, 3), 3, 1},    {Shape(2, 32, 32, 1, 1), 1, 2},
+      {Shape(5, 32, 32, 5, 14), 2, 3}};
+  for (const Picture& p : pictures) {
+    const PaddedConvShape& s = p.shape;
+    std::vector<std::vector<float>> palette(static_cast<size_t>(p.colours),
+                                            std::vector<float>(32, 0.0f));
+    for (size_t k = 1; k < palette.size(); ++k) {  // palette[0] stays the zero vector
+      for (float& v : palette[k]) v = static_cast<float>(rng.Uniform(-1.0, 1.0));
+    }
+    std::vector<float> in(s.in_size(), 0.0f);
+    const int cells_x = (s.in_w + p.cell - 1) / p.cell;
+    for (int b = 0; b < s.batch; ++b) {
+      std::vector<int> colour(static_cast<size_t>((s.in_h + p.cell - 1) / p.cell) * cells_x);
+      for (int& c : colour) c = static_cast<int>(rng.UniformInt(0, p.colours - 1));
+      for (int y = 0; y < s.in_h; ++y) {
+        for (int x = 0; x < s.in_w; ++x) {
+          const bool speck = rng.Uniform() < p.specks;
+          const auto& v = palette[static_cast<size_t>(
+              speck ? p.colours - 1
+                    : colour[static_cast<size_t>(y / p.cell) * cells_x + x / p.cell])];
+          std::copy(
+              v.begin(), v.end(),
+              in.begin() +
+                  ((static_cast<ptrdiff_t>(b) * (s.in_h + 2) + y + 1) * (s.in_w + 2) + x + 1) * 32);
+        }
+      }
+    }
+    const auto wd = RandomVector(&rng, s.weight_size());
+    const auto bd = RandomVector(&rng, static_cast<size_t>(s.out_ch));
+    const std::vector<float> weight(wd.begin(), wd.end()), bias(bd.begin(), bd.end());
+    std::vector<float> forward_w(s.weight_size()), backward_w(s.weight_size());
+    PackConv3x3S2Weights(s, weight.data(), forward_w.data(), backward_w.data());
+    std::vector<float> reused(s.out_size(), 7.0f), every(s.out_size(), 7.0f);
+    Conv3x3S2EluForward(s, in.data(), forward_w.data(), bias.data(), reused.data());
+    Conv3x3S2EluForwardEveryWindow(s, in.data(), forward_w.data(), bias.data(), every.data());
+    ASSERT_EQ(0, std::memcmp(reused.data(), every.data(), reused.size() * sizeof(float)))
+        << s.batch << "x" << s.in_h << "x" << s.in_w << " cells of " << p.cell;
+  }
+}
+
 // An independent check of the fused ELU: central differences of a projection of the
 // output, in double.
 TEST(Conv3x3S2GradTest, CentralDifferences) {

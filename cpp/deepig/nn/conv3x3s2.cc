@@ -348,6 +348,53 @@ struct UniformOutputs {
   }
 };
 
+// Bit x of the result: whether window x0 + x of an output row (x < n <= 31) is uniform,
+// every tap of kernel rows ky0 .. ky1 - 1 holding the same bits (so -0 and +0 differ, and
+// a NaN matches only itself). row_in points at the row's first window.
+inline uint32_t UniformWindows1(const float* row_in, ptrdiff_t in_row, int ky0, int ky1, int x0,
+                                int n) {
+  const float* r0 = row_in + ky0 * in_row + 2 * x0;
+  const int cols = 2 * n + 1;  // the windows' input columns
+  // vert bit i: column i holds one value down the kernel rows; horiz bit i: columns i and
+  // i + 1 of the first kernel row hold the same value.
+  uint64_t vert = 0, horiz = 0;
+#if defined(__AVX512F__)
+  for (int c = 0; c < cols; c += 16) {
+    const __mmask16 here =
+        static_cast<__mmask16>(cols - c >= 16 ? 0xFFFF : (1u << (cols - c)) - 1u);
+    const __mmask16 next =
+        static_cast<__mmask16>(cols - c - 1 >= 16 ? 0xFFFF : (1u << (cols - c - 1)) - 1u);
+    const __m512i a = _mm512_maskz_loadu_epi32(here, r0 + c);
+    __mmask16 v = here;
+    for (int ky = ky0 + 1; ky < ky1; ++ky) {
+      const __m512i b = _mm512_maskz_loadu_epi32(here, r0 + (ky - ky0) * in_row + c);
+      v = _mm512_mask_cmpeq_epi32_mask(v, a, b);
+    }
+    const __m512i right = _mm512_maskz_loadu_epi32(next, r0 + c + 1);
+    const __mmask16 h = _mm512_mask_cmpeq_epi32_mask(next, a, right);
+    vert |= static_cast<uint64_t>(v) << c;
+    horiz |= static_cast<uint64_t>(h) << c;
+  }
+#else
+  for (int c = 0; c < cols; ++c) {
+    const uint32_t a = Bits(r0[c]);
+    bool v = true;
+    for (int ky = ky0 + 1; ky < ky1; ++ky) v = v && Bits(r0[(ky - ky0) * in_row + c]) == a;
+    vert |= static_cast<uint64_t>(v) << c;
+    if (c + 1 < cols) horiz |= static_cast<uint64_t>(Bits(r0[c + 1]) == a) << c;
+  }
+#endif
+  // Window x covers columns 2x .. 2x + 2.
+  const uint64_t at = vert & (vert >> 1) & (vert >> 2) & horiz & (horiz >> 1);
+#if defined(__BMI2__)
+  return static_cast<uint32_t>(_pext_u64(at, 0x5555555555555555ull)) & ((1u << n) - 1u);
+#else
+  uint32_t windows = 0;
+  for (int x = 0; x < n; ++x) windows |= static_cast<uint32_t>((at >> (2 * x)) & 1u) << x;
+  return windows;
+#endif
+}
+
 void ForwardIn1(const PaddedConvShape& s, const float* in, const float* wf, const float* bias,
                 float* out) {
   const Strides st(s);
@@ -375,38 +422,38 @@ void ForwardIn1(const PaddedConvShape& s, const float* in, const float* wf, cons
       const int row_key = ky0 * 4 + ky1;
       const float* row_in = in + b * st.in_img + 2 * y * st.in_row;
       float* row_out = out + b * st.out_img + (y + 1) * st.out_row + 32;
-      for (int x = 0; x < ow; ++x) {
-        const float* w = row_in + 2 * x;
-        float* o = row_out + x * 32;
-        // Uniform: every tap summed holds the same bits (so -0 and +0 differ, and a NaN
-        // matches only itself).
-        const uint32_t v = Bits(w[ky0 * st.in_row]);
-        bool same = true;
-        for (int ky = ky0; ky < ky1 && same; ++ky) {
-          const float* r = w + ky * st.in_row;
-          same = Bits(r[0]) == v && Bits(r[1]) == v && Bits(r[2]) == v;
-        }
-        if (same) {
+      for (int x0 = 0; x0 < ow; x0 += 31) {
+        const int n = std::min(31, ow - x0);
+        const uint32_t all = (1u << n) - 1u;
+        uint32_t same = UniformWindows1(row_in, st.in_row, ky0, ky1, x0, n);
+        uint32_t other = all & ~same;
+        for (; same != 0; same &= same - 1) {
+          const int x = x0 + __builtin_ctz(same);
+          const float* w = row_in + 2 * x;
+          float* o = row_out + x * 32;
+          const uint32_t v = Bits(w[ky0 * st.in_row]);
           const int e = uniform.Find(v, row_key);
           if (e >= 0) {
             std::memcpy(o, uniform.out[e], sizeof(uniform.out[e]));
-            continue;
-          }
-          if (uniform.size < UniformOutputs::kCapacity) {
+          } else if (uniform.size < UniformOutputs::kCapacity) {
             // The first window of this value: computed alone, kept, then copied out.
-            const int n = uniform.size++;
-            uniform.bits[n] = v;
-            uniform.rows[n] = row_key;
-            uniform.last = n;
-            float* keep = uniform.out[n];
+            const int k = uniform.size++;
+            uniform.bits[k] = v;
+            uniform.rows[k] = row_key;
+            uniform.last = k;
+            float* keep = uniform.out[k];
             kFwdGather[0](&w, &keep, st.in_row, wf, bias, ky0, ky1);
-            std::memcpy(o, keep, sizeof(uniform.out[n]));
-            continue;
+            std::memcpy(o, keep, sizeof(uniform.out[k]));
+          } else {
+            other |= 1u << (x - x0);  // no room to keep it: computed as any other
           }
         }
-        win[pending] = w;
-        dst[pending] = o;
-        if (++pending == kMaxTile) flush();
+        for (; other != 0; other &= other - 1) {
+          const int x = x0 + __builtin_ctz(other);
+          win[pending] = row_in + 2 * x;
+          dst[pending] = row_out + x * 32;
+          if (++pending == kMaxTile) flush();
+        }
       }
     }
   }

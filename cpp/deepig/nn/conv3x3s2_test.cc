@@ -239,7 +239,9 @@ TEST(Conv3x3S2UniformTest, SameBitsAsEveryWindow) {
       {Shape(2, 1, 32, 9, 13), 3, {1.0f, 0.0f, -0.0f, 0.3f}},
       {Shape(1, 1, 32, 50, 7), 6, {1.0f, nan, -1.5f}},
       {Shape(2, 1, 32, 1, 1), 1, {1.0f, 0.0f}},
-      {Shape(1, 1, 32, 2, 3), 2, {0.0f, 2.0f}}};
+      {Shape(1, 1, 32, 2, 3), 2, {0.0f, 2.0f}},
+      // Rows of more windows than one mask holds (31).
+      {Shape(2, 1, 32, 7, 70), 3, {1.0f, 0.0f, 0.5f}}};
   for (const Picture& p : pictures) {
     const PaddedConvShape& s = p.shape;
     const std::vector<float> in = CellPicture(&rng, s, p.cell, p.palette);

@@ -759,11 +759,64 @@ void WeightGradTiledIn32(const PaddedConvShape& s, const float* in, const float*
     }
     m = 0;
   };
+  // A window whose nine taps hold one vector u (as ForwardIn32 finds them) adds dz(q) x u
+  // at every tap: its dz is summed with those of the other windows of that vector, and
+  // each sum is multiplied out once at the end. (Windows that read the zero border are
+  // taken with the others, as in the forward.)
+  constexpr int kKept = 16;
+  int kept = 0;
+  const float* kept_in[kKept];
+  alignas(64) float kept_dz[kKept][32];
+  const int ow = s.out_w();
+  const bool left = BorderCol(s, 0, 0), right = BorderCol(s, ow - 1, 2);
   ForEachPixel(s, [&](const Pixel& px) {
+    const bool interior = !BorderRow(s, px.y, 0) && !BorderRow(s, px.y, 2) &&
+                          !(px.x == 0 && left) && !(px.x == ow - 1 && right);
+    if (interior && UniformWindow32(in + px.in_off, st.in_row)) {
+      const float* u = in + px.in_off;
+      int e = -1;
+      for (int i = kept - 1; i >= 0; --i) {
+        if (SameBits32(kept_in[i], u)) {
+          e = i;
+          break;
+        }
+      }
+      if (e < 0 && kept < kKept) {
+        e = kept++;
+        kept_in[e] = u;
+        std::fill(kept_dz[e], kept_dz[e] + 32, 0.0f);
+      }
+      if (e >= 0) {
+        const float* g = dz + px.q * 32;
+#pragma GCC unroll 8
+        for (int v = 0; v < kNV; ++v) {
+          simd::Store(kept_dz[e] + v * kW,
+                      simd::Load(kept_dz[e] + v * kW) + simd::Load(g + v * kW));
+        }
+        return;
+      }
+    }
     chunk[m++] = px;
     if (m == kWgradChunk) flush();
   });
   if (m > 0) flush();
+  for (int e = 0; e < kept; ++e) {
+    VecF u[kNV];
+#pragma GCC unroll 8
+    for (int v = 0; v < kNV; ++v) u[v] = simd::Load(kept_in[e] + v * kW);
+    for (int k = 0; k < 32; ++k) {
+      const VecF g = simd::Splat(kept_dz[e][k]);
+      float* row = dwb + k * 288;
+#pragma GCC unroll 9
+      for (int t = 0; t < 9; ++t) {
+#pragma GCC unroll 8
+        for (int v = 0; v < kNV; ++v) {
+          float* w = row + t * 32 + v * kW;
+          simd::Store(w, g * u[v] + simd::Load(w));
+        }
+      }
+    }
+  }
 }
 
 // din (window rows) = or += backward_w^T dz for 32 input channels. A tile is P <= kDgP

@@ -73,12 +73,45 @@ class Conv3x3S2Test : public ::testing::TestWithParam<Case> {};
 
 // Forward and backward of type T against the CBHW reference in double; tol is relative
 // to the largest reference magnitude of each output.
+// A picture of cells (CBHW, as the reference takes it): cells of `cell` pixels, each one
+// vector of in_ch values from a palette of `colours` (the first the zero vector), and
+// specks (single pixels of the last colour) with probability `specks`: the uniform
+// windows the kernels compute once (forward) or sum once (weight gradient).
+std::vector<double> CellPicture(Rng* rng, const ConvShape& r, int cell, int colours,
+                                double specks) {
+  std::vector<std::vector<double>> palette(static_cast<size_t>(colours),
+                                           std::vector<double>(static_cast<size_t>(r.in_ch)));
+  for (size_t k = 1; k < palette.size(); ++k) {
+    for (double& v : palette[k]) v = rng->Uniform(-1.0, 1.0);
+  }
+  std::vector<double> in(r.in_size());
+  const int cells_x = (r.in_w + cell - 1) / cell;
+  for (int b = 0; b < r.batch; ++b) {
+    std::vector<int> colour(static_cast<size_t>((r.in_h + cell - 1) / cell) * cells_x);
+    for (int& c : colour) c = static_cast<int>(rng->UniformInt(0, colours - 1));
+    for (int y = 0; y < r.in_h; ++y) {
+      for (int x = 0; x < r.in_w; ++x) {
+        const bool speck = rng->Uniform() < specks;
+        const auto& v = palette[static_cast<size_t>(
+            speck ? colours - 1 : colour[static_cast<size_t>(y / cell) * cells_x + x / cell])];
+        for (int c = 0; c < r.in_ch; ++c) {
+          in[((static_cast<size_t>(c) * r.batch + b) * r.in_h + y) * r.in_w + x] =
+              v[static_cast<size_t>(c)];
+        }
+      }
+    }
+  }
+  return in;
+}
+
+// With cells > 0 the input is a CellPicture of cells of that size instead of random.
 template <typename T>
-void CheckAgainstReference(const PaddedConvShape& s, double tol) {
+void CheckAgainstReference(const PaddedConvShape& s, double tol, int cells = 0) {
   const ConvShape r = Reference(s);
   const int oh = s.out_h(), ow = s.out_w();
   Rng rng(21);
-  const auto in = RandomVector(&rng, r.in_size());
+  const auto in =
+      cells > 0 ? CellPicture(&rng, r, cells, 3, 0.03) : RandomVector(&rng, r.in_size());
   const auto w = RandomVector(&rng, r.weight_size(), -0.3, 0.3);
   const auto bias = RandomVector(&rng, static_cast<size_t>(s.out_ch), -0.3, 0.3);
   const auto dy = RandomVector(&rng, r.out_size());
@@ -178,6 +211,12 @@ TEST_P(Conv3x3S2Test, DoubleMatchesReference) {
 // channels) and the plain loops otherwise.
 TEST_P(Conv3x3S2Test, FloatMatchesReference) {
   CheckAgainstReference<float>(GetParam().shape, 2e-5);
+}
+
+// Pictures of cells of 3 and 5 pixels: mostly uniform windows.
+TEST_P(Conv3x3S2Test, FloatMatchesReferenceOnCellPictures) {
+  CheckAgainstReference<float>(GetParam().shape, 2e-5, 3);
+  CheckAgainstReference<float>(GetParam().shape, 2e-5, 5);
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -104,14 +104,15 @@ std::vector<double> CellPicture(Rng* rng, const ConvShape& r, int cell, int colo
   return in;
 }
 
-// With cells > 0 the input is a CellPicture of cells of that size instead of random.
+// With cells > 0 the input is a CellPicture of cells of that size, of `colours` vectors,
+// instead of random.
 template <typename T>
-void CheckAgainstReference(const PaddedConvShape& s, double tol, int cells = 0) {
+void CheckAgainstReference(const PaddedConvShape& s, double tol, int cells = 0, int colours = 3) {
   const ConvShape r = Reference(s);
   const int oh = s.out_h(), ow = s.out_w();
   Rng rng(21);
   const auto in =
-      cells > 0 ? CellPicture(&rng, r, cells, 3, 0.03) : RandomVector(&rng, r.in_size());
+      cells > 0 ? CellPicture(&rng, r, cells, colours, 0.03) : RandomVector(&rng, r.in_size());
   const auto w = RandomVector(&rng, r.weight_size(), -0.3, 0.3);
   const auto bias = RandomVector(&rng, static_cast<size_t>(s.out_ch), -0.3, 0.3);
   const auto dy = RandomVector(&rng, r.out_size());
@@ -213,10 +214,12 @@ TEST_P(Conv3x3S2Test, FloatMatchesReference) {
   CheckAgainstReference<float>(GetParam().shape, 2e-5);
 }
 
-// Pictures of cells of 3 and 5 pixels: mostly uniform windows.
+// Pictures of cells of 3 and 5 pixels: mostly uniform windows; and of cells of 3 pixels
+// in more colours than the kernels keep sums for (16 vectors, 32 values).
 TEST_P(Conv3x3S2Test, FloatMatchesReferenceOnCellPictures) {
   CheckAgainstReference<float>(GetParam().shape, 2e-5, 3);
   CheckAgainstReference<float>(GetParam().shape, 2e-5, 5);
+  CheckAgainstReference<float>(GetParam().shape, 2e-5, 3, 60);
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -278,6 +278,25 @@ void ForwardTiled(const PaddedConvShape& s, const float* in, const float* wf, co
 // then the taps of kernel rows ky0 .. ky1 - 1 in order, each one multiply-add per vector,
 // then the ELU), so the result is the same bit for bit as computing every window.
 
+// Runs of at least this many windows to compute that lie side by side in a row take the
+// contiguous tiles of ForwardTiled (the same per-pixel sums): they are as fast as the
+// gather tiles' or faster, and need no list.
+constexpr int kMinRun = 8;
+
+// The len windows of a row from the one at `in` (output at `out`) on tiles of at most
+// kMaxTile; left and right as FwdTile's, for the run's first and last window.
+template <int CIN>
+void RunTiles(int len, const float* in, ptrdiff_t in_row, const float* wf, const float* bias,
+              float* out, ptrdiff_t out_row, int ky0, int ky1, bool left, bool right) {
+  const int tiles = (len + kMaxTile - 1) / kMaxTile, rx = (len + tiles - 1) / tiles;
+  for (int x0 = 0; x0 < len; x0 += rx) {
+    const int tx = std::min(rx, len - x0);
+    kFwdTiles<CIN>[0][static_cast<size_t>(tx - 1)](in + 2 * x0 * CIN, in_row, wf, bias,
+                                                   out + x0 * 32, out_row, ky0, ky1,
+                                                   left && x0 == 0, right && x0 + tx == len);
+  }
+}
+
 // P windows at arbitrary places: win[r] points at window r's top-left input, dst[r] at its
 // output.
 template <int P>
@@ -448,11 +467,21 @@ void ForwardIn1(const PaddedConvShape& s, const float* in, const float* wf, cons
             other |= 1u << (x - x0);  // no room to keep it: computed as any other
           }
         }
-        for (; other != 0; other &= other - 1) {
-          const int x = x0 + __builtin_ctz(other);
-          win[pending] = row_in + 2 * x;
-          dst[pending] = row_out + x * 32;
-          if (++pending == kMaxTile) flush();
+        while (other != 0) {
+          const int first = __builtin_ctz(other);
+          const int len = __builtin_ctz(~(other >> first));  // other < 2^31: ends in a zero
+          other &= ~(((1u << len) - 1u) << first);
+          const int x = x0 + first;
+          if (len >= kMinRun) {
+            RunTiles<1>(len, row_in + 2 * x, st.in_row, wf, bias, row_out + x * 32, st.out_row, ky0,
+                        ky1, false, false);
+            continue;
+          }
+          for (int i = 0; i < len; ++i) {
+            win[pending] = row_in + 2 * (x + i);
+            dst[pending] = row_out + (x + i) * 32;
+            if (++pending == kMaxTile) flush();
+          }
         }
       }
     }
@@ -596,13 +625,21 @@ void ForwardIn32(const PaddedConvShape& s, const float* in, const float* wf, con
   for (int b = 0; b < s.batch; ++b) {
     for (int y = 0; y < oh; ++y) {
       const int rows = (BorderRow(s, y, 0) ? 1 : 0) | (BorderRow(s, y, 2) ? 2 : 0);
+      const int ky0 = (rows & 1) ? 1 : 0, ky1 = (rows & 2) ? 2 : 3;
       const float* row_in = in + b * st.in_img + 2 * y * st.in_row;
       float* row_out = out + b * st.out_img + (y + 1) * st.out_row + 32;
-      for (int x = 0; x < ow; ++x) {
-        const float* w = row_in + 2 * x * 32;
-        float* o = row_out + x * 32;
-        const int cols = (x == 0 && left_border ? 1 : 0) | (x == ow - 1 && right_border ? 2 : 0);
-        if (rows == 0 && cols == 0 && UniformWindow32(w, st.in_row)) {
+      // A row's copies all fit before the next flush, so that every copy waits for a
+      // window computed in an earlier row or in the pending tiles.
+      if (copies + ow > kCopies) copy_all();
+      // Which windows of the row are computed (the others are copies).
+      int x = 0;
+      while (x < ow) {
+        // The next run of windows to compute: up to the next copy.
+        const int start = x;
+        for (; x < ow; ++x) {
+          const float* w = row_in + 2 * x * 32;
+          const bool border = rows != 0 || (x == 0 && left_border) || (x == ow - 1 && right_border);
+          if (border || !UniformWindow32(w, st.in_row)) continue;
           int e = -1;
           for (int i = kept - 1; i >= 0; --i) {
             if (SameBits32(kept_in[i], w)) {
@@ -611,18 +648,29 @@ void ForwardIn32(const PaddedConvShape& s, const float* in, const float* wf, con
             }
           }
           if (e >= 0) {
-            copy_dst[copies] = o;
+            copy_dst[copies] = row_out + x * 32;
             copy_src[copies] = kept_out[e];
-            if (++copies == kCopies) copy_all();
-            continue;
+            ++copies;
+            break;
           }
-          if (kept < kKept) {
+          if (kept < kKept) {  // the first window of this vector: computed, then copied
             kept_in[kept] = w;
-            kept_out[kept] = o;
+            kept_out[kept] = row_out + x * 32;
             ++kept;
           }
         }
-        add(rows, cols, w, o);
+        const int len = x - start;
+        if (len >= kMinRun) {
+          RunTiles<32>(len, row_in + 2 * start * 32, st.in_row, wf, bias, row_out + start * 32,
+                       st.out_row, ky0, ky1, start == 0 && left_border, x == ow && right_border);
+        } else {
+          for (int i = start; i < x; ++i) {
+            const int cols =
+                (i == 0 && left_border ? 1 : 0) | (i == ow - 1 && right_border ? 2 : 0);
+            add(rows, cols, row_in + 2 * i * 32, row_out + i * 32);
+          }
+        }
+        ++x;  // past the copy (or the row's end)
       }
     }
   }

@@ -297,30 +297,38 @@ void RunTiles(int len, const float* in, ptrdiff_t in_row, const float* wf, const
   }
 }
 
-// P windows at arbitrary places: win[r] points at window r's top-left input, dst[r] at its
-// output.
-template <int P>
-void FwdGather1(const float* const* win, float* const* dst, ptrdiff_t in_row, const float* wf,
-                const float* bias, int ky0, int ky1) {
+// P windows of CIN input channels at arbitrary places (win[r] points at window r's
+// top-left input, dst[r] at its output) that all leave out kernel column 0 (LEFT) or 2
+// (RIGHT) or neither, and the kernel rows outside ky0 .. ky1 - 1: per pixel, the sum
+// FwdTile<CIN, ...> forms (the bias, then the taps in order, each input channel's one
+// multiply-add per vector, then the ELU), so the same bits.
+template <int CIN, int P, bool LEFT, bool RIGHT>
+void FwdGather(const float* const* win, float* const* dst, ptrdiff_t in_row, const float* wf,
+               const float* bias, int ky0, int ky1) {
   VecF acc[P][kNV];
 #pragma GCC unroll 12
   for (int r = 0; r < P; ++r) {
 #pragma GCC unroll 8
     for (int v = 0; v < kNV; ++v) acc[r][v] = simd::Load(bias + v * kW);
   }
+  const float* base[P];
+#pragma GCC unroll 12
+  for (int r = 0; r < P; ++r) base[r] = win[r];
   for (int ky = ky0; ky < ky1; ++ky) {
 #pragma GCC unroll 3
-    for (int kx = 0; kx < 3; ++kx) {
-      const float* w = wf + (ky * 3 + kx) * 32;
-      VecF wv[kNV];
+    for (int kx = LEFT ? 1 : 0; kx < (RIGHT ? 2 : 3); ++kx) {
+      const float* w = wf + (ky * 3 + kx) * CIN * 32;
+      const ptrdiff_t off = ky * in_row + kx * CIN;
+      for (int c = 0; c < CIN; ++c) {
+        VecF wv[kNV];
 #pragma GCC unroll 8
-      for (int v = 0; v < kNV; ++v) wv[v] = simd::Load(w + v * kW);
-      const ptrdiff_t off = ky * in_row + kx;
+        for (int v = 0; v < kNV; ++v) wv[v] = simd::Load(w + c * 32 + v * kW);
 #pragma GCC unroll 12
-      for (int r = 0; r < P; ++r) {
-        const VecF x = simd::Splat(win[r][off]);
+        for (int r = 0; r < P; ++r) {
+          const VecF x = simd::Splat(base[r][off + c]);
 #pragma GCC unroll 8
-        for (int v = 0; v < kNV; ++v) acc[r][v] = x * wv[v] + acc[r][v];
+          for (int v = 0; v < kNV; ++v) acc[r][v] = x * wv[v] + acc[r][v];
+        }
       }
     }
   }
@@ -334,13 +342,13 @@ void FwdGather1(const float* const* win, float* const* dst, ptrdiff_t in_row, co
 using FwdGatherFn = void (*)(const float* const*, float* const*, ptrdiff_t, const float*,
                              const float*, int, int);
 
-template <int... P>
+template <int CIN, bool LEFT, bool RIGHT, int... P>
 constexpr std::array<FwdGatherFn, sizeof...(P)> GatherTable(std::integer_sequence<int, P...>) {
-  return {&FwdGather1<P + 1>...};
+  return {&FwdGather<CIN, P + 1, LEFT, RIGHT>...};
 }
-// kFwdGather[n - 1] computes n windows, n <= kMaxTile.
+// kFwdGather[n - 1] computes n windows of one input channel, n <= kMaxTile.
 constexpr std::array<FwdGatherFn, kMaxTile> kFwdGather =
-    GatherTable(std::make_integer_sequence<int, kMaxTile>{});
+    GatherTable<1, false, false>(std::make_integer_sequence<int, kMaxTile>{});
 
 inline uint32_t Bits(float x) {
   uint32_t b;
@@ -494,59 +502,16 @@ void ForwardIn1(const PaddedConvShape& s, const float* in, const float* wf, cons
 // region of the observation see one vector of 32 values at all nine taps (about half of
 // the second layer's windows over a random walk's episodes, a fifth of the third's).
 // As for one channel, such a window is computed once per vector and copied, the others in
-// gather tiles with the per-pixel sums of FwdTile<32, ...> (the same bits). Windows that
+// gather tiles (FwdGather<32, ...>: FwdTile's per-pixel sums, the same bits). Windows that
 // read the zero border are never taken as uniform; they are gathered by their border
 // (which kernel rows and columns they leave out), so that their sums are FwdTile's too.
 
-// P windows that all leave out kernel column 0 (LEFT) or 2 (RIGHT) or neither, and the
-// kernel rows outside ky0 .. ky1 - 1.
-template <int P, bool LEFT, bool RIGHT>
-void FwdGather32(const float* const* win, float* const* dst, ptrdiff_t in_row, const float* wf,
-                 const float* bias, int ky0, int ky1) {
-  VecF acc[P][kNV];
-#pragma GCC unroll 12
-  for (int r = 0; r < P; ++r) {
-#pragma GCC unroll 8
-    for (int v = 0; v < kNV; ++v) acc[r][v] = simd::Load(bias + v * kW);
-  }
-  const float* base[P];
-#pragma GCC unroll 12
-  for (int r = 0; r < P; ++r) base[r] = win[r];
-  for (int ky = ky0; ky < ky1; ++ky) {
-#pragma GCC unroll 3
-    for (int kx = LEFT ? 1 : 0; kx < (RIGHT ? 2 : 3); ++kx) {
-      const float* w = wf + (ky * 3 + kx) * 32 * 32;
-      const ptrdiff_t off = ky * in_row + kx * 32;
-      for (int c = 0; c < 32; ++c) {
-        VecF wv[kNV];
-#pragma GCC unroll 8
-        for (int v = 0; v < kNV; ++v) wv[v] = simd::Load(w + c * 32 + v * kW);
-#pragma GCC unroll 12
-        for (int r = 0; r < P; ++r) {
-          const VecF x = simd::Splat(base[r][off + c]);
-#pragma GCC unroll 8
-          for (int v = 0; v < kNV; ++v) acc[r][v] = x * wv[v] + acc[r][v];
-        }
-      }
-    }
-  }
-#pragma GCC unroll 12
-  for (int r = 0; r < P; ++r) {
-#pragma GCC unroll 8
-    for (int v = 0; v < kNV; ++v) simd::Store(dst[r] + v * kW, simd::Elu(acc[r][v]));
-  }
-}
-
-template <bool LEFT, bool RIGHT, int... P>
-constexpr std::array<FwdGatherFn, sizeof...(P)> Gather32Table(std::integer_sequence<int, P...>) {
-  return {&FwdGather32<P + 1, LEFT, RIGHT>...};
-}
-// kFwdGather32[left + 2 right][n - 1] computes n windows, n <= kMaxTile.
+// kFwdGather32[left + 2 right][n - 1] computes n windows of 32 input channels.
 const std::array<std::array<FwdGatherFn, kMaxTile>, 4> kFwdGather32 = {
-    Gather32Table<false, false>(std::make_integer_sequence<int, kMaxTile>{}),
-    Gather32Table<true, false>(std::make_integer_sequence<int, kMaxTile>{}),
-    Gather32Table<false, true>(std::make_integer_sequence<int, kMaxTile>{}),
-    Gather32Table<true, true>(std::make_integer_sequence<int, kMaxTile>{})};
+    GatherTable<32, false, false>(std::make_integer_sequence<int, kMaxTile>{}),
+    GatherTable<32, true, false>(std::make_integer_sequence<int, kMaxTile>{}),
+    GatherTable<32, false, true>(std::make_integer_sequence<int, kMaxTile>{}),
+    GatherTable<32, true, true>(std::make_integer_sequence<int, kMaxTile>{})};
 
 // Whether the 32 floats at a and at b are the same bits.
 inline bool SameBits32(const float* a, const float* b) {
@@ -579,6 +544,34 @@ inline bool UniformWindow32(const float* w, ptrdiff_t in_row) {
   return true;
 }
 
+// Whether the window of output pixel (y, x) reads the zero border (a row or a column of
+// it): such windows are never taken as uniform.
+inline bool ReadsBorder(const PaddedConvShape& s, int y, int x) {
+  return BorderRow(s, y, 0) || BorderRow(s, y, 2) || BorderCol(s, x, 0) || BorderCol(s, x, 2);
+}
+
+// The 32-vectors of the uniform windows met so far in one call (each a pointer to a
+// window's first tap), the newest searched first.
+struct KeptVectors {
+  static constexpr int kCapacity = 16;
+  int size = 0;
+  const float* in[kCapacity];
+
+  // The entry holding the bits of the 32 values at w, or -1.
+  int Find(const float* w) const {
+    for (int i = size - 1; i >= 0; --i) {
+      if (SameBits32(in[i], w)) return i;
+    }
+    return -1;
+  }
+  // A new entry for w, or -1 when all are taken.
+  int Add(const float* w) {
+    if (size == kCapacity) return -1;
+    in[size] = w;
+    return size++;
+  }
+};
+
 void ForwardIn32(const PaddedConvShape& s, const float* in, const float* wf, const float* bias,
                  float* out) {
   const Strides st(s);
@@ -591,12 +584,10 @@ void ForwardIn32(const PaddedConvShape& s, const float* in, const float* wf, con
     float* dst[kMaxTile];
   };
   Pending pending[4][4];
-  // The uniform windows' vectors met so far: the window (input) and its output, once that
-  // output is computed (it is the first such window's own, in the output).
-  constexpr int kKept = 16;
-  int kept = 0;
-  const float* kept_in[kKept];
-  float* kept_out[kKept];
+  // The uniform windows' vectors met so far, and the output of each, once computed (the
+  // first such window's own, in the output).
+  KeptVectors kept;
+  float* kept_out[KeptVectors::kCapacity];
   // Copies waiting for their source's gather tile.
   constexpr int kCopies = 256;
   int copies = 0;
@@ -638,26 +629,16 @@ void ForwardIn32(const PaddedConvShape& s, const float* in, const float* wf, con
         const int start = x;
         for (; x < ow; ++x) {
           const float* w = row_in + 2 * x * 32;
-          const bool border = rows != 0 || (x == 0 && left_border) || (x == ow - 1 && right_border);
-          if (border || !UniformWindow32(w, st.in_row)) continue;
-          int e = -1;
-          for (int i = kept - 1; i >= 0; --i) {
-            if (SameBits32(kept_in[i], w)) {
-              e = i;
-              break;
-            }
-          }
+          if (ReadsBorder(s, y, x) || !UniformWindow32(w, st.in_row)) continue;
+          int e = kept.Find(w);
           if (e >= 0) {
             copy_dst[copies] = row_out + x * 32;
             copy_src[copies] = kept_out[e];
             ++copies;
             break;
           }
-          if (kept < kKept) {  // the first window of this vector: computed, then copied
-            kept_in[kept] = w;
-            kept_out[kept] = row_out + x * 32;
-            ++kept;
-          }
+          e = kept.Add(w);  // the first window of this vector: computed, then copied
+          if (e >= 0) kept_out[e] = row_out + x * 32;
         }
         const int len = x - start;
         if (len >= kMinRun) {
@@ -811,28 +792,15 @@ void WeightGradTiledIn32(const PaddedConvShape& s, const float* in, const float*
   // at every tap: its dz is summed with those of the other windows of that vector, and
   // each sum is multiplied out once at the end. (Windows that read the zero border are
   // taken with the others, as in the forward.)
-  constexpr int kKept = 16;
-  int kept = 0;
-  const float* kept_in[kKept];
-  alignas(64) float kept_dz[kKept][32];
-  const int ow = s.out_w();
-  const bool left = BorderCol(s, 0, 0), right = BorderCol(s, ow - 1, 2);
+  KeptVectors kept;
+  alignas(64) float kept_dz[KeptVectors::kCapacity][32];
   ForEachPixel(s, [&](const Pixel& px) {
-    const bool interior = !BorderRow(s, px.y, 0) && !BorderRow(s, px.y, 2) &&
-                          !(px.x == 0 && left) && !(px.x == ow - 1 && right);
-    if (interior && UniformWindow32(in + px.in_off, st.in_row)) {
-      const float* u = in + px.in_off;
-      int e = -1;
-      for (int i = kept - 1; i >= 0; --i) {
-        if (SameBits32(kept_in[i], u)) {
-          e = i;
-          break;
-        }
-      }
-      if (e < 0 && kept < kKept) {
-        e = kept++;
-        kept_in[e] = u;
-        std::fill(kept_dz[e], kept_dz[e] + 32, 0.0f);
+    const float* u = in + px.in_off;
+    if (!ReadsBorder(s, px.y, px.x) && UniformWindow32(u, st.in_row)) {
+      int e = kept.Find(u);
+      if (e < 0) {
+        e = kept.Add(u);
+        if (e >= 0) std::fill(kept_dz[e], kept_dz[e] + 32, 0.0f);
       }
       if (e >= 0) {
         const float* g = dz + px.q * 32;
@@ -848,10 +816,10 @@ void WeightGradTiledIn32(const PaddedConvShape& s, const float* in, const float*
     if (m == kWgradChunk) flush();
   });
   if (m > 0) flush();
-  for (int e = 0; e < kept; ++e) {
+  for (int e = 0; e < kept.size; ++e) {
     VecF u[kNV];
 #pragma GCC unroll 8
-    for (int v = 0; v < kNV; ++v) u[v] = simd::Load(kept_in[e] + v * kW);
+    for (int v = 0; v < kNV; ++v) u[v] = simd::Load(kept.in[e] + v * kW);
     for (int k = 0; k < 32; ++k) {
       const VecF g = simd::Splat(kept_dz[e][k]);
       float* row = dwb + k * 288;

@@ -73,17 +73,24 @@ class Conv3x3S2Test : public ::testing::TestWithParam<Case> {};
 
 // Forward and backward of type T against the CBHW reference in double; tol is relative
 // to the largest reference magnitude of each output.
-// A picture of cells (CBHW, as the reference takes it): cells of `cell` pixels, each one
-// vector of in_ch values from a palette of `colours` (the first the zero vector), and
-// specks (single pixels of the last colour) with probability `specks`: the uniform
-// windows the kernels compute once (forward) or sum once (weight gradient).
-std::vector<double> CellPicture(Rng* rng, const ConvShape& r, int cell, int colours,
-                                double specks) {
+// `colours` vectors of `channels` values, uniform in [-1, 1), the first the zero vector.
+std::vector<std::vector<double>> RandomPalette(Rng* rng, int colours, int channels) {
   std::vector<std::vector<double>> palette(static_cast<size_t>(colours),
-                                           std::vector<double>(static_cast<size_t>(r.in_ch)));
+                                           std::vector<double>(static_cast<size_t>(channels)));
   for (size_t k = 1; k < palette.size(); ++k) {
     for (double& v : palette[k]) v = rng->Uniform(-1.0, 1.0);
   }
+  return palette;
+}
+
+// A picture of cells (CBHW, as the reference takes it), as the renderer draws
+// observations: cells of `cell` pixels, each one vector of in_ch values from `palette`
+// (chosen at random), and specks (single pixels of the last colour) with probability
+// `specks`: the uniform windows the kernels compute once (forward) or sum once (weight
+// gradient), and windows that differ from uniform at one tap.
+std::vector<double> CellPicture(Rng* rng, const ConvShape& r, int cell,
+                                const std::vector<std::vector<double>>& palette, double specks) {
+  const int colours = static_cast<int>(palette.size());
   std::vector<double> in(r.in_size());
   const int cells_x = (r.in_w + cell - 1) / cell;
   for (int b = 0; b < r.batch; ++b) {
@@ -111,8 +118,9 @@ void CheckAgainstReference(const PaddedConvShape& s, double tol, int cells = 0, 
   const ConvShape r = Reference(s);
   const int oh = s.out_h(), ow = s.out_w();
   Rng rng(21);
-  const auto in =
-      cells > 0 ? CellPicture(&rng, r, cells, colours, 0.03) : RandomVector(&rng, r.in_size());
+  const auto in = cells > 0
+                      ? CellPicture(&rng, r, cells, RandomPalette(&rng, colours, r.in_ch), 0.03)
+                      : RandomVector(&rng, r.in_size());
   const auto w = RandomVector(&rng, r.weight_size(), -0.3, 0.3);
   const auto bias = RandomVector(&rng, static_cast<size_t>(s.out_ch), -0.3, 0.3);
   const auto dy = RandomVector(&rng, r.out_size());
@@ -237,27 +245,21 @@ INSTANTIATE_TEST_SUITE_P(
         Case{Shape(2, 32, 8, 6, 6), "generic_out8"}),
     [](const ::testing::TestParamInfo<Case>& p) { return std::string(p.param.name); });
 
-// A picture of grid cells, as the renderer draws observations: cells of `cell` pixels,
-// each one value of `palette` (chosen at random), in the interior of a zero-bordered
-// padded input of one channel.
-std::vector<float> CellPicture(Rng* rng, const PaddedConvShape& s, int cell,
-                               const std::vector<float>& palette) {
-  std::vector<float> in(s.in_size(), 0.0f);
-  const int cells_y = (s.in_h + cell - 1) / cell, cells_x = (s.in_w + cell - 1) / cell;
-  for (int b = 0; b < s.batch; ++b) {
-    std::vector<float> value(static_cast<size_t>(cells_y) * cells_x);
-    for (float& v : value) {
-      v = palette[static_cast<size_t>(
-          rng->UniformInt(0, static_cast<int64_t>(palette.size()) - 1))];
-    }
-    for (int y = 0; y < s.in_h; ++y) {
-      for (int x = 0; x < s.in_w; ++x) {
-        in[(static_cast<size_t>(b) * (s.in_h + 2) + y + 1) * (s.in_w + 2) + x + 1] =
-            value[static_cast<size_t>(y / cell) * cells_x + x / cell];
-      }
-    }
-  }
-  return in;
+// The forward of random weights on the picture `in` (CBHW) with the reuse of uniform
+// windows and with every window computed: the same bits everywhere, border included.
+void ExpectSameBitsAsEveryWindow(Rng* rng, const PaddedConvShape& s, const std::vector<double>& in,
+                                 int cell) {
+  const std::vector<float> pin = ToPadded<float>(in, s.batch, s.in_ch, s.in_h, s.in_w);
+  const auto wd = RandomVector(rng, s.weight_size());
+  const auto bd = RandomVector(rng, static_cast<size_t>(s.out_ch));
+  const std::vector<float> weight(wd.begin(), wd.end()), bias(bd.begin(), bd.end());
+  std::vector<float> forward_w(s.weight_size()), backward_w(s.weight_size());
+  PackConv3x3S2Weights(s, weight.data(), forward_w.data(), backward_w.data());
+  std::vector<float> reused(s.out_size(), 7.0f), every(s.out_size(), 7.0f);
+  Conv3x3S2EluForward(s, pin.data(), forward_w.data(), bias.data(), reused.data());
+  Conv3x3S2EluForwardEveryWindow(s, pin.data(), forward_w.data(), bias.data(), every.data());
+  ASSERT_EQ(0, std::memcmp(reused.data(), every.data(), reused.size() * sizeof(float)))
+      << s.batch << "x" << s.in_ch << "x" << s.in_h << "x" << s.in_w << " cells of " << cell;
 }
 
 // With one input channel, a window whose taps all hold one value is computed once per
@@ -285,18 +287,10 @@ TEST(Conv3x3S2UniformTest, SameBitsAsEveryWindow) {
       // Rows of more windows than one mask holds (31).
       {Shape(2, 1, 32, 7, 70), 3, {1.0f, 0.0f, 0.5f}}};
   for (const Picture& p : pictures) {
-    const PaddedConvShape& s = p.shape;
-    const std::vector<float> in = CellPicture(&rng, s, p.cell, p.palette);
-    const auto wd = RandomVector(&rng, s.weight_size());
-    const auto bd = RandomVector(&rng, static_cast<size_t>(s.out_ch));
-    const std::vector<float> weight(wd.begin(), wd.end()), bias(bd.begin(), bd.end());
-    std::vector<float> forward_w(s.weight_size()), backward_w(s.weight_size());
-    PackConv3x3S2Weights(s, weight.data(), forward_w.data(), backward_w.data());
-    std::vector<float> reused(s.out_size(), 7.0f), every(s.out_size(), 7.0f);
-    Conv3x3S2EluForward(s, in.data(), forward_w.data(), bias.data(), reused.data());
-    Conv3x3S2EluForwardEveryWindow(s, in.data(), forward_w.data(), bias.data(), every.data());
-    ASSERT_EQ(0, std::memcmp(reused.data(), every.data(), reused.size() * sizeof(float)))
-        << s.batch << "x" << s.in_h << "x" << s.in_w << " cells of " << p.cell;
+    std::vector<std::vector<double>> palette;
+    for (float v : p.palette) palette.push_back({static_cast<double>(v)});
+    const auto in = CellPicture(&rng, Reference(p.shape), p.cell, palette, 0.0);
+    ExpectSameBitsAsEveryWindow(&rng, p.shape, in, p.cell);
   }
 }
 
@@ -320,40 +314,9 @@ TEST(Conv3x3S2UniformTest, SameBitsAsEveryWindow32) {
       {Shape(2, 32, 32, 3, 3), 3, 1},    {Shape(2, 32, 32, 1, 1), 1, 2},
       {Shape(5, 32, 32, 5, 14), 2, 3}};
   for (const Picture& p : pictures) {
-    const PaddedConvShape& s = p.shape;
-    std::vector<std::vector<float>> palette(static_cast<size_t>(p.colours),
-                                            std::vector<float>(32, 0.0f));
-    for (size_t k = 1; k < palette.size(); ++k) {  // palette[0] stays the zero vector
-      for (float& v : palette[k]) v = static_cast<float>(rng.Uniform(-1.0, 1.0));
-    }
-    std::vector<float> in(s.in_size(), 0.0f);
-    const int cells_x = (s.in_w + p.cell - 1) / p.cell;
-    for (int b = 0; b < s.batch; ++b) {
-      std::vector<int> colour(static_cast<size_t>((s.in_h + p.cell - 1) / p.cell) * cells_x);
-      for (int& c : colour) c = static_cast<int>(rng.UniformInt(0, p.colours - 1));
-      for (int y = 0; y < s.in_h; ++y) {
-        for (int x = 0; x < s.in_w; ++x) {
-          const bool speck = rng.Uniform() < p.specks;
-          const auto& v = palette[static_cast<size_t>(
-              speck ? p.colours - 1
-                    : colour[static_cast<size_t>(y / p.cell) * cells_x + x / p.cell])];
-          std::copy(
-              v.begin(), v.end(),
-              in.begin() +
-                  ((static_cast<ptrdiff_t>(b) * (s.in_h + 2) + y + 1) * (s.in_w + 2) + x + 1) * 32);
-        }
-      }
-    }
-    const auto wd = RandomVector(&rng, s.weight_size());
-    const auto bd = RandomVector(&rng, static_cast<size_t>(s.out_ch));
-    const std::vector<float> weight(wd.begin(), wd.end()), bias(bd.begin(), bd.end());
-    std::vector<float> forward_w(s.weight_size()), backward_w(s.weight_size());
-    PackConv3x3S2Weights(s, weight.data(), forward_w.data(), backward_w.data());
-    std::vector<float> reused(s.out_size(), 7.0f), every(s.out_size(), 7.0f);
-    Conv3x3S2EluForward(s, in.data(), forward_w.data(), bias.data(), reused.data());
-    Conv3x3S2EluForwardEveryWindow(s, in.data(), forward_w.data(), bias.data(), every.data());
-    ASSERT_EQ(0, std::memcmp(reused.data(), every.data(), reused.size() * sizeof(float)))
-        << s.batch << "x" << s.in_h << "x" << s.in_w << " cells of " << p.cell;
+    const ConvShape r = Reference(p.shape);
+    const auto in = CellPicture(&rng, r, p.cell, RandomPalette(&rng, p.colours, r.in_ch), p.specks);
+    ExpectSameBitsAsEveryWindow(&rng, p.shape, in, p.cell);
   }
 }
 

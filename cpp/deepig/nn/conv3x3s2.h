@@ -55,9 +55,9 @@ template <typename T>
 void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward_w, const T* bias,
                          T* out);
 
-// The same for float, but with one input channel every window is computed: the default
-// path computes a window whose taps all hold one value once per value and copies it (the
-// same bits). For tests and benchmarks.
+// The same for float, computing every window in place (the tiled kernels without the
+// reuse of uniform windows): what the reuse is tested against, bit for bit. For tests and
+// benchmarks.
 void Conv3x3S2EluForwardEveryWindow(const PaddedConvShape& s, const float* in,
                                     const float* forward_w, const float* bias, float* out);
 

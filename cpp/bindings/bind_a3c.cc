@@ -43,6 +43,8 @@ void ApplyOptions(TrainerConfig* c, const py::dict& options) {
       c->hyper.value_coef = as_double("value_coef");
     else if (key == "entropy_coef")
       c->hyper.entropy_coef = as_double("entropy_coef");
+    else if (key == "reward_scale")
+      c->hyper.reward_scale = as_double("reward_scale");
     else if (key == "lr")
       c->adam.lr = as_double("lr");
     else if (key == "beta1")
@@ -94,6 +96,17 @@ py::dict RowToDict(const a3c::CurveRow& r) {
   d["mean_auc"] = r.mean_auc;
   d["std_auc"] = r.std_auc;
   d["collision_rate"] = r.collision_rate;
+  d["steps_per_second"] = r.steps_per_second;
+  const a3c::StatsSummary& t = r.train;
+  d["train_updates"] = t.updates;
+  d["train_robot_steps"] = t.robot_steps;
+  d["entropy"] = t.entropy;
+  d["policy_loss"] = t.policy_loss;
+  d["value_loss"] = t.value_loss;
+  d["value_error"] = t.value_error;
+  d["grad_norm"] = t.grad_norm;
+  d["mean_reward"] = t.mean_reward;
+  d["train_collision_rate"] = t.collision_rate;
   return d;
 }
 

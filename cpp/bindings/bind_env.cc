@@ -262,6 +262,7 @@ void InitEnv(py::module_& mod) {
       .def_readwrite("dataset_block", &Config::dataset_block)
       .def_readwrite("reward_mode", &Config::reward_mode)
       .def_readwrite("render", &Config::render)
+      .def_readwrite("view", &Config::view)
       .def_readwrite("obs_height", &Config::obs_height)
       .def_readwrite("obs_width", &Config::obs_width)
       .def_readwrite("seed", &Config::seed)

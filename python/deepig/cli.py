@@ -37,6 +37,7 @@ def _train(args: argparse.Namespace) -> int:
         "value_coef",
         "max_grad_norm",
         "tmax",
+        "reward_scale",
     ):
         value = getattr(args, name)
         if value is not None:
@@ -47,6 +48,8 @@ def _train(args: argparse.Namespace) -> int:
         options["estimator"] = args.estimator
     if args.render:
         options["render"] = args.render
+    if args.view:
+        options["view"] = args.view
     if args.noise_std is not None:
         options["noise_std"] = args.noise_std
     if args.rows:
@@ -55,7 +58,9 @@ def _train(args: argparse.Namespace) -> int:
         from deepig.distributed import cli_train
 
         return cli_train(args, options)
-    trainer = Trainer(threads=args.threads, **trainer_kwargs(args), **options)
+    trainer = Trainer(
+        threads=args.threads, tensorboard=args.tensorboard, **trainer_kwargs(args), **options
+    )
     try:
         trainer.train()
     except KeyboardInterrupt:
@@ -194,7 +199,24 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     )
     t.add_argument("--render", choices=["measurements", "estimate"], default=None)
     t.add_argument("--noise-std", type=float, default=None)
-    for name in ("lr", "gamma", "gae-lambda", "entropy-coef", "value-coef", "max-grad-norm"):
+    t.add_argument(
+        "--view",
+        choices=["global", "egocentric"],
+        default=None,
+        help="global: the paper's picture; egocentric: centred on the robot (docs/observation.md)",
+    )
+    t.add_argument(
+        "--tensorboard", type=Path, default=None, help="write TensorBoard logs to this directory"
+    )
+    for name in (
+        "lr",
+        "gamma",
+        "gae-lambda",
+        "entropy-coef",
+        "value-coef",
+        "max-grad-norm",
+        "reward-scale",
+    ):
         t.add_argument(f"--{name}", type=float, default=None)
     t.add_argument("--tmax", type=int, default=None)
     t.add_argument(

@@ -341,6 +341,7 @@ def _policy_config(policy: Any, task_kwargs: dict[str, Any]) -> _core.Config:
             "with estimator='gp'"
         )
     kwargs["render"] = render
+    kwargs["view"] = env.get("view", "global")
     return make_config(**kwargs)
 
 

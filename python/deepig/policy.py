@@ -118,5 +118,10 @@ class Policy:
         """Mean AUC and collisions over ``episodes`` seeded episodes of a task."""
         from deepig.config import make_config
 
+        # The policy's own observation settings unless the caller overrides them.
+        env = self.metadata.get("env", {})
+        for key in ("view", "obs_height", "obs_width"):
+            if key in env and key not in config:
+                config[key] = env[key]
         cfg = make_config(**config)
         return _core.evaluate_policy(self._core, cfg, list(range(seed, seed + episodes)), greedy)

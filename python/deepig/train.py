@@ -26,6 +26,7 @@ TABLE_I = dict(
     entropy_coef=0.01,
     max_grad_norm=50.0,
     tmax=20,
+    reward_scale=1.0,
 )
 
 _TRAINER_OPTIONS = set(TABLE_I) | {"units_per_thread", "eval_greedy"}
@@ -82,6 +83,8 @@ class Trainer:
             held-out seeded episodes each uses.
         seed: network initialisation and exploration seed.
         progress: print progress lines (or pass a callable taking the progress dict).
+        tensorboard: a directory for TensorBoard logs of every learning-curve row
+            (:mod:`deepig.tensorboard`; needs tensorboardX).
         **options: Table I hyperparameters (:data:`TABLE_I` names) and environment
             config fields (``rows``, ``reward_mode``, ``noise_std``, ...).
     """
@@ -101,6 +104,7 @@ class Trainer:
         checkpoint_minutes: float = 5.0,
         seed: int = 0,
         progress: Union[bool, Callable[[dict], Any]] = True,
+        tensorboard: Union[str, Path, None] = None,
         **options: Any,
     ) -> None:
         """See the class docstring."""
@@ -143,6 +147,11 @@ class Trainer:
         else:
             self._progress = progress
         self.rows: list[dict[str, Any]] = []
+        self.tensorboard = None
+        if tensorboard is not None:
+            from deepig.tensorboard import TensorBoardLogger
+
+            self.tensorboard = TensorBoardLogger(tensorboard)
 
     @property
     def checkpoint_path(self) -> Path:
@@ -158,9 +167,20 @@ class Trainer:
 
     def train(self) -> Policy:
         """Trains for the budget (Ctrl-C stops cleanly and saves); returns the policy."""
+        progress = self._progress
+        if self.tensorboard is not None:
+            logger, user = self.tensorboard, self._progress
+
+            def progress(p: dict[str, Any]) -> Any:
+                logger.progress(p)
+                return user(p) if user is not None else True
+
         try:
-            self.rows += self._trainer.train(self._progress)
+            self.rows += self._trainer.train(progress)
         finally:
+            if self.tensorboard is not None:
+                for row in self.rows:
+                    self.tensorboard.log_row(row)
             if self.out is not None:
                 (self.out / "config.json").write_text(json.dumps(self.metadata, indent=2))
                 if self.curve_path.exists():

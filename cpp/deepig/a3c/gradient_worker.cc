@@ -77,7 +77,7 @@ void GradientWorker::ResetEpisodes() {
 
 RolloutResult GradientWorker::Rollout() {
   const size_t b = static_cast<size_t>(batch_);
-  int steps = 0;
+  int steps = 0, collisions = 0;
   bool done = false;
   // Up to kDotLstmMaxBatch robots the LSTM's forward runs on the weights in place, with
   // nothing packed for it (PackedWeights).
@@ -100,6 +100,7 @@ RolloutResult GradientWorker::Rollout() {
       World& w = *worlds_[u];
       w.Step(act_t + u * robots_);
       std::copy(w.rewards().begin(), w.rewards().end(), rew_t + u * robots_);
+      for (uint8_t hit : w.collided()) collisions += hit ? 1 : 0;
     }
     h_.swap(h_next_);
     c_.swap(c_next_);
@@ -123,7 +124,8 @@ RolloutResult GradientWorker::Rollout() {
   RolloutResult result;
   result.loss = nn::A3cLoss<float>(steps, batch_, actions_, values_.data(), log_probs_.data(),
                                    actions_taken_.data(), rewards_.data(), bootstrap_.data(),
-                                   config_.hyper, dvalues_.data(), dlogits_.data());
+                                   config_.hyper, dvalues_.data(), dlogits_.data(), &result.stats);
+  result.collisions = collisions;
   double sq_norm = 0.0;
   model_.BackwardRollout(params_.data(), cache_ptrs_.data(), steps, dvalues_.data(),
                          dlogits_.data(), nullptr, nullptr, grads_.data(), nullptr, nullptr, &pack_,

@@ -19,6 +19,7 @@
 #include "deepig/a3c/trainer_config.h"
 #include "deepig/common/rng.h"
 #include "deepig/env/world.h"
+#include "deepig/nn/a3c_loss.h"
 #include "deepig/nn/actor_critic.h"
 
 namespace deepig::a3c {
@@ -28,6 +29,8 @@ struct RolloutResult {
   int episodes = 0;        // episodes that ended in this rollout (all units end together)
   double loss = 0.0;       // the summed A3C loss of every robot
   double grad_norm = 0.0;  // global L2 norm of the gradient before clipping
+  int collisions = 0;      // robot-steps with a collision
+  nn::A3cStats stats;      // the loss's terms summed over the rollout's robot-steps
 };
 
 class GradientWorker {

@@ -2,14 +2,16 @@
 
 namespace deepig::a3c {
 
-RolloutWorker::RolloutWorker(const TrainerConfig& config, GlobalNetwork* global, int index)
-    : global_(global), worker_(config, index) {}
+RolloutWorker::RolloutWorker(const TrainerConfig& config, GlobalNetwork* global, int index,
+                             TrainingStats* stats)
+    : global_(global), worker_(config, index), stats_(stats) {}
 
 int RolloutWorker::RunRollout() {
   // The first rollout syncs by a copy; later ones were synced by the previous update.
   if (!synced_) global_->CopyParams(worker_.mutable_params());
   const RolloutResult r = worker_.Rollout();
   last_loss_ = r.loss;
+  if (stats_) stats_->Add(r);
   global_->ApplyGradients(worker_.grads().data(), worker_.mutable_params());
   synced_ = true;
   global_->env_steps().fetch_add(r.agent_steps, std::memory_order_relaxed);

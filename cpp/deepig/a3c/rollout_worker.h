@@ -13,12 +13,15 @@
 #include "deepig/a3c/global_network.h"
 #include "deepig/a3c/gradient_worker.h"
 #include "deepig/a3c/trainer_config.h"
+#include "deepig/a3c/training_stats.h"
 
 namespace deepig::a3c {
 
 class RolloutWorker {
  public:
-  RolloutWorker(const TrainerConfig& config, GlobalNetwork* global, int index);
+  // `stats` (may be null) receives every rollout's loss terms and gradient norm.
+  RolloutWorker(const TrainerConfig& config, GlobalNetwork* global, int index,
+                TrainingStats* stats = nullptr);
 
   // Runs rollouts until *stop is set.
   void Run(const std::atomic<bool>* stop);
@@ -30,6 +33,7 @@ class RolloutWorker {
  private:
   GlobalNetwork* global_;
   GradientWorker worker_;
+  TrainingStats* stats_;
   double last_loss_ = 0.0;
   bool synced_ = false;  // the local copy holds the global parameters of our last update
 };

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <string>
 #include <stdexcept>
 #include <thread>
 
@@ -54,6 +55,11 @@ CurveRow Trainer::EvaluateNow(double wall) {
   row.wall_seconds = wall;
   row.env_steps = global_->env_steps().load();
   row.updates = global_->updates().load();
+  row.train = stats_.Drain();
+  if (wall > last_row_wall_ && row.env_steps >= last_row_steps_) {
+    row.steps_per_second =
+        static_cast<double>(row.env_steps - last_row_steps_) / (wall - last_row_wall_);
+  }
   if (!eval_seeds_.empty()) {
     const Policy policy(net_, params());
     const EvalResult r = Evaluate(policy, config_.env, eval_seeds_, config_.eval_greedy, 12345);
@@ -61,6 +67,8 @@ CurveRow Trainer::EvaluateNow(double wall) {
     row.std_auc = r.std_auc;
     row.collision_rate = r.collision_rate;
   }
+  last_row_wall_ = wall;
+  last_row_steps_ = row.env_steps;
   AppendCurve(row);
   return row;
 }
@@ -69,27 +77,46 @@ void Trainer::AppendCurve(const CurveRow& row) {
   if (config_.curve_path.empty()) return;
   std::ifstream probe(config_.curve_path);
   const bool fresh = !probe.good() || probe.peek() == std::ifstream::traits_type::eof();
+  // A curve begun by an older version (resumed) keeps its six columns.
+  std::string header;
+  if (!fresh) std::getline(probe, header);
+  const bool old_format = !fresh && header.find("entropy") == std::string::npos;
   probe.close();
   std::ofstream out(config_.curve_path, std::ios::app);
   if (!out) throw std::invalid_argument("cannot write learning curve '" + config_.curve_path + "'");
-  if (fresh) out << "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate\n";
-  char line[256];
-  std::snprintf(line, sizeof(line), "%.3f,%lld,%lld,%.6f,%.6f,%.6f\n", row.wall_seconds,
+  if (fresh) {
+    out << "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate,steps_per_second,"
+           "entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,"
+           "train_collision_rate\n";
+  }
+  char line[512];
+  std::snprintf(line, sizeof(line), "%.3f,%lld,%lld,%.6f,%.6f,%.6f", row.wall_seconds,
                 static_cast<long long>(row.env_steps), static_cast<long long>(row.updates),
                 row.mean_auc, row.std_auc, row.collision_rate);
   out << line;
+  if (!old_format) {
+    const StatsSummary& t = row.train;
+    std::snprintf(line, sizeof(line), ",%.1f,%.6f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6f",
+                  row.steps_per_second, t.entropy, t.policy_loss, t.value_loss, t.value_error,
+                  t.grad_norm, t.mean_reward, t.collision_rate);
+    out << line;
+  }
+  out << "\n";
 }
 
 std::vector<CurveRow> Trainer::Train(const std::function<bool(const Progress&)>& tick) {
   std::vector<CurveRow> rows;
   const auto start = Clock::now();
   const int64_t steps_at_start = global_->env_steps().load();
+  stats_.Drain();
+  last_row_wall_ = wall_offset_;
+  last_row_steps_ = steps_at_start;
   rows.push_back(EvaluateNow(wall_offset_));
 
   std::atomic<bool> stop{false};
   std::vector<std::unique_ptr<RolloutWorker>> workers;
   for (int i = 0; i < config_.threads; ++i) {
-    workers.push_back(std::make_unique<RolloutWorker>(config_, global_.get(), i));
+    workers.push_back(std::make_unique<RolloutWorker>(config_, global_.get(), i, &stats_));
   }
   std::vector<std::thread> threads;
   std::exception_ptr worker_error;

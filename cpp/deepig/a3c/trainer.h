@@ -15,6 +15,7 @@
 #include "deepig/a3c/evaluator.h"
 #include "deepig/a3c/global_network.h"
 #include "deepig/a3c/trainer_config.h"
+#include "deepig/a3c/training_stats.h"
 
 namespace deepig::a3c {
 
@@ -25,6 +26,9 @@ struct CurveRow {
   double mean_auc = 0.0;
   double std_auc = 0.0;
   double collision_rate = 0.0;
+  // Training since the previous row (TrainingStats; 0 in a run's first row).
+  double steps_per_second = 0.0;  // agent-steps per second of wall time
+  StatsSummary train;
 };
 
 struct Progress {
@@ -72,6 +76,9 @@ class Trainer {
   std::unique_ptr<GlobalNetwork> global_;
   std::vector<uint64_t> eval_seeds_;
   double wall_offset_ = 0.0;  // wall seconds of earlier runs (resumed)
+  TrainingStats stats_;
+  double last_row_wall_ = 0.0;
+  int64_t last_row_steps_ = 0;
 };
 
 }  // namespace deepig::a3c

@@ -27,6 +27,7 @@ void TrainerConfig::ValidateRollout() const {
   RequireInRange("gae_lambda", hyper.gae_lambda, 0.0, 1.0);
   RequireInRange("value_coef", hyper.value_coef, 0.0, 1e6);
   RequireInRange("entropy_coef", hyper.entropy_coef, 0.0, 1e6);
+  RequireInRange("reward_scale", hyper.reward_scale, 1e-6, 1e6);
   if (!(max_grad_norm > 0) || !std::isfinite(max_grad_norm)) Fail("max_grad_norm", "must be > 0");
   if (tmax < 1 || tmax > 10000) Fail("tmax", "must be in [1, 10000]");
   if (units_per_thread < 1 || units_per_thread > 4096)

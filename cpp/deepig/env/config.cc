@@ -67,6 +67,12 @@ RenderKind Config::render_kind() const {
   Fail("render", "unknown render mode '" + render + "' (expected measurements or estimate)");
 }
 
+ViewKind Config::view_kind() const {
+  if (view == "global") return ViewKind::kGlobal;
+  if (view == "egocentric") return ViewKind::kEgocentric;
+  Fail("view", "unknown view '" + view + "' (expected global or egocentric)");
+}
+
 void Config::Validate() const {
   constexpr int kMaxSide = 4096;
   if (rows < 1 || rows > kMaxSide) Fail("rows", "must be in [1, 4096], got " + Str(rows));
@@ -136,6 +142,16 @@ void Config::Validate() const {
   }
   if (obs_width < cols)
     Fail("obs_width", "must be >= cols (" + Str(obs_width) + " < " + Str(cols) + ")");
+  if (view_kind() == ViewKind::kEgocentric) {
+    if (obs_height < 2 * rows - 1) {
+      Fail("obs_height", "must be >= 2 rows - 1 with view 'egocentric' (" + Str(obs_height) +
+                             " < " + Str(2 * rows - 1) + ")");
+    }
+    if (obs_width < 2 * cols - 1) {
+      Fail("obs_width", "must be >= 2 cols - 1 with view 'egocentric' (" + Str(obs_width) +
+                            " < " + Str(2 * cols - 1) + ")");
+    }
+  }
   if (obs_height > 4096) Fail("obs_height", "must be <= 4096");
   if (obs_width > 4096) Fail("obs_width", "must be <= 4096");
 }

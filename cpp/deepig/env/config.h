@@ -18,6 +18,7 @@ enum class GeneratorKind { kBoxes, kGaussian, kGp, kDataset };
 enum class RewardMode { kIndividual, kTeam };
 enum class EstimatorKind { kMean, kGp };
 enum class RenderKind { kMeasurements, kEstimate };
+enum class ViewKind { kGlobal, kEgocentric };
 
 struct Config {
   // World.
@@ -65,6 +66,10 @@ struct Config {
   // Reward and observation.
   std::string reward_mode = "individual";  // individual | team
   std::string render = "measurements";     // measurements | estimate
+  // global: the paper's picture of the whole grid; egocentric: the same cells on a
+  // (2 rows - 1) x (2 cols - 1) canvas centred on the observing robot, cells beyond the
+  // grid black (docs/observation.md). Needs obs_height >= 2 rows - 1 (and width).
+  std::string view = "global";
   int obs_height = 42;
   int obs_width = 42;
 
@@ -77,6 +82,7 @@ struct Config {
   RewardMode reward_mode_kind() const;
   EstimatorKind estimator_kind() const;
   RenderKind render_kind() const;
+  ViewKind view_kind() const;
   int num_cells() const { return rows * cols; }
 };
 

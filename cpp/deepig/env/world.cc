@@ -24,7 +24,8 @@ World::World(const Config& config)
       reward_mode_(config.reward_mode_kind()),
       render_kind_(config.render_kind()),
       generator_(config),
-      renderer_(config.rows, config.cols, config.obs_height, config.obs_width),
+      renderer_(config.rows, config.cols, config.obs_height, config.obs_width,
+                config.view_kind() == ViewKind::kEgocentric),
       rng_(config.seed) {
   const size_t n = static_cast<size_t>(config.num_robots);
   positions_.resize(n);

@@ -19,7 +19,7 @@ void A3cTargets(int steps, int batch, const T* values, const T* rewards, const T
     double adv = 0.0;
     for (int t = steps - 1; t >= 0; --t) {
       const size_t k = static_cast<size_t>(t) * batch + b;
-      const double r = ClipReward(static_cast<double>(rewards[k]));
+      const double r = ClipReward(static_cast<double>(rewards[k])) * hyper.reward_scale;
       const double v = static_cast<double>(values[k]);
       ret = hyper.gamma * ret + r;
       adv = adv * hyper.gamma * hyper.gae_lambda + (r + hyper.gamma * v_next - v);
@@ -33,18 +33,22 @@ void A3cTargets(int steps, int batch, const T* values, const T* rewards, const T
 template <typename T>
 T A3cLoss(int steps, int batch, int actions, const T* values, const T* log_probs,
           const int* action_taken, const T* rewards, const T* bootstrap, const A3cHyper& hyper,
-          T* dvalues, T* dlogits) {
+          T* dvalues, T* dlogits, A3cStats* stats) {
   double policy_loss = 0.0, value_loss = 0.0;
+  double pg_sum = 0.0, entropy_sum = 0.0, abs_error_sum = 0.0, reward_sum = 0.0;
   for (int b = 0; b < batch; ++b) {
     double ret = static_cast<double>(bootstrap[b]);
     double v_next = ret;
     double gae = 0.0;
     for (int t = steps - 1; t >= 0; --t) {
       const size_t k = static_cast<size_t>(t) * batch + b;
-      const double r = ClipReward(static_cast<double>(rewards[k]));
+      const double clipped = ClipReward(static_cast<double>(rewards[k]));
+      const double r = clipped * hyper.reward_scale;
       const double v = static_cast<double>(values[k]);
       ret = hyper.gamma * ret + r;
       const double advantage = ret - v;
+      abs_error_sum += std::abs(advantage);
+      reward_sum += clipped;
       value_loss += 0.5 * advantage * advantage;
       gae = gae * hyper.gamma * hyper.gae_lambda + (r + hyper.gamma * v_next - v);
       v_next = v;
@@ -58,6 +62,8 @@ T A3cLoss(int steps, int batch, int actions, const T* values, const T* log_probs
       }
       const int a = action_taken[k];
       policy_loss -= static_cast<double>(lp[a]) * gae + hyper.entropy_coef * entropy;
+      pg_sum -= static_cast<double>(lp[a]) * gae;
+      entropy_sum += entropy;
 
       dvalues[k] = static_cast<T>(-hyper.value_coef * advantage);
       // d/dz_j of -gae * log p_a - c * H through the log-softmax:
@@ -70,13 +76,22 @@ T A3cLoss(int steps, int batch, int actions, const T* values, const T* log_probs
       }
     }
   }
+  if (stats) {
+    stats->policy_loss += pg_sum;
+    stats->value_loss += value_loss;
+    stats->entropy += entropy_sum;
+    stats->abs_value_error += abs_error_sum;
+    stats->reward += reward_sum;
+    stats->count += static_cast<long long>(steps) * batch;
+  }
   return static_cast<T>(policy_loss + hyper.value_coef * value_loss);
 }
 
 template float A3cLoss<float>(int, int, int, const float*, const float*, const int*, const float*,
-                              const float*, const A3cHyper&, float*, float*);
+                              const float*, const A3cHyper&, float*, float*, A3cStats*);
 template double A3cLoss<double>(int, int, int, const double*, const double*, const int*,
-                                const double*, const double*, const A3cHyper&, double*, double*);
+                                const double*, const double*, const A3cHyper&, double*, double*,
+                                A3cStats*);
 template void A3cTargets<float>(int, int, const float*, const float*, const float*, const A3cHyper&,
                                 float*, float*);
 template void A3cTargets<double>(int, int, const double*, const double*, const double*,

@@ -7,7 +7,8 @@
 //     gae = gae * gamma * lambda + delta_t
 //     policy_loss -= log pi(a_t | s_t) * gae + entropy_coef * H(pi(. | s_t))
 //   loss = policy_loss + value_coef * value_loss
-// Rewards are clipped to [-1, 1] here.
+// Rewards are clipped to [-1, 1] here, then multiplied by reward_scale (1 in Table I; the
+// collision penalty -1 scales with the IG reward, so their ratio is unchanged).
 #ifndef DEEPIG_NN_A3C_LOSS_H_
 #define DEEPIG_NN_A3C_LOSS_H_
 
@@ -18,16 +19,30 @@ struct A3cHyper {
   double gae_lambda = 1.0;
   double value_coef = 0.5;
   double entropy_coef = 0.01;
+  double reward_scale = 1.0;
+};
+
+// What one loss evaluation saw, summed over its robot-steps (for training logs):
+// policy_loss = -sum log pi(a_t|s_t) * gae_t, value_loss = sum 0.5 (R_t - V_t)^2,
+// entropy = sum H(pi(.|s_t)), abs_value_error = sum |R_t - V_t|, reward = sum of the
+// clipped rewards before reward_scale, count = robot-steps.
+struct A3cStats {
+  double policy_loss = 0.0;
+  double value_loss = 0.0;
+  double entropy = 0.0;
+  double abs_value_error = 0.0;
+  double reward = 0.0;
+  long long count = 0;
 };
 
 // values [steps x batch], log_probs [steps x batch x actions], actions [steps x batch],
 // rewards [steps x batch] (raw; clipped inside), bootstrap [batch].
 // Writes dvalues [steps x batch] and dlogits [steps x batch x actions] (dL/dlogits through
-// the log-softmax) and returns the loss.
+// the log-softmax) and returns the loss. With stats, adds this rollout's sums to it.
 template <typename T>
 T A3cLoss(int steps, int batch, int actions, const T* values, const T* log_probs,
           const int* action_taken, const T* rewards, const T* bootstrap, const A3cHyper& hyper,
-          T* dvalues, T* dlogits);
+          T* dvalues, T* dlogits, A3cStats* stats = nullptr);
 
 // The loss's targets, through which no gradient flows: returns[t][b] = R_t and
 // gae[t][b] (the advantage weighting log pi(a_t | s_t)), both [steps x batch].

@@ -7,14 +7,64 @@
 
 namespace deepig {
 
-ObservationRenderer::ObservationRenderer(int rows, int cols, int height, int width)
-    : rows_(rows), cols_(cols), height_(height), width_(width) {
-  row_start_.resize(static_cast<size_t>(rows) + 1);
-  col_start_.resize(static_cast<size_t>(cols) + 1);
-  for (int r = 0; r <= rows; ++r)
-    row_start_[r] = static_cast<int>(static_cast<long>(r) * height / rows);
-  for (int c = 0; c <= cols; ++c)
-    col_start_[c] = static_cast<int>(static_cast<long>(c) * width / cols);
+ObservationRenderer::ObservationRenderer(int rows, int cols, int height, int width,
+                                         bool egocentric)
+    : rows_(rows),
+      cols_(cols),
+      height_(height),
+      width_(width),
+      egocentric_(egocentric),
+      vrows_(egocentric ? 2 * rows - 1 : rows),
+      vcols_(egocentric ? 2 * cols - 1 : cols) {
+  row_start_.resize(static_cast<size_t>(vrows_) + 1);
+  col_start_.resize(static_cast<size_t>(vcols_) + 1);
+  for (int r = 0; r <= vrows_; ++r)
+    row_start_[r] = static_cast<int>(static_cast<long>(r) * height / vrows_);
+  for (int c = 0; c <= vcols_; ++c)
+    col_start_[c] = static_cast<int>(static_cast<long>(c) * width / vcols_);
+}
+
+void ObservationRenderer::DrawBar(float* img, int vrow, int vcol, bool self) const {
+  const int y0 = row_start_[vrow], y1 = row_start_[vrow + 1];
+  const int x0 = col_start_[vcol], x1 = col_start_[vcol + 1];
+  const int ch = y1 - y0, cw = x1 - x0;
+  int top = y0, bottom = y1, left = x0, right = x1;
+  if (self) {
+    const int bh = (ch + 1) / 2;
+    top = y0 + (ch - bh) / 2;
+    bottom = top + bh;
+  } else {
+    const int bw = (cw + 1) / 2;
+    left = x0 + (cw - bw) / 2;
+    right = left + bw;
+  }
+  for (int y = top; y < bottom; ++y) std::fill(img + y * width_ + left, img + y * width_ + right, 0.0f);
+}
+
+void ObservationRenderer::RenderEgocentric(const float* cell_gray, const Cell* positions, int n,
+                                           float* out) const {
+  const size_t plane = static_cast<size_t>(height_) * width_;
+  for (int m = 0; m < n; ++m) {
+    float* img = out + m * plane;
+    const int dr = positions[m].row - (rows_ - 1), dc = positions[m].col - (cols_ - 1);
+    for (int vr = 0; vr < vrows_; ++vr) {
+      float* first = img + static_cast<size_t>(row_start_[vr]) * width_;
+      const int gr = vr + dr;
+      for (int vc = 0; vc < vcols_; ++vc) {
+        const int gc = vc + dc;
+        const bool inside = gr >= 0 && gr < rows_ && gc >= 0 && gc < cols_;
+        std::fill(first + col_start_[vc], first + col_start_[vc + 1],
+                  inside ? cell_gray[gr * cols_ + gc] : kOutside);
+      }
+      for (int y = row_start_[vr] + 1; y < row_start_[vr + 1]; ++y) {
+        std::memcpy(img + static_cast<size_t>(y) * width_, first, sizeof(float) * width_);
+      }
+    }
+    for (int k = 0; k < n; ++k) {
+      if (k != m) DrawBar(img, positions[k].row - dr, positions[k].col - dc, /*self=*/false);
+    }
+    DrawBar(img, rows_ - 1, cols_ - 1, /*self=*/true);
+  }
 }
 
 void ObservationRenderer::CellGray(const double* estimate, const int* counts, int num_cells,
@@ -47,6 +97,10 @@ void ObservationRenderer::CellGray(const double* estimate, const int* counts, in
 void ObservationRenderer::Render(const float* cell_gray, const Cell* positions, int n,
                                  float* out) const {
   if (n <= 0) return;
+  if (egocentric_) {
+    RenderEgocentric(cell_gray, positions, n, out);
+    return;
+  }
   const size_t plane = static_cast<size_t>(height_) * width_;
   // Background into robot 0's slot.
   for (int r = 0; r < rows_; ++r) {
@@ -60,29 +114,13 @@ void ObservationRenderer::Render(const float* cell_gray, const Cell* positions, 
   }
   for (int m = 1; m < n; ++m) std::memcpy(out + m * plane, out, sizeof(float) * plane);
 
-  auto fill = [this](float* img, int y0, int y1, int x0, int x1) {
-    for (int y = y0; y < y1; ++y) std::fill(img + y * width_ + x0, img + y * width_ + x1, 0.0f);
-  };
   for (int m = 0; m < n; ++m) {
     float* img = out + m * plane;
-    for (int k = 0; k <= n; ++k) {
-      // Others first (k != m, in robot order), then the observer itself (k == n).
-      const bool self = (k == n);
-      if (!self && k == m) continue;
-      const Cell& p = positions[self ? m : k];
-      const int y0 = row_start_[p.row], y1 = row_start_[p.row + 1];
-      const int x0 = col_start_[p.col], x1 = col_start_[p.col + 1];
-      const int ch = y1 - y0, cw = x1 - x0;
-      if (self) {
-        const int bh = (ch + 1) / 2;
-        const int top = y0 + (ch - bh) / 2;
-        fill(img, top, top + bh, x0, x1);
-      } else {
-        const int bw = (cw + 1) / 2;
-        const int left = x0 + (cw - bw) / 2;
-        fill(img, y0, y1, left, left + bw);
-      }
+    // Others first (in robot order), then the observer itself.
+    for (int k = 0; k < n; ++k) {
+      if (k != m) DrawBar(img, positions[k].row, positions[k].col, /*self=*/false);
     }
+    DrawBar(img, positions[m].row, positions[m].col, /*self=*/true);
   }
 }
 

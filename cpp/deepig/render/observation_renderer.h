@@ -7,7 +7,11 @@
 // ceil(cell height / 2)), every other robot vertical (ceil(cell width / 2) x cell
 // height), the observing robot drawn last. Offsets inside a cell round down.
 //
-// Fast path: the background is built once per call (one template row per grid row,
+// Egocentric view (docs/observation.md): the same cells and bars on a virtual grid of
+// (2 rows - 1) x (2 cols - 1) cells centred on the observing robot, so that its own cell
+// is always the centre cell; virtual cells beyond the grid are black (kOutside).
+//
+// Fast path (global view): the background is built once per call (one template row per grid row,
 // copied to every pixel row of the cell) and copied to every robot's slot; only the
 // bars differ between robots.
 #ifndef DEEPIG_RENDER_OBSERVATION_RENDERER_H_
@@ -21,7 +25,10 @@ namespace deepig {
 
 class ObservationRenderer {
  public:
-  ObservationRenderer(int rows, int cols, int height, int width);
+  // Gray level of the virtual cells beyond the grid in the egocentric view.
+  static constexpr float kOutside = 0.0f;
+
+  ObservationRenderer(int rows, int cols, int height, int width, bool egocentric = false);
 
   // cell_gray: rows x cols gray levels (row-major). positions: n robots.
   // out: n x height x width floats, robot m's image at out + m * height * width.
@@ -37,11 +44,18 @@ class ObservationRenderer {
 
   int height() const { return height_; }
   int width() const { return width_; }
+  bool egocentric() const { return egocentric_; }
 
  private:
+  void RenderEgocentric(const float* cell_gray, const Cell* positions, int n, float* out) const;
+  // Draws robot `p`'s bar (virtual cell coordinates) into one image.
+  void DrawBar(float* img, int vrow, int vcol, bool self) const;
+
   int rows_, cols_, height_, width_;
-  std::vector<int> row_start_;  // rows + 1 pixel-row boundaries
-  std::vector<int> col_start_;  // cols + 1 pixel-column boundaries
+  bool egocentric_;
+  int vrows_, vcols_;           // virtual grid: rows x cols, or 2 rows - 1 x 2 cols - 1
+  std::vector<int> row_start_;  // vrows + 1 pixel-row boundaries
+  std::vector<int> col_start_;  // vcols + 1 pixel-column boundaries
 };
 
 }  // namespace deepig

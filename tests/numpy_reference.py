@@ -107,6 +107,9 @@ class ReferenceEnv:
         obs_width: Observation width W in pixels (``>= cols``).
         render: ``"measurements"`` (unmeasured cells blank) or ``"estimate"``
             (every cell drawn from its estimate).
+        view: ``"global"`` (the paper's picture) or ``"egocentric"`` (a
+            (2 rows - 1) x (2 cols - 1) cell canvas centred on the observer, cells beyond
+            the grid black).
     """
 
     def __init__(
@@ -122,6 +125,7 @@ class ReferenceEnv:
         obs_height: int = 42,
         obs_width: int = 42,
         render: str = "measurements",
+        view: str = "global",
     ) -> None:
         if rows < 1 or cols < 1:
             raise ValueError("rows and cols must be >= 1")
@@ -135,6 +139,8 @@ class ReferenceEnv:
             raise ValueError(f"unknown render {render!r}")
         if obs_height < rows or obs_width < cols:
             raise ValueError("obs_height/obs_width must be >= rows/cols")
+        if view not in ("global", "egocentric"):
+            raise ValueError(f"unknown view {view!r}")
 
         self.rows = int(rows)
         self.cols = int(cols)
@@ -147,6 +153,7 @@ class ReferenceEnv:
         self.obs_height = int(obs_height)
         self.obs_width = int(obs_width)
         self.render = render
+        self.view = view
 
         self._lut = viridis_gray_lut()
         # Pixel extent of every cell row / column, and the cell index of every
@@ -155,6 +162,13 @@ class ReferenceEnv:
         self._col_edges = _cell_pixel_edges(self.cols, self.obs_width)
         self._pixel_row_cell = np.repeat(np.arange(self.rows), np.diff(self._row_edges))
         self._pixel_col_cell = np.repeat(np.arange(self.cols), np.diff(self._col_edges))
+        if view == "egocentric":
+            # The canvas's cells take the place of the grid's in the pixel mapping.
+            vr, vc = 2 * self.rows - 1, 2 * self.cols - 1
+            self._row_edges = _cell_pixel_edges(vr, self.obs_height)
+            self._col_edges = _cell_pixel_edges(vc, self.obs_width)
+            self._pixel_row_cell = np.repeat(np.arange(vr), np.diff(self._row_edges))
+            self._pixel_col_cell = np.repeat(np.arange(vc), np.diff(self._col_edges))
 
         self._field: np.ndarray | None = None
         self._positions = np.zeros((self.num_robots, 2), dtype=np.int64)
@@ -250,9 +264,28 @@ class ReferenceEnv:
             image[measured] = self._quantise(values, float(values.min()), float(values.max()))
         return image
 
+    def _egocentric_observations(self, cells: np.ndarray) -> np.ndarray:
+        """(N, 1, H, W): each robot's canvas, its own cell at the centre."""
+        obs = np.empty((self.num_robots, 1, self.obs_height, self.obs_width), dtype=np.float32)
+        for m in range(self.num_robots):
+            canvas = np.zeros((2 * self.rows - 1, 2 * self.cols - 1), dtype=np.float32)
+            r0 = self.rows - 1 - int(self._positions[m, 0])
+            c0 = self.cols - 1 - int(self._positions[m, 1])
+            canvas[r0 : r0 + self.rows, c0 : c0 + self.cols] = cells
+            image = canvas[self._pixel_row_cell][:, self._pixel_col_cell].copy()
+            for n in range(self.num_robots):
+                if n != m:
+                    cell = (r0 + int(self._positions[n, 0]), c0 + int(self._positions[n, 1]))
+                    self._draw_bar(image, cell, observer=False)
+            self._draw_bar(image, (self.rows - 1, self.cols - 1), observer=True)
+            obs[m, 0] = image
+        return obs
+
     def _observations(self) -> np.ndarray:
         """(N, 1, H, W) float32 observations of all robots."""
         cells = self._cell_image()
+        if self.view == "egocentric":
+            return self._egocentric_observations(cells)
         base = cells[self._pixel_row_cell][:, self._pixel_col_cell]
         obs = np.empty((self.num_robots, 1, self.obs_height, self.obs_width), dtype=np.float32)
         for m in range(self.num_robots):
@@ -266,7 +299,11 @@ class ReferenceEnv:
 
     def _draw_robot(self, image: np.ndarray, n: int, observer: bool) -> None:
         """Draw robot n in black: horizontal bar if observer, else vertical bar."""
-        r, c = int(self._positions[n, 0]), int(self._positions[n, 1])
+        self._draw_bar(image, (int(self._positions[n, 0]), int(self._positions[n, 1])), observer)
+
+    def _draw_bar(self, image: np.ndarray, cell: tuple[int, int], observer: bool) -> None:
+        """A black bar in image cell ``cell`` (horizontal for the observer)."""
+        r, c = cell
         y0, y1 = int(self._row_edges[r]), int(self._row_edges[r + 1])
         x0, x1 = int(self._col_edges[c]), int(self._col_edges[c + 1])
         ch, cw = y1 - y0, x1 - x0

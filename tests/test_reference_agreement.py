@@ -14,6 +14,11 @@ CASES = [
     dict(num_robots=3, render="estimate", generator="gp"),
     dict(num_robots=3, rows=7, cols=13, obs_height=30, obs_width=50, nt=60),
     dict(num_robots=2, rows=3, cols=3, obs_height=9, obs_width=9, nt=30, delta=0.3, eta=0.3),
+    dict(num_robots=1, view="egocentric"),
+    dict(num_robots=4, view="egocentric", eta=1.5),
+    dict(num_robots=3, rows=7, cols=13, obs_height=30, obs_width=50, nt=60, view="egocentric"),
+    dict(num_robots=2, rows=3, cols=3, obs_height=5, obs_width=7, nt=30, view="egocentric"),
+    dict(num_robots=3, render="estimate", generator="gp", view="egocentric"),
 ]
 
 
@@ -30,6 +35,7 @@ def _reference_for(config: deepig.Config) -> ReferenceEnv:
         obs_height=config.obs_height,
         obs_width=config.obs_width,
         render=config.render,
+        view=config.view,
     )
 
 

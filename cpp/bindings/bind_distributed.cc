@@ -60,7 +60,7 @@ class PyGradientWorker {
  public:
   PyGradientWorker(const Config& env, int index, const py::handle& seed, int units, int tmax,
                    double gamma, double gae_lambda, double value_coef, double entropy_coef,
-                   double max_grad_norm) {
+                   double max_grad_norm, double reward_scale) {
     if (index < 0) throw py::value_error("index must be >= 0, got " + std::to_string(index));
     a3c::TrainerConfig c;
     c.env = env;
@@ -72,6 +72,7 @@ class PyGradientWorker {
     c.hyper.value_coef = value_coef;
     c.hyper.entropy_coef = entropy_coef;
     c.max_grad_norm = max_grad_norm;
+    c.hyper.reward_scale = reward_scale;
     worker_ = std::make_unique<a3c::GradientWorker>(c, index);
   }
 
@@ -125,11 +126,11 @@ void InitDistributed(py::module_& mod) {
       "MR-A3C basic units and a local network: one rollout's clipped gradient for given "
       "parameters (the same loss, BPTT and clipping as the trainer's threads).")
       .def(py::init<const Config&, int, const py::handle&, int, int, double, double, double, double,
-                    double>(),
+                    double, double>(),
            py::arg("config"), py::kw_only(), py::arg("index") = 0, py::arg("seed") = 0,
            py::arg("units") = 4, py::arg("tmax") = 20, py::arg("gamma") = 0.7,
            py::arg("gae_lambda") = 1.0, py::arg("value_coef") = 0.5, py::arg("entropy_coef") = 0.01,
-           py::arg("max_grad_norm") = 50.0,
+           py::arg("max_grad_norm") = 50.0, py::arg("reward_scale") = 1.0,
            "index and seed pick the random streams (index i = the trainer's thread i).")
       .def("set_params", &PyGradientWorker::SetParams, py::arg("params"),
            "Copies flat float32 parameters into the local network.")

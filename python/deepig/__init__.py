@@ -22,7 +22,7 @@ from deepig.policy import Policy
 from deepig.shipped import available as pretrained_agents
 from deepig.shipped import pretrained
 from deepig.torch_compat import policy_to_torch
-from deepig.train import TABLE_I, Trainer, read_learning_curve, train
+from deepig.train import DEFAULT_PRESET, PRESETS, TABLE_I, Trainer, read_learning_curve, train
 from deepig.vector import VecEnv
 
 # gymnasium.make("deepig/DeepIG-v0") (single robot); the RL-library adapters live in
@@ -42,6 +42,8 @@ __all__ = [
     "gp",
     "planners",
     "TABLE_I",
+    "PRESETS",
+    "DEFAULT_PRESET",
     "nn_init",
     "nn_param_specs",
     "Policy",

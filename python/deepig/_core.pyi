@@ -45,6 +45,7 @@ class Config:
     dataset_block: int
     reward_mode: str
     render: str
+    view: str
     obs_height: int
     obs_width: int
     seed: int
@@ -284,6 +285,7 @@ class GradientWorker:
         value_coef: float = 0.5,
         entropy_coef: float = 0.01,
         max_grad_norm: float = 50.0,
+        reward_scale: float = 1.0,
     ) -> None: ...
     def set_params(self, params: npt.ArrayLike) -> None: ...
     def rollout(self) -> tuple[np.ndarray, int, int, float]: ...

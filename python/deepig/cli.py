@@ -22,6 +22,7 @@ def trainer_kwargs(args: argparse.Namespace) -> dict:
         eval_episodes=args.eval_episodes,
         checkpoint_minutes=args.checkpoint_minutes,
         seed=args.seed,
+        preset=args.preset,
     )
 
 
@@ -184,6 +185,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     t.add_argument("--out", type=Path, required=True)
     t.add_argument("--resume", type=Path, default=None)
     t.add_argument("--threads", type=int, default=2)
+    t.add_argument(
+        "--preset",
+        choices=["tuned", "paper"],
+        default="tuned",
+        help="tuned: the learning study's best (default); paper: exactly Table I "
+        "(docs/training.md)",
+    )
     t.add_argument("--units", type=int, default=4, help="basic units per thread")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--eval-interval", type=float, default=10.0)

@@ -35,14 +35,22 @@ import numpy as np
 from deepig import _core
 from deepig.config import config_dict, make_config
 from deepig.policy import Policy
-from deepig.train import TABLE_I, ProgressPrinter
+from deepig.train import DEFAULT_PRESET, TABLE_I, ProgressPrinter, preset_options
 
 #: The learning-curve CSV header (the same columns as :class:`deepig.Trainer`'s).
 CURVE_HEADER = "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate"
 #: The trainer's held-out evaluation seeds start here.
 EVAL_SEED_BASE = 1_000_000_007
 #: Options of a worker's rollout (Table I names).
-_ROLLOUT_OPTIONS = ("gamma", "gae_lambda", "value_coef", "entropy_coef", "max_grad_norm", "tmax")
+_ROLLOUT_OPTIONS = (
+    "gamma",
+    "gae_lambda",
+    "value_coef",
+    "entropy_coef",
+    "max_grad_norm",
+    "tmax",
+    "reward_scale",
+)
 _ADAM_OPTIONS = ("lr", "beta1", "beta2", "eps")
 _MASK64 = (1 << 64) - 1
 
@@ -330,7 +338,7 @@ class DistributedTrainer:
         workers: worker actors, each with ``units`` basic units (environments of
             ``robots`` robots) batched in one forward per step.
         task, robots, minutes / agent_steps, out, resume, eval_interval, eval_episodes,
-            checkpoint_minutes, seed, progress, **options: as :class:`deepig.Trainer`
+            checkpoint_minutes, seed, progress, preset, **options: as :class:`deepig.Trainer`
             (but no ``threads``: one worker is one process).
         worker_cpus: CPUs Ray reserves per worker (the server reserves none).
         max_restarts: how often Ray restarts one worker actor before the driver replaces
@@ -356,11 +364,13 @@ class DistributedTrainer:
         worker_cpus: float = 1.0,
         max_restarts: int = 3,
         max_replacements: Optional[int] = None,
+        preset: str = DEFAULT_PRESET,
         **options: Any,
     ) -> None:
         """See the class docstring."""
         if minutes is None and agent_steps is None:
             raise ValueError("give a budget: minutes=... and/or agent_steps=...")
+        options = {**preset_options(preset), **options}
         if minutes is not None and not (float(minutes) > 0):
             raise ValueError(f"minutes must be > 0, got {minutes!r}")
         if agent_steps is not None and int(agent_steps) <= 0:
@@ -418,6 +428,7 @@ class DistributedTrainer:
         self.max_replacements = 3 * workers if max_replacements is None else max_replacements
         env = config_dict(self.env_config)
         self.metadata = {
+            "preset": preset,
             "task": task,
             "robots": robots,
             "env": env,

@@ -47,6 +47,88 @@ def plot_learning_curves(
     return _save(fig, out)
 
 
+def plot_seed_spread(
+    runs: Mapping[str, Sequence[PathLike]],
+    out: PathLike,
+    references: Optional[Mapping[str, float]] = None,
+    title: str = "Learning curves over seeds",
+    x: str = "env_steps",
+    points: int = 60,
+) -> Path:
+    """Several runs per label (e.g. one per seed): the mean over runs of the held-out AUC
+    as a line, the runs' min-max as a band, each run as a thin line.
+
+    The runs' curves are interpolated onto a common grid of ``x`` (agent-steps, or
+    ``x="wall_seconds"`` for wall time in minutes) up to the shortest run's end.
+    """
+    from deepig.train import read_learning_curve
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for i, (label, paths) in enumerate(runs.items()):
+        curves = [read_learning_curve(p) for p in paths]
+        curves = [c for c in curves if c and len(c[x]) > 1]
+        if not curves:
+            continue
+        scale = 1 / 60 if x == "wall_seconds" else 1.0
+        end = min(c[x][-1] for c in curves) * scale
+        grid = np.linspace(0, end, points)
+        ys = np.array([np.interp(grid, np.array(c[x]) * scale, c["mean_auc"]) for c in curves])
+        colour = f"C{i}"
+        for y in ys:
+            ax.plot(grid, y, color=colour, lw=0.6, alpha=0.5)
+        ax.plot(grid, ys.mean(0), color=colour, lw=2, label=f"{label} ({len(curves)} runs)")
+        ax.fill_between(grid, ys.min(0), ys.max(0), color=colour, alpha=0.15)
+    for j, (label, value) in enumerate((references or {}).items()):
+        ax.axhline(value, ls="--", color=f"C{len(runs) + j}", label=label)
+    ax.set_xlabel("wall time (min)" if x == "wall_seconds" else "agent-steps")
+    ax.set_ylabel("AUC of NRMSE (held-out seeds)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+#: The training statistics of a curve row that :func:`plot_training_stats` draws.
+TRAINING_STATS = (
+    "mean_auc",
+    "entropy",
+    "policy_loss",
+    "value_loss",
+    "value_error",
+    "grad_norm",
+    "mean_reward",
+    "steps_per_second",
+)
+
+
+def plot_training_stats(
+    curves: Mapping[str, PathLike], out: PathLike, title: str = "Training statistics"
+) -> Path:
+    """One panel per training statistic (held-out AUC, policy entropy, losses, value
+    error, gradient norm, reward, agent-steps/s) against agent-steps, one line per run."""
+    from deepig.train import read_learning_curve
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 4, figsize=(14, 6))
+    for label, path in curves.items():
+        c = read_learning_curve(path)
+        if not c or "entropy" not in c:
+            continue
+        xs = np.array(c["env_steps"][1:])
+        for ax, key in zip(axes.flat, TRAINING_STATS):
+            ax.plot(xs, c[key][1:], label=label, lw=1)
+    for ax, key in zip(axes.flat, TRAINING_STATS):
+        ax.set_title(key, fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=7)
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, out)
+
+
 def _pyplot():
     import matplotlib
 

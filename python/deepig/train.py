@@ -29,7 +29,24 @@ TABLE_I = dict(
     reward_scale=1.0,
 )
 
+#: Named starting points for training (docs/training.md, "Presets"): ``paper`` is exactly
+#: Table I with the paper's observation and reward; ``tuned`` is the learning study's best
+#: (RESULTS.md, "Learning study"). Explicit options override a preset's values.
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {**TABLE_I, "view": "global"},
+    "tuned": {**TABLE_I, "view": "egocentric", "entropy_coef": 0.001},
+}
+#: The preset that ``deepig.Trainer`` and ``deepig train`` use unless told otherwise.
+DEFAULT_PRESET = "tuned"
+
 _TRAINER_OPTIONS = set(TABLE_I) | {"units_per_thread", "eval_greedy"}
+
+
+def preset_options(preset: str) -> dict[str, Any]:
+    """A copy of a preset's options (``ValueError`` naming the valid presets)."""
+    if preset not in PRESETS:
+        raise ValueError(f"preset must be one of {', '.join(PRESETS)}; got {preset!r}")
+    return dict(PRESETS[preset])
 
 
 def _format_seconds(s: float) -> str:
@@ -85,8 +102,11 @@ class Trainer:
         progress: print progress lines (or pass a callable taking the progress dict).
         tensorboard: a directory for TensorBoard logs of every learning-curve row
             (:mod:`deepig.tensorboard`; needs tensorboardX).
+        preset: ``"tuned"`` (default: the learning study's best) or ``"paper"`` (Table I
+            and the paper's observation); see :data:`PRESETS`.
         **options: Table I hyperparameters (:data:`TABLE_I` names) and environment
-            config fields (``rows``, ``reward_mode``, ``noise_std``, ...).
+            config fields (``rows``, ``reward_mode``, ``noise_std``, ``view``, ...); they
+            override the preset's.
     """
 
     def __init__(
@@ -105,16 +125,18 @@ class Trainer:
         seed: int = 0,
         progress: Union[bool, Callable[[dict], Any]] = True,
         tensorboard: Union[str, Path, None] = None,
+        preset: str = DEFAULT_PRESET,
         **options: Any,
     ) -> None:
         """See the class docstring."""
         if minutes is None and agent_steps is None:
             raise ValueError("give a budget: minutes=... and/or agent_steps=...")
+        options = {**preset_options(preset), **options}
         env_kwargs = {k: v for k, v in options.items() if k not in _TRAINER_OPTIONS}
         hyper = {k: v for k, v in options.items() if k in _TRAINER_OPTIONS}
         self.env_config = make_config(**task_fields(task), num_robots=robots, **env_kwargs)
         self.out = Path(out) if out is not None else None
-        trainer_options: dict[str, Any] = {**TABLE_I, **hyper}
+        trainer_options: dict[str, Any] = dict(hyper)
         if "units_per_thread" not in hyper:
             trainer_options["units_per_thread"] = units
         trainer_options.update(
@@ -127,6 +149,7 @@ class Trainer:
             checkpoint_interval_seconds=float(checkpoint_minutes) * 60,
         )
         self.metadata = {
+            "preset": preset,
             "task": task,
             "robots": robots,
             "env": config_dict(self.env_config),

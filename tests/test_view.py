@@ -1,0 +1,51 @@
+"""The egocentric view option: validation, and policies carry their view."""
+
+import deepig
+import numpy as np
+import pytest
+
+
+def test_unknown_view_is_rejected_by_name():
+    with pytest.raises(ValueError, match="view"):
+        deepig.make_config(view="allocentric")
+
+
+def test_egocentric_view_needs_room_for_the_whole_canvas():
+    with pytest.raises(ValueError, match="obs_height"):
+        deepig.make_config(view="egocentric", rows=10, cols=10, obs_height=18, obs_width=42)
+    with pytest.raises(ValueError, match="obs_width"):
+        deepig.make_config(view="egocentric", rows=10, cols=10, obs_height=42, obs_width=18)
+    deepig.make_config(view="egocentric", rows=10, cols=10, obs_height=19, obs_width=19)
+
+
+def test_egocentric_centre_is_always_the_observer():
+    env = deepig.parallel_env(num_robots=3, view="egocentric", rows=10, cols=10)
+    obs, _ = env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    while env.agents:
+        for o in obs.values():
+            # Centre cell of the 19 x 19 canvas: pixel rows/cols [floor(9*42/19), ...) =
+            # [19, 21); its top row holds the observer's horizontal bar.
+            assert np.all(o[0, 19, 19:21] == 0.0)
+        obs, *_ = env.step({a: int(rng.integers(4)) for a in env.agents})
+
+
+def test_policy_evaluates_in_the_view_it_was_trained_in(tmp_path):
+    tr = deepig.Trainer(
+        task="boxes", robots=1, threads=1, units=1, agent_steps=200, eval_episodes=0,
+        progress=False, out=tmp_path, view="egocentric", preset="paper",
+    )
+    policy = tr.train()
+    assert policy.metadata["env"]["view"] == "egocentric"
+    assert policy.metadata["preset"] == "paper"
+    own = policy.evaluate(episodes=4)["mean_auc"]
+    assert own == policy.evaluate(episodes=4, view="egocentric")["mean_auc"]
+    loaded = deepig.Policy.load(tmp_path / "checkpoint.ckpt")
+    assert loaded.evaluate(episodes=4)["mean_auc"] == own
+
+
+def test_presets():
+    assert deepig.PRESETS["paper"]["view"] == "global"
+    assert {k: deepig.PRESETS["paper"][k] for k in deepig.TABLE_I} == deepig.TABLE_I
+    with pytest.raises(ValueError, match="preset"):
+        deepig.Trainer(agent_steps=10, preset="best", progress=False)

@@ -35,6 +35,12 @@ void ApplyOptions(TrainerConfig* c, const py::dict& options) {
       }
       return v.cast<long long>();
     };
+    auto as_bool = [&](const char* name) {
+      if (!py::isinstance<py::bool_>(v)) {
+        throw py::type_error("trainer option '" + std::string(name) + "' must be a bool");
+      }
+      return v.cast<bool>();
+    };
     if (key == "gamma")
       c->hyper.gamma = as_double("gamma");
     else if (key == "gae_lambda")
@@ -57,6 +63,12 @@ void ApplyOptions(TrainerConfig* c, const py::dict& options) {
       c->max_grad_norm = as_double("max_grad_norm");
     else if (key == "tmax")
       c->tmax = static_cast<int>(as_int("tmax"));
+    else if (key == "epochs")
+      c->epochs = static_cast<int>(as_int("epochs"));
+    else if (key == "clip_ratio")
+      c->clip_ratio = as_double("clip_ratio");
+    else if (key == "normalize_advantage")
+      c->normalize_advantage = as_bool("normalize_advantage");
     else if (key == "threads")
       c->threads = static_cast<int>(as_int("threads"));
     else if (key == "units_per_thread")
@@ -318,8 +330,9 @@ void InitA3c(py::module_& mod) {
                 try {
                   const py::object keep = progress(d);
                   if (!keep.is_none() && !keep.cast<bool>()) return false;
-                } catch (py::error_already_set&) {
-                  pending = std::make_unique<py::error_already_set>();
+                } catch (py::error_already_set& e) {
+                  // The caught object holds the Python error (the indicator is clear).
+                  pending = std::make_unique<py::error_already_set>(std::move(e));
                   return false;
                 }
               }

@@ -1,4 +1,6 @@
-"""The ``deepig`` command line: ``deepig train|evaluate|reproduce|plot-curve|baselines|demo``."""
+"""The ``deepig`` command line:
+``deepig train|tune|evaluate|reproduce|plot-curve|baselines|demo``.
+"""
 
 from __future__ import annotations
 
@@ -39,6 +41,9 @@ def _train(args: argparse.Namespace) -> int:
         "max_grad_norm",
         "tmax",
         "reward_scale",
+        "epochs",
+        "clip_ratio",
+        "normalize_advantage",
     ):
         value = getattr(args, name)
         if value is not None:
@@ -228,6 +233,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         t.add_argument(f"--{name}", type=float, default=None)
     t.add_argument("--tmax", type=int, default=None)
     t.add_argument(
+        "--epochs", type=int, default=None, help="epochs per rollout (1: A3C; >1: PPO-style)"
+    )
+    t.add_argument("--clip-ratio", type=float, default=None, help="PPO ratio clip (epochs > 1)")
+    t.add_argument(
+        "--normalize-advantage", action="store_true", default=None, help="per-rollout advantages"
+    )
+    t.add_argument(
         "--ray",
         metavar="ADDRESS",
         default=None,
@@ -275,7 +287,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     d = sub.add_parser("demo", help="the headline comparison with the shipped agents")
     d.add_argument("--out", type=Path, default=Path("results/demo"))
     d.add_argument("--episodes", type=int, default=200)
+    from deepig.tune import add_tune_parser, cli_tune
+
+    add_tune_parser(sub)
     args = p.parse_args(argv)
+    if args.command == "tune":
+        return cli_tune(args)
     if args.command == "train":
         if args.minutes is None and args.agent_steps is None:
             p.error("train needs --minutes and/or --agent-steps")

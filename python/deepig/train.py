@@ -39,7 +39,11 @@ PRESETS: dict[str, dict[str, Any]] = {
 #: The preset that ``deepig.Trainer`` and ``deepig train`` use unless told otherwise.
 DEFAULT_PRESET = "tuned"
 
-_TRAINER_OPTIONS = set(TABLE_I) | {"units_per_thread", "eval_greedy"}
+#: Options beside Table I: several epochs per rollout (a PPO-style update, 1 = A3C) and
+#: advantage normalisation (docs/training.md).
+EXTRA_OPTIONS: dict[str, Any] = dict(epochs=1, clip_ratio=0.2, normalize_advantage=False)
+
+_TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
 
 
 def preset_options(preset: str) -> dict[str, Any]:

@@ -6,6 +6,7 @@
 #include "deepig/a3c/policy.h"
 #include "deepig/nn/a3c_loss.h"
 #include "deepig/nn/adam.h"
+#include "deepig/nn/ppo_loss.h"
 
 namespace deepig::a3c {
 
@@ -62,6 +63,14 @@ GradientWorker::GradientWorker(const TrainerConfig& config, int index)
   actions_taken_.resize(tm * b);
   bootstrap_.resize(b);
   step_logp_.resize(b * actions_);
+  if (config.epochs > 1 || config.normalize_advantage) {
+    if (config.epochs > 1) obs_steps_.resize(tm * b * plane_);
+    h0_.resize(b * hidden_);
+    c0_.resize(b * hidden_);
+    old_log_probs_.resize(tm * b * actions_);
+    returns_.resize(tm * b);
+    advantages_.resize(tm * b);
+  }
   ResetEpisodes();
 }
 
@@ -83,13 +92,19 @@ RolloutResult GradientWorker::Rollout() {
   // nothing packed for it (PackedWeights).
   model_.Pack(params_.data(), &pack_,
               /*lstm_panels=*/batch_ > nn::ActorCritic<float>::kDotLstmMaxBatch);
+  const bool keep_obs = !obs_steps_.empty();
+  if (!h0_.empty()) {
+    std::copy(h_.begin(), h_.end(), h0_.begin());
+    std::copy(c_.begin(), c_.end(), c0_.begin());
+  }
   for (int t = 0; t < config_.tmax; ++t) {
+    float* obs_t = keep_obs ? obs_steps_.data() + t * b * plane_ : obs_.data();
     for (int u = 0; u < units_; ++u) {
-      worlds_[u]->RenderObservations(obs_.data() + static_cast<size_t>(u) * robots_ * plane_);
+      worlds_[u]->RenderObservations(obs_t + static_cast<size_t>(u) * robots_ * plane_);
     }
     float* value_t = values_.data() + t * b;
     float* logp_t = log_probs_.data() + t * b * actions_;
-    model_.Forward(params_.data(), batch_, obs_.data(), h_.data(), c_.data(), value_t, logp_t,
+    model_.Forward(params_.data(), batch_, obs_t, h_.data(), c_.data(), value_t, logp_t,
                    h_next_.data(), c_next_.data(), caches_[t].get(), &pack_);
     int* act_t = actions_taken_.data() + t * b;
     for (size_t k = 0; k < b; ++k) {
@@ -122,23 +137,69 @@ RolloutResult GradientWorker::Rollout() {
                    &pack_);
   }
   RolloutResult result;
-  result.loss = nn::A3cLoss<float>(steps, batch_, actions_, values_.data(), log_probs_.data(),
-                                   actions_taken_.data(), rewards_.data(), bootstrap_.data(),
-                                   config_.hyper, dvalues_.data(), dlogits_.data(), &result.stats);
+  last_steps_ = steps;
   result.collisions = collisions;
-  double sq_norm = 0.0;
-  model_.BackwardRollout(params_.data(), cache_ptrs_.data(), steps, dvalues_.data(),
-                         dlogits_.data(), nullptr, nullptr, grads_.data(), nullptr, nullptr, &pack_,
-                         /*accumulate=*/false, &sq_norm);
-  const double norm = std::sqrt(sq_norm);
-  nn::ClipGradToNorm<float>(grads_.data(), grads_.size(), norm,
-                            static_cast<float>(config_.max_grad_norm));
-  result.grad_norm = static_cast<float>(norm);
+  if (h0_.empty()) {
+    result.loss =
+        nn::A3cLoss<float>(steps, batch_, actions_, values_.data(), log_probs_.data(),
+                           actions_taken_.data(), rewards_.data(), bootstrap_.data(), config_.hyper,
+                           dvalues_.data(), dlogits_.data(), &result.stats);
+    Backward(&result);
+  } else {
+    // The targets come once from the values of the parameters that collected the rollout.
+    nn::A3cTargets<float>(steps, batch_, values_.data(), rewards_.data(), bootstrap_.data(),
+                          config_.hyper, returns_.data(), advantages_.data());
+    std::copy_n(log_probs_.data(), static_cast<size_t>(steps) * b * actions_,
+                old_log_probs_.data());
+    PpoGradient(&result);
+  }
   result.agent_steps = steps * batch_;
   if (done) {
     result.episodes = units_;
     ResetEpisodes();
   }
+  return result;
+}
+
+void GradientWorker::Backward(RolloutResult* result) {
+  double sq_norm = 0.0;
+  model_.BackwardRollout(params_.data(), cache_ptrs_.data(), last_steps_, dvalues_.data(),
+                         dlogits_.data(), nullptr, nullptr, grads_.data(), nullptr, nullptr, &pack_,
+                         /*accumulate=*/false, &sq_norm);
+  const double norm = std::sqrt(sq_norm);
+  nn::ClipGradToNorm<float>(grads_.data(), grads_.size(), norm,
+                            static_cast<float>(config_.max_grad_norm));
+  result->grad_norm = norm;
+}
+
+void GradientWorker::PpoGradient(RolloutResult* result) {
+  nn::PpoHyper ppo;
+  ppo.clip = config_.clip_ratio;
+  ppo.normalize = config_.normalize_advantage;
+  result->loss = nn::PpoLoss<float>(
+      last_steps_, batch_, actions_, values_.data(), log_probs_.data(), old_log_probs_.data(),
+      actions_taken_.data(), returns_.data(), advantages_.data(), rewards_.data(), config_.hyper,
+      ppo, dvalues_.data(), dlogits_.data(), &result->stats);
+  Backward(result);
+}
+
+RolloutResult GradientWorker::Reepoch() {
+  if (obs_steps_.empty() || last_steps_ == 0) {
+    throw std::logic_error("Reepoch needs epochs > 1 and a rollout first");
+  }
+  const size_t b = static_cast<size_t>(batch_);
+  model_.Pack(params_.data(), &pack_,
+              /*lstm_panels=*/batch_ > nn::ActorCritic<float>::kDotLstmMaxBatch);
+  // The forward of the stored rollout from its first state, with the current parameters.
+  std::copy(h0_.begin(), h0_.end(), h_next_.begin());
+  std::copy(c0_.begin(), c0_.end(), c_next_.begin());
+  for (int t = 0; t < last_steps_; ++t) {
+    model_.Forward(params_.data(), batch_, obs_steps_.data() + t * b * plane_, h_next_.data(),
+                   c_next_.data(), values_.data() + t * b, log_probs_.data() + t * b * actions_,
+                   h_next_.data(), c_next_.data(), caches_[t].get(), &pack_);
+  }
+  RolloutResult result;
+  PpoGradient(&result);
   return result;
 }
 

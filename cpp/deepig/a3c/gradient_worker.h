@@ -55,10 +55,19 @@ class GradientWorker {
   // unit is reset (new fields, zero LSTM state) for the next rollout; otherwise the
   // LSTM state carries over (detached).
   RolloutResult Rollout();
+  // With epochs > 1: the clipped gradient of the last rollout's PPO loss at the current
+  // local parameters (re-running its forward from the rollout's first LSTM state), in
+  // grads(); the result's agent_steps and episodes are 0 (counted by Rollout).
+  RolloutResult Reepoch();
+  int epochs() const { return config_.epochs; }
   const std::vector<float>& grads() const { return grads_; }
 
  private:
   void ResetEpisodes();
+  // The PPO loss of the stored rollout for the log-probabilities and values in
+  // log_probs_ / values_, backward, clipping; fills the result's loss, stats, grad_norm.
+  void PpoGradient(RolloutResult* result);
+  void Backward(RolloutResult* result);
 
   TrainerConfig config_;
   nn::ActorCritic<float> model_;
@@ -73,6 +82,10 @@ class GradientWorker {
   std::vector<float> obs_, h_, c_, h_next_, c_next_;
   std::vector<float> values_, log_probs_, rewards_, bootstrap_, dvalues_, dlogits_;
   std::vector<float> step_logp_;
+  // Several epochs: the rollout's observations [tmax][batch][H x W] (obs_ is one step's
+  // slice), first LSTM state, behaviour log-probabilities, returns and advantages.
+  std::vector<float> obs_steps_, h0_, c0_, old_log_probs_, returns_, advantages_;
+  int last_steps_ = 0;
   std::vector<const nn::ActorCriticCache<float>*> cache_ptrs_;
   std::vector<int> actions_taken_;
 };

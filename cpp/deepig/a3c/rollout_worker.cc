@@ -14,6 +14,11 @@ int RolloutWorker::RunRollout() {
   if (stats_) stats_->Add(r);
   global_->ApplyGradients(worker_.grads().data(), worker_.mutable_params());
   synced_ = true;
+  // Several epochs: learn again from the same rollout at the parameters just synced.
+  for (int e = 1; e < worker_.epochs(); ++e) {
+    worker_.Reepoch();
+    global_->ApplyGradients(worker_.grads().data(), worker_.mutable_params());
+  }
   global_->env_steps().fetch_add(r.agent_steps, std::memory_order_relaxed);
   if (r.episodes > 0) global_->episodes().fetch_add(r.episodes, std::memory_order_relaxed);
   return r.agent_steps;

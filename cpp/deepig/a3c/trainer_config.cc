@@ -30,6 +30,8 @@ void TrainerConfig::ValidateRollout() const {
   RequireInRange("reward_scale", hyper.reward_scale, 1e-6, 1e6);
   if (!(max_grad_norm > 0) || !std::isfinite(max_grad_norm)) Fail("max_grad_norm", "must be > 0");
   if (tmax < 1 || tmax > 10000) Fail("tmax", "must be in [1, 10000]");
+  if (epochs < 1 || epochs > 100) Fail("epochs", "must be in [1, 100]");
+  RequireInRange("clip_ratio", clip_ratio, 1e-6, 10.0);
   if (units_per_thread < 1 || units_per_thread > 4096)
     Fail("units_per_thread", "must be in [1, 4096]");
 }

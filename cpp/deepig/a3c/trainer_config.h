@@ -16,7 +16,13 @@ struct TrainerConfig {
   nn::A3cHyper hyper;   // gamma 0.7, GAE lambda 1, value 0.5, entropy 0.01
   nn::AdamConfig adam;  // lr 1e-4, betas (0.9, 0.999), eps 1e-8
   double max_grad_norm = 50.0;
-  int tmax = 20;             // forward steps per rollout
+  int tmax = 20;  // forward steps per rollout
+  // Several epochs per rollout (docs/training.md): 1 is A3C (Table I); E > 1 learns E
+  // times from each rollout with the clipped surrogate (nn::PpoLoss), one shared-Adam
+  // update per epoch. normalize_advantage applies PpoLoss's normalisation (also at 1).
+  int epochs = 1;
+  double clip_ratio = 0.2;
+  bool normalize_advantage = false;
   int threads = 2;           // worker threads
   int units_per_thread = 4;  // basic units (environments) each thread steps together
   uint64_t seed = 0;

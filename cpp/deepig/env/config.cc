@@ -148,8 +148,8 @@ void Config::Validate() const {
                              " < " + Str(2 * rows - 1) + ")");
     }
     if (obs_width < 2 * cols - 1) {
-      Fail("obs_width", "must be >= 2 cols - 1 with view 'egocentric' (" + Str(obs_width) +
-                            " < " + Str(2 * cols - 1) + ")");
+      Fail("obs_width", "must be >= 2 cols - 1 with view 'egocentric' (" + Str(obs_width) + " < " +
+                            Str(2 * cols - 1) + ")");
     }
   }
   if (obs_height > 4096) Fail("obs_height", "must be <= 4096");

@@ -7,8 +7,7 @@
 
 namespace deepig {
 
-ObservationRenderer::ObservationRenderer(int rows, int cols, int height, int width,
-                                         bool egocentric)
+ObservationRenderer::ObservationRenderer(int rows, int cols, int height, int width, bool egocentric)
     : rows_(rows),
       cols_(cols),
       height_(height),
@@ -38,7 +37,8 @@ void ObservationRenderer::DrawBar(float* img, int vrow, int vcol, bool self) con
     left = x0 + (cw - bw) / 2;
     right = left + bw;
   }
-  for (int y = top; y < bottom; ++y) std::fill(img + y * width_ + left, img + y * width_ + right, 0.0f);
+  for (int y = top; y < bottom; ++y)
+    std::fill(img + y * width_ + left, img + y * width_ + right, 0.0f);
 }
 
 void ObservationRenderer::RenderEgocentric(const float* cell_gray, const Cell* positions, int n,

@@ -5,7 +5,7 @@ PYTHON ?= python3
 PIP := $(PYTHON) -m pip
 APT_PACKAGES := libeigen3-dev libopencv-dev libgtest-dev clang-format
 PY_BUILD_DEPS := "scikit-build-core>=0.10" "pybind11>=2.12" cmake ninja
-PY_TEST_DEPS := torch==2.13.0 numpy gymnasium pettingzoo pillow matplotlib pytest ruff opencv-python-headless nbclient nbformat ipykernel scikit-learn
+PY_TEST_DEPS := torch==2.13.0 tensorboardX numpy gymnasium pettingzoo pillow matplotlib pytest ruff opencv-python-headless nbclient nbformat ipykernel scikit-learn
 # The RL libraries the adapters plug into (issue 6); torch stays pinned to 2.13.0.
 PY_ECOSYSTEM_DEPS := torch==2.13.0 stable-baselines3==2.9.2 "ray[rllib]==2.61.0" torchrl==0.15.0
 JOBS ?= 2
@@ -35,13 +35,14 @@ cpp-test: deps
 cpp-tsan: deps
 	cmake -S . -B build/tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDEEPIG_BUILD_TESTS=ON \
 	  -DDEEPIG_SANITIZE=thread
-	cmake --build build/tsan -j $(JOBS) --target thread_pool_test vec_env_test trainer_test planner_test parameter_server_test evaluator_test
+	cmake --build build/tsan -j $(JOBS) --target thread_pool_test vec_env_test trainer_test planner_test parameter_server_test evaluator_test training_stats_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/thread_pool_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/vec_env_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/trainer_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/planner_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/parameter_server_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/evaluator_test
+	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/training_stats_test
 
 lint: deps
 	$(PYTHON) -m ruff check python tests benchmarks tools examples

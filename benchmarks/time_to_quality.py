@@ -133,8 +133,10 @@ def main() -> int:
         return f"{minutes:.1f} min, {steps / 1e6:.2f}M agent-steps"
 
     print()
-    print(f"CPU: {cpu_name()}, 2 worker threads x 8 units; meander {meander:.2f}, "
-          f"0.78 x meander {paper_target:.2f} ({args.episodes} held-out episodes)")
+    print(
+        f"CPU: {cpu_name()}, 2 worker threads x 8 units; meander {meander:.2f}, "
+        f"0.78 x meander {paper_target:.2f} ({args.episodes} held-out episodes)"
+    )
     print()
     print("| preset | to the meander's AUC | to 0.78 of the meander's | best AUC (at) |")
     print("|---|---|---|---|")

@@ -32,8 +32,16 @@ def test_egocentric_centre_is_always_the_observer():
 
 def test_policy_evaluates_in_the_view_it_was_trained_in(tmp_path):
     tr = deepig.Trainer(
-        task="boxes", robots=1, threads=1, units=1, agent_steps=200, eval_episodes=0,
-        progress=False, out=tmp_path, view="egocentric", preset="paper",
+        task="boxes",
+        robots=1,
+        threads=1,
+        units=1,
+        agent_steps=200,
+        eval_episodes=0,
+        progress=False,
+        out=tmp_path,
+        view="egocentric",
+        preset="paper",
     )
     policy = tr.train()
     assert policy.metadata["env"]["view"] == "egocentric"

@@ -160,16 +160,19 @@ def _evaluate(args: argparse.Namespace) -> int:
         if any(m.entropy is not None for m in ev):
             figs.append(plots.plot_entropy(ev, args.out / "entropy.png"))
         (args.out / "table.md").write_text(ev.table(args.reference) + "\n")
-        print(f"wrote {path} (+ _summary.csv, _curves.csv), table.md, "
-              + ", ".join(f.name for f in figs))
+        print(
+            f"wrote {path} (+ _summary.csv, _curves.csv), table.md, "
+            + ", ".join(f.name for f in figs)
+        )
     return 0
 
 
 def _reproduce(args: argparse.Namespace) -> int:
     from deepig.experiments import reproduce
 
-    text = reproduce(args.out, only=args.only, episodes=args.episodes, seed=args.seed,
-                     num_threads=args.threads)
+    text = reproduce(
+        args.out, only=args.only, episodes=args.episodes, seed=args.seed, num_threads=args.threads
+    )
     print(text)
     print(f"wrote {args.out}/RESULTS.md and the figures beside it")
     return 0

@@ -220,9 +220,7 @@ class Evaluation:
                 if m.covered_share > 0
                 else "never (0%)"
             )
-            row += (
-                f" {100 * m.collision_rate:.1f}% | {m.collisions_per_episode:.3f} | {cover} |"
-            )
+            row += f" {100 * m.collision_rate:.1f}% | {m.collisions_per_episode:.3f} | {cover} |"
             lines.append(row)
         return "\n".join(lines)
 

@@ -222,9 +222,7 @@ def plot_auc_bars(evaluation: Any, out: PathLike, title: Optional[str] = None) -
 
 
 def _title(evaluation: Any, what: str = "NRMSE") -> str:
-    return (
-        f"{what}: {evaluation.task}, N={evaluation.robots}, {evaluation.episodes} episodes"
-    )
+    return f"{what}: {evaluation.task}, N={evaluation.robots}, {evaluation.episodes} episodes"
 
 
 def record_episode(

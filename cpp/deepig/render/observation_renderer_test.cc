@@ -55,6 +55,23 @@ TEST(ObservationRendererTest, UnevenCellsAndObserverDrawnLast) {
   ExpectPicture(out.data() + 25, both, gray);
 }
 
+TEST(ObservationRendererTest, EgocentricCanvasCentredOnEachRobot) {
+  // 2x2 grid, egocentric: a 3x3 canvas of cells on a 6x6 image (2x2 pixels a cell);
+  // canvas cell (1, 1) is the observer's, cells beyond the grid are black ('#').
+  // Robot 0 at (0, 0) sees the grid in the canvas's lower right; robot 1 at (1, 1) in its
+  // upper left. Bars: the observer's 2 wide x 1 high at the top of the centre cell, the
+  // other's 1 wide x 2 high at the left of its cell.
+  ObservationRenderer r(2, 2, 6, 6, /*egocentric=*/true);
+  EXPECT_TRUE(r.egocentric());
+  std::vector<float> gray = {0.1f, 0.2f, 0.3f, 0.4f};
+  std::vector<Cell> robots = {{0, 0}, {1, 1}};
+  std::vector<float> out(2 * 36, -1.0f);
+  r.Render(gray.data(), robots.data(), 2, out.data());
+  ExpectPicture(out.data(), {"######", "######", "####11", "##0011", "##22#3", "##22#3"}, gray);
+  ExpectPicture(out.data() + 36, {"#011##", "#011##", "22####", "2233##", "######", "######"},
+                gray);
+}
+
 TEST(ObservationRendererTest, CellGrayMeasuredNormalisation) {
   const auto& lut = ViridisGrayLut();
   const double est[4] = {2.0, -0.5, 4.0, 3.0};

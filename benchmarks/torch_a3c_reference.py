@@ -97,6 +97,9 @@ def _worker(
             gae = gae * gamma * lam + delta
             policy_loss = policy_loss - log_probs[i] * gae - 0.01 * entropies[i]
         optimizer.zero_grad()
+        # The local model's gradients too: optimizer.zero_grad() clears only the shared
+        # model's, and without this every backward() would add to all earlier rollouts'.
+        model.zero_grad()
         (policy_loss + 0.5 * value_loss).sum().backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 50)
         for p, sp in zip(model.parameters(), shared.parameters()):

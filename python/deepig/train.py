@@ -138,7 +138,8 @@ class Trainer:
         options = {**preset_options(preset), **options}
         env_kwargs = {k: v for k, v in options.items() if k not in _TRAINER_OPTIONS}
         hyper = {k: v for k, v in options.items() if k in _TRAINER_OPTIONS}
-        self.env_config = make_config(**task_fields(task), num_robots=robots, **env_kwargs)
+        # The task's fields, overridden by the caller's (e.g. generator="dataset").
+        self.env_config = make_config(**{**task_fields(task), **env_kwargs}, num_robots=robots)
         self.out = Path(out) if out is not None else None
         trainer_options: dict[str, Any] = dict(hyper)
         if "units_per_thread" not in hyper:

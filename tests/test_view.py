@@ -57,3 +57,34 @@ def test_presets():
     assert {k: deepig.PRESETS["paper"][k] for k in deepig.TABLE_I} == deepig.TABLE_I
     with pytest.raises(ValueError, match="preset"):
         deepig.Trainer(agent_steps=10, preset="best", progress=False)
+
+
+def test_coverage_bonus_adds_to_new_cells_only():
+    """Rewards with a bonus = rewards without it + bonus where the cell was unmeasured."""
+    base = deepig.World(deepig.make_config(num_robots=3, eta=1.0))
+    bonus = deepig.World(deepig.make_config(num_robots=3, eta=1.0, coverage_bonus=0.25))
+    rng = np.random.default_rng(5)
+    base.reset(seed=9)
+    bonus.reset(seed=9)
+    seen_new = seen_old = 0
+    while not base.truncated:
+        counts = np.asarray(base.counts).reshape(base.config.rows, base.config.cols).copy()
+        actions = rng.integers(0, 4, 3)
+        base.step(actions)
+        bonus.step(actions)
+        for m, (r, c) in enumerate(base.positions):
+            want = base.rewards[m]
+            if not base.collided[m] and counts[r, c] == 0:
+                want += 0.25
+                seen_new += 1
+            elif not base.collided[m]:
+                seen_old += 1
+            assert bonus.rewards[m] == pytest.approx(want, abs=1e-6)
+    assert seen_new > 0 and seen_old > 0
+
+
+def test_coverage_bonus_range():
+    with pytest.raises(ValueError, match="coverage_bonus"):
+        deepig.make_config(coverage_bonus=-0.1)
+    with pytest.raises(ValueError, match="coverage_bonus"):
+        deepig.make_config(coverage_bonus=float("inf"))

@@ -261,6 +261,7 @@ void InitEnv(py::module_& mod) {
       .def_readwrite("gp_lengthscale", &Config::gp_lengthscale)
       .def_readwrite("dataset_block", &Config::dataset_block)
       .def_readwrite("reward_mode", &Config::reward_mode)
+      .def_readwrite("coverage_bonus", &Config::coverage_bonus)
       .def_readwrite("render", &Config::render)
       .def_readwrite("view", &Config::view)
       .def_readwrite("obs_height", &Config::obs_height)

@@ -44,6 +44,7 @@ class Config:
     gp_lengthscale: float
     dataset_block: int
     reward_mode: str
+    coverage_bonus: float
     render: str
     view: str
     obs_height: int

@@ -137,6 +137,9 @@ void Config::Validate() const {
       Fail("estimator", "the gp estimator supports grids of up to 4096 cells");
   }
   render_kind();
+  if (!std::isfinite(coverage_bonus) || coverage_bonus < 0 || coverage_bonus > 1) {
+    Fail("coverage_bonus", "must be in [0, 1], got " + Str(coverage_bonus));
+  }
   if (obs_height < rows) {
     Fail("obs_height", "must be >= rows (" + Str(obs_height) + " < " + Str(rows) + ")");
   }

@@ -65,7 +65,11 @@ struct Config {
 
   // Reward and observation.
   std::string reward_mode = "individual";  // individual | team
-  std::string render = "measurements";     // measurements | estimate
+  // Added to a robot's reward when the cell it measures had no measurement before this
+  // step (0 in the paper; a shaping option of the learning study, docs/semantics.md).
+  // A collision's -1 still replaces the whole reward.
+  double coverage_bonus = 0.0;
+  std::string render = "measurements";  // measurements | estimate
   // global: the paper's picture of the whole grid; egocentric: the same cells on a
   // (2 rows - 1) x (2 cols - 1) canvas centred on the observing robot, cells beyond the
   // grid black (docs/observation.md). Needs obs_height >= 2 rows - 1 (and width).

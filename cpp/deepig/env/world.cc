@@ -32,6 +32,7 @@ World::World(const Config& config)
   next_.resize(n);
   rewards_.assign(n, 0.0f);
   collided_.assign(n, 0);
+  new_cell_.assign(n, 0);
   measurements_.assign(n, 0.0);
   cell_gray_.resize(static_cast<size_t>(config.num_cells()));
   if (config.estimator_kind() == EstimatorKind::kGp) {
@@ -151,6 +152,12 @@ void World::Step(const int* actions) {
       rewards_[m] = static_cast<float>(std::clamp(e_prev - e_m, 0.0, 1.0));
     }
   }
+  if (config_.coverage_bonus > 0) {
+    // Whether each robot's cell was unmeasured before this step (new_cell_ as scratch).
+    for (int m = 0; m < n; ++m) {
+      new_cell_[m] = estimate_.counts()[static_cast<size_t>(Index(positions_[m]))] == 0;
+    }
+  }
   for (int m = 0; m < n; ++m) {
     estimate_.Add(Index(positions_[m]), measurements_[m]);
     if (gp_) gp_->Add(Index(positions_[m]), measurements_[m]);
@@ -160,6 +167,12 @@ void World::Step(const int* actions) {
   if (reward_mode_ == RewardMode::kTeam) {
     std::fill(rewards_.begin(), rewards_.end(),
               static_cast<float>(std::clamp(e_prev - e_t, 0.0, 1.0)));
+  }
+
+  if (config_.coverage_bonus > 0) {
+    for (int m = 0; m < n; ++m) {
+      if (new_cell_[m]) rewards_[m] += static_cast<float>(config_.coverage_bonus);
+    }
   }
 
   std::fill(collided_.begin(), collided_.end(), 0);

@@ -7,6 +7,7 @@
 //   individual: r_m = clip(e_{t-1} - e_t^(m), 0, 1), e_t^(m) = NRMSE with only robot m's
 //               new measurement added to the measurements up to t-1;
 //   team:       r_m = clip(e_{t-1} - e_t, 0, 1);
+// plus coverage_bonus if its cell had no measurement before the step (default 0);
 // and a robot within eta of another (delta * ||x_m - x_n|| <= eta) gets -1 instead.
 // The episode is truncated after step nt; there is no termination.
 #ifndef DEEPIG_ENV_WORLD_H_
@@ -110,6 +111,7 @@ class World {
   int collisions_ = 0;
   std::vector<float> rewards_;
   std::vector<uint8_t> collided_;
+  std::vector<uint8_t> new_cell_;  // scratch: robot m's cell was unmeasured before the step
   std::vector<double> measurements_;
   std::vector<int> perm_;                 // scratch for sampling distinct start cells
   mutable std::vector<float> cell_gray_;  // scratch for rendering

@@ -200,7 +200,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         help="tuned: the learning study's best (default); paper: exactly Table I "
         "(docs/training.md)",
     )
-    t.add_argument("--units", type=int, default=4, help="basic units per thread")
+    t.add_argument("--units", type=int, default=8, help="basic units per thread (8: the study and the shipped agents)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--eval-interval", type=float, default=10.0)
     t.add_argument("--eval-episodes", type=int, default=20)

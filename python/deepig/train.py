@@ -33,8 +33,15 @@ TABLE_I = dict(
 #: Table I with the paper's observation and reward; ``tuned`` is the learning study's best
 #: (RESULTS.md, "Learning study"). Explicit options override a preset's values.
 PRESETS: dict[str, dict[str, Any]] = {
-    "paper": {**TABLE_I, "view": "global"},
-    "tuned": {**TABLE_I, "view": "egocentric", "entropy_coef": 0.001},
+    "paper": {**TABLE_I, "view": "global", "coverage_bonus": 0.0},
+    "tuned": {
+        **TABLE_I,
+        "view": "egocentric",
+        "gamma": 0.95,
+        "gae_lambda": 0.95,
+        "entropy_coef": 0.001,
+        "coverage_bonus": 0.01,
+    },
 }
 #: The preset that ``deepig.Trainer`` and ``deepig train`` use unless told otherwise.
 DEFAULT_PRESET = "tuned"
@@ -118,7 +125,7 @@ class Trainer:
         task: str = "boxes",
         robots: int = 1,
         threads: int = 2,
-        units: int = 4,
+        units: int = 8,
         minutes: Optional[float] = None,
         agent_steps: Optional[int] = None,
         out: Union[str, Path, None] = None,

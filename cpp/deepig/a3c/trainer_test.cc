@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -46,7 +47,15 @@ TEST(TrainerTest, TrainsResumesAndWritesCurve) {
   std::ifstream curve(c.curve_path);
   std::string header;
   std::getline(curve, header);
-  EXPECT_EQ(header, "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate");
+  EXPECT_EQ(header,
+            "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate,steps_per_second,"
+            "entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,"
+            "train_collision_rate");
+  // A trained row carries the updates' statistics (TrainingStats).
+  EXPECT_GT(rows.back().train.updates, 0);
+  EXPECT_GT(rows.back().train.entropy, 0.0);
+  EXPECT_GT(rows.back().train.grad_norm, 0.0);
+  EXPECT_GT(rows.back().steps_per_second, 0.0);
 
   Trainer resumed(c);
   resumed.Resume(c.checkpoint_path);
@@ -62,6 +71,28 @@ TEST(TrainerTest, TrainsResumesAndWritesCurve) {
   EXPECT_THROW(wrong.Resume(c.checkpoint_path), std::invalid_argument);
   std::remove(c.curve_path.c_str());
   std::remove(c.checkpoint_path.c_str());
+}
+
+// A curve begun by an older version (six columns) keeps six columns when resumed.
+TEST(TrainerTest, OldCurveKeepsItsColumns) {
+  TrainerConfig c = Tiny();
+  c.curve_path = ::testing::TempDir() + "/old_curve.csv";
+  {
+    std::ofstream old(c.curve_path);
+    old << "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate\n"
+        << "0.000,0,0,1.0,0.0,0.0\n";
+  }
+  Trainer trainer(c);
+  trainer.Train({});
+  std::ifstream curve(c.curve_path);
+  std::string line;
+  int lines = 0;
+  while (std::getline(curve, line)) {
+    ++lines;
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), 5) << line;
+  }
+  EXPECT_GE(lines, 3);
+  std::remove(c.curve_path.c_str());
 }
 
 TEST(TrainerTest, TickCanStopEarly) {

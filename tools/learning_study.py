@@ -105,7 +105,7 @@ def summarize(out: Path, budgets: list[int]) -> str:
     head = (
         "| trial | options | seeds | "
         + " | ".join(f"AUC at {b / 1e6:g}M (50 ep.)" for b in budgets)
-        + " | final AUC (200 ep.) | agent-steps | wall min |"
+        + " | last curve point (50 ep.) | final AUC (200 ep.) | agent-steps | wall min |"
     )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for name, runs in by_name.items():
@@ -114,10 +114,18 @@ def summarize(out: Path, budgets: list[int]) -> str:
         ]
         opts = ", ".join(f"{k}={v}" for k, v in runs[0]["opts"].items())
         cells = [spread([auc_at(c, b) for c in curves]) for b in budgets]
+        last = ", ".join(
+            f"{c['mean_auc'][-1]:.1f} at {c['env_steps'][-1] / 1e6:.2f}M" for c in curves
+        )
+        final = ", ".join(
+            f"{r['auc200']:.1f} at {r['steps'] / 1e6:g}M" if r["auc200"] == r["auc200"] else "-"
+            for r in runs
+        )
+        budgets_run = "/".join(f"{r['steps'] / 1e6:g}M" for r in runs)
         lines.append(
             f"| {name} | {opts} | {','.join(str(r['seed']) for r in runs)} | "
             + " | ".join(cells)
-            + f" | {spread([r['auc200'] for r in runs])} | {runs[0]['steps'] / 1e6:g}M | "
+            + f" | {last} | {final} | {budgets_run} | "
             f"{spread([r['wall'] / 60 for r in runs])} |"
         )
     return "\n".join(lines)

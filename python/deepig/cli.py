@@ -63,6 +63,10 @@ def _train(args: argparse.Namespace) -> int:
     if args.ray is not None:  # distributed MR-A3C (docs/distributed.md)
         from deepig.distributed import cli_train
 
+        if args.tensorboard is not None:
+            print("--tensorboard is not supported with --ray (yet)", file=sys.stderr)
+            return 2
+
         return cli_train(args, options)
     trainer = Trainer(
         threads=args.threads, tensorboard=args.tensorboard, **trainer_kwargs(args), **options
@@ -196,11 +200,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     t.add_argument(
         "--preset",
         choices=["tuned", "paper"],
-        default="tuned",
-        help="tuned: the learning study's best (default); paper: exactly Table I "
-        "(docs/training.md)",
+        default=None,
+        help="tuned: the learning study's best (default; with --resume: the checkpoint's); "
+        "paper: exactly Table I (docs/training.md)",
     )
-    t.add_argument("--units", type=int, default=8, help="basic units per thread (8: the study and the shipped agents)")
+    t.add_argument(
+        "--units", type=int, default=8, help="basic units per thread (8: the study's, the agents')"
+    )
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--eval-interval", type=float, default=10.0)
     t.add_argument("--eval-episodes", type=int, default=20)
@@ -219,7 +225,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         "--view",
         choices=["global", "egocentric"],
         default=None,
-        help="global: the paper's picture; egocentric: centred on the robot (docs/observation.md)",
+        help="global: the paper's picture; egocentric: centred on the robot (docs/semantics.md)",
     )
     t.add_argument(
         "--tensorboard", type=Path, default=None, help="write TensorBoard logs to this directory"

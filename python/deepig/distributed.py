@@ -35,9 +35,16 @@ import numpy as np
 from deepig import _core
 from deepig.config import config_dict, make_config
 from deepig.policy import Policy
-from deepig.train import DEFAULT_PRESET, TABLE_I, ProgressPrinter, preset_options
+from deepig.train import (
+    TABLE_I,
+    ProgressPrinter,
+    check_view,
+    preset_options,
+    resolve_preset,
+)
 
-#: The learning-curve CSV header (the same columns as :class:`deepig.Trainer`'s).
+#: The learning-curve CSV header: :class:`deepig.Trainer`'s first six columns (the
+#: distributed trainer does not collect the training statistics).
 CURVE_HEADER = "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate"
 #: The trainer's held-out evaluation seeds start here.
 EVAL_SEED_BASE = 1_000_000_007
@@ -351,7 +358,7 @@ class DistributedTrainer:
         workers: int = 2,
         task: str = "boxes",
         robots: int = 1,
-        units: int = 4,
+        units: int = 8,
         minutes: Optional[float] = None,
         agent_steps: Optional[int] = None,
         out: Union[str, Path, None] = None,
@@ -364,13 +371,16 @@ class DistributedTrainer:
         worker_cpus: float = 1.0,
         max_restarts: int = 3,
         max_replacements: Optional[int] = None,
-        preset: str = DEFAULT_PRESET,
+        preset: Optional[str] = None,
         **options: Any,
     ) -> None:
         """See the class docstring."""
         if minutes is None and agent_steps is None:
             raise ValueError("give a budget: minutes=... and/or agent_steps=...")
+        preset = resolve_preset(preset, resume, options)
+        explicit = dict(options)
         options = {**preset_options(preset), **options}
+        check_view(options, explicit, task, resume)
         if minutes is not None and not (float(minutes) > 0):
             raise ValueError(f"minutes must be > 0, got {minutes!r}")
         if agent_steps is not None and int(agent_steps) <= 0:
@@ -391,6 +401,14 @@ class DistributedTrainer:
             raise ValueError(f"max_restarts must be an int >= -1, got {max_restarts!r}")
         if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**64:
             raise ValueError(f"seed must be an int in [0, 2**64), got {seed!r}")
+        several = {k for k in ("epochs", "clip_ratio", "normalize_advantage") if k in options}
+        if several and (options.get("epochs", 1) != 1 or options.get("normalize_advantage")):
+            raise ValueError(
+                f"{', '.join(sorted(several))}: several epochs per rollout and advantage "
+                "normalisation are options of the local trainer only (deepig.Trainer)"
+            )
+        for k in several:
+            options.pop(k)
         unsupported = {"threads", "units_per_thread", "eval_greedy"} & set(options)
         if unsupported:
             raise ValueError(
@@ -399,7 +417,7 @@ class DistributedTrainer:
             )
         hyper = {k: options.pop(k) for k in list(options) if k in TABLE_I}
         table = {**TABLE_I, **hyper}
-        self.env_config = make_config(**_env_fields(task), num_robots=robots, **options)
+        self.env_config = make_config(**{**_env_fields(task), **options}, num_robots=robots)
         # Fail here, in the driver, on options or a checkpoint that every actor would
         # fail on (the server runs on the driver's node, so it reads the same path).
         _core.GradientWorker(

@@ -68,6 +68,10 @@ class TensorBoardLogger:
         self.log_row(p["last_eval"])
         return True
 
+    def flush(self) -> None:
+        """Writes what is buffered to the event file."""
+        self._writer.flush()
+
     def close(self) -> None:
         """Flushes and closes the event file."""
         self._writer.close()

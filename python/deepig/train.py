@@ -53,6 +53,55 @@ EXTRA_OPTIONS: dict[str, Any] = dict(epochs=1, clip_ratio=0.2, normalize_advanta
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
 
 
+def checkpoint_metadata(path: Union[str, Path]) -> dict[str, Any]:
+    """The JSON metadata of a checkpoint (``{}`` if it has none); ``ValueError`` if
+    there is no checkpoint at ``path``."""
+    if not Path(path).is_file():
+        raise ValueError(f"resume: no checkpoint at {str(path)!r}")
+    text = _core.load_checkpoint(str(path))["metadata"]
+    try:
+        meta = json.loads(text) if text else {}
+    except ValueError:
+        return {}
+    return meta if isinstance(meta, dict) else {}
+
+
+def resolve_preset(preset: Optional[str], resume: Any, options: dict[str, Any]) -> str:
+    """The preset a run uses: the caller's; else, when resuming, the checkpoint's
+    (``paper`` for checkpoints from before presets existed); else :data:`DEFAULT_PRESET`."""
+    if preset is not None:
+        preset_options(preset)  # validates the name
+        return preset
+    if resume is not None:
+        return str(checkpoint_metadata(resume).get("preset", "paper"))
+    return DEFAULT_PRESET
+
+
+def check_view(options: dict[str, Any], explicit: dict[str, Any], task: str, resume: Any) -> None:
+    """Clear errors for the two ways a preset's view can surprise: a resumed checkpoint
+    trained in another view, and an egocentric canvas too large for the observation."""
+    view = options.get("view", "global")
+    if resume is not None:
+        env = checkpoint_metadata(resume).get("env", {})
+        trained = env.get("view", "global")
+        if trained != view:
+            raise ValueError(
+                f"resume: the checkpoint was trained with view={trained!r}, this run would "
+                f"use view={view!r}; pass view={trained!r} (or the preset it was trained with)"
+            )
+    if view == "egocentric" and "view" not in explicit:
+        fields = {**task_fields(task), **explicit}
+        rows, cols = int(fields.get("rows", 10)), int(fields.get("cols", 10))
+        height, width = int(fields.get("obs_height", 42)), int(fields.get("obs_width", 42))
+        if height < 2 * rows - 1 or width < 2 * cols - 1:
+            raise ValueError(
+                f"the preset's egocentric view needs obs_height >= 2 rows - 1 and obs_width >= "
+                f"2 cols - 1 ({2 * rows - 1} x {2 * cols - 1} for a {rows} x {cols} grid, got "
+                f"{height} x {width}): pass obs_height/obs_width, view='global' or "
+                "preset='paper'"
+            )
+
+
 def preset_options(preset: str) -> dict[str, Any]:
     """A copy of a preset's options (``ValueError`` naming the valid presets)."""
     if preset not in PRESETS:
@@ -113,8 +162,9 @@ class Trainer:
         progress: print progress lines (or pass a callable taking the progress dict).
         tensorboard: a directory for TensorBoard logs of every learning-curve row
             (:mod:`deepig.tensorboard`; needs tensorboardX).
-        preset: ``"tuned"`` (default: the learning study's best) or ``"paper"`` (Table I
-            and the paper's observation); see :data:`PRESETS`.
+        preset: ``"tuned"`` (the learning study's best) or ``"paper"`` (Table I and the
+            paper's observation); see :data:`PRESETS`. Default: the checkpoint's preset
+            when resuming (``"paper"`` for older checkpoints), else ``"tuned"``.
         **options: Table I hyperparameters (:data:`TABLE_I` names) and environment
             config fields (``rows``, ``reward_mode``, ``noise_std``, ``view``, ...); they
             override the preset's.
@@ -136,13 +186,16 @@ class Trainer:
         seed: int = 0,
         progress: Union[bool, Callable[[dict], Any]] = True,
         tensorboard: Union[str, Path, None] = None,
-        preset: str = DEFAULT_PRESET,
+        preset: Optional[str] = None,
         **options: Any,
     ) -> None:
         """See the class docstring."""
         if minutes is None and agent_steps is None:
             raise ValueError("give a budget: minutes=... and/or agent_steps=...")
+        preset = resolve_preset(preset, resume, options)
+        explicit = dict(options)
         options = {**preset_options(preset), **options}
+        check_view(options, explicit, task, resume)
         env_kwargs = {k: v for k, v in options.items() if k not in _TRAINER_OPTIONS}
         hyper = {k: v for k, v in options.items() if k in _TRAINER_OPTIONS}
         # The task's fields, overridden by the caller's (e.g. generator="dataset").
@@ -216,6 +269,7 @@ class Trainer:
             if self.tensorboard is not None:
                 for row in self.rows:
                     self.tensorboard.log_row(row)
+                self.tensorboard.flush()
             if self.out is not None:
                 (self.out / "config.json").write_text(json.dumps(self.metadata, indent=2))
                 if self.curve_path.exists():

@@ -164,3 +164,49 @@ TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
 
 }  // namespace
 }  // namespace deepig::a3c
+
+namespace deepig::a3c {
+namespace {
+
+// Several epochs: the first epoch (the rollout's own forward) and a re-epoch at unchanged
+// parameters (the stored observations replayed from the rollout's first LSTM state) give
+// the same gradient, and at ratio 1 it is A3C's gradient for the same rollout. Over
+// rollouts 2 and 3 of an episode, so the carried LSTM state matters.
+TEST(GradientWorkerTest, ReepochAtTheSameParametersIsTheRolloutsGradient) {
+  for (int robots : {1, 2}) {
+    SCOPED_TRACE(robots);
+    TrainerConfig a3c = Small(robots);
+    a3c.hyper.gae_lambda = 1.0;
+    TrainerConfig ppo = a3c;
+    ppo.epochs = 3;
+    nn::ActorCritic<float> model(NetOf(a3c));
+    std::vector<float> params(model.num_params());
+    model.Initialize(3, params.data());
+    GradientWorker w_a3c(a3c, 0), w_ppo(ppo, 0);
+    w_a3c.SetParams(params.data());
+    w_ppo.SetParams(params.data());
+    EXPECT_THROW(w_a3c.Reepoch(), std::logic_error);
+    for (int r = 0; r < 3; ++r) {
+      const RolloutResult ra = w_a3c.Rollout();
+      const RolloutResult rp = w_ppo.Rollout();
+      EXPECT_EQ(ra.agent_steps, rp.agent_steps);
+      const std::vector<float> first = w_ppo.grads();
+      EXPECT_LT(MaxAbsDiff(first, w_a3c.grads()), 1e-5 * std::max(1.0, Norm(first)));
+      const RolloutResult re = w_ppo.Reepoch();
+      EXPECT_EQ(re.agent_steps, 0);
+      EXPECT_NEAR(re.grad_norm, rp.grad_norm, 1e-6 * std::max(1.0, rp.grad_norm));
+      EXPECT_LT(MaxAbsDiff(first, w_ppo.grads()), 1e-6 * std::max(1.0, Norm(first)));
+      // A re-epoch from another (wrong) first state would differ: move the parameters and
+      // the gradient must change.
+      std::vector<float> moved = params;
+      for (float& p : moved) p *= 1.01f;
+      w_ppo.SetParams(moved.data());
+      w_ppo.Reepoch();
+      EXPECT_GT(MaxAbsDiff(first, w_ppo.grads()), 1e-7);
+      w_ppo.SetParams(params.data());
+    }
+  }
+}
+
+}  // namespace
+}  // namespace deepig::a3c

@@ -12,7 +12,7 @@
 namespace deepig::a3c {
 
 struct StatsSummary {
-  int64_t updates = 0;      // rollouts (shared-Adam updates) summarised
+  int64_t updates = 0;      // rollouts summarised (with several epochs: their first epochs)
   int64_t robot_steps = 0;  // their robot-steps
   // Means per robot-step (0 when there were none).
   double policy_loss = 0.0;     // -log pi(a|s) * advantage

@@ -72,7 +72,7 @@ struct Config {
   std::string render = "measurements";  // measurements | estimate
   // global: the paper's picture of the whole grid; egocentric: the same cells on a
   // (2 rows - 1) x (2 cols - 1) canvas centred on the observing robot, cells beyond the
-  // grid black (docs/observation.md). Needs obs_height >= 2 rows - 1 (and width).
+  // grid black (docs/semantics.md, "Observation"). Needs obs_height >= 2 rows - 1 (and width).
   std::string view = "global";
   int obs_height = 42;
   int obs_width = 42;

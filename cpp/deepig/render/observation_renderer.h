@@ -7,7 +7,7 @@
 // ceil(cell height / 2)), every other robot vertical (ceil(cell width / 2) x cell
 // height), the observing robot drawn last. Offsets inside a cell round down.
 //
-// Egocentric view (docs/observation.md): the same cells and bars on a virtual grid of
+// Egocentric view (docs/semantics.md, "Observation"): the same cells and bars on a virtual grid of
 // (2 rows - 1) x (2 cols - 1) cells centred on the observing robot, so that its own cell
 // is always the centre cell; virtual cells beyond the grid are black (kOutside).
 //

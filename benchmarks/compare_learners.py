@@ -109,6 +109,7 @@ class A3CLearner:
             eval_episodes=0,
             eval_interval=1e9,
             seed=args.seed,
+            preset="paper",  # Table I, the measured protocol
             progress=self._tick,
             **env_kw,
         )

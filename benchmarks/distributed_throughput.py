@@ -47,6 +47,7 @@ def distributed(workers: int, seconds: float, warmup: float, **kw) -> tuple[floa
             eval_interval=1e9,
             eval_episodes=0,
             checkpoint_minutes=1e9,
+            preset="paper",  # Table I, the measured protocol
             progress=progress,
             **kw,
         )
@@ -76,6 +77,7 @@ def local(threads: int, seconds: float, warmup: float, units: int, **kw) -> floa
         minutes=seconds / 60,
         eval_interval=1e9,
         eval_episodes=0,
+        preset="paper",  # Table I, the measured protocol
         progress=progress,
         **kw,
     ).train()

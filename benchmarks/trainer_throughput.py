@@ -45,6 +45,7 @@ def cpp_training(seconds: float, units: int, config: dict) -> float:
         minutes=seconds / 60,
         eval_interval=1e9,
         eval_episodes=0,
+        preset="paper",  # Table I, the measured protocol
         progress=progress,
         **config,
     )

@@ -18,8 +18,9 @@ import deepig
 from deepig.shipped import AGENTS_DIR
 
 
-def publish(name: str, runs: Path) -> Path:
-    """Publishes one run; returns the checkpoint written."""
+def publish(name: str, runs: Path, command: str = "") -> Path:
+    """Publishes one run; returns the checkpoint written. ``command`` records how the
+    run was made (default: ``bash tools/train_pretrained.sh NAME``)."""
     run = runs / name
     policy = deepig.Policy.load(run / "checkpoint.ckpt")
     meta = json.loads((run / "config.json").read_text())
@@ -43,7 +44,7 @@ def publish(name: str, runs: Path) -> Path:
         "updates": int(policy.metadata["updates"]),
         "wall_seconds": float(policy.metadata["wall_seconds"]),
         "trained_on": trained_on,
-        "command": f"bash tools/train_pretrained.sh {name}",
+        "command": command or f"bash tools/train_pretrained.sh {name}",
     }
     warm = run / "warm_start.txt"
     if warm.is_file():
@@ -68,9 +69,10 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("names", nargs="+")
     p.add_argument("--runs", type=Path, default=Path("runs/pretrained"))
+    p.add_argument("--command", default="", help="how the run was made (recorded)")
     args = p.parse_args()
     for name in args.names:
-        out = publish(name, args.runs)
+        out = publish(name, args.runs, args.command)
         print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB)")
 
 

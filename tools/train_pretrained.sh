@@ -10,21 +10,25 @@ OUT=runs/pretrained
 COMMON=(--threads 2 --units 8 --eval-interval 30 --eval-episodes 50 --checkpoint-minutes 3)
 
 declare -A ARGS=(
-  [boxes-n1]="--task boxes --robots 1 --agent-steps 8000000"
-  [gaussian-n1]="--task gaussian --robots 1 --agent-steps 5000000"
-  [boxes-n2]="--task boxes --robots 2 --agent-steps 2000000"
-  [boxes-n1-gp]="--task boxes --robots 1 --estimator gp --agent-steps 1000000"
-  [gaussian-n1-gp]="--task gaussian --robots 1 --estimator gp --agent-steps 1000000"
-  [boxes-n3]="--task boxes --robots 3 --agent-steps 1000000"
-  [boxes-n4]="--task boxes --robots 4 --agent-steps 1000000"
-  [terrain-n1]="--task terrain --robots 1 --agent-steps 1000000"
+  [boxes-n1]="--task boxes --robots 1 --minutes 60 --preset tuned"
+  [gaussian-n1]="--task gaussian --robots 1 --agent-steps 5000000 --preset paper"
+  [boxes-n2]="--task boxes --robots 2 --agent-steps 2000000 --preset paper"
+  [boxes-n1-gp]="--task boxes --robots 1 --estimator gp --agent-steps 1000000 --preset paper"
+  [gaussian-n1-gp]="--task gaussian --robots 1 --estimator gp --agent-steps 1000000 --preset paper"
+  [boxes-n3]="--task boxes --robots 3 --agent-steps 1000000 --preset paper"
+  [boxes-n4]="--task boxes --robots 4 --agent-steps 1000000 --preset paper"
+  [terrain-n1]="--task terrain --robots 1 --agent-steps 1000000 --preset paper"
 )
+# boxes-n1 is the tuned preset's agent (RESULTS.md, "Learning study": the run of
+# benchmarks/time_to_quality.py); the others were trained with the paper's Table I
+# (--preset paper) before the study and are kept until they are retrained.
 # Multi-robot agents start from the one-robot agent's network and optimiser (the same
 # parameter-shared network; 2M agent-steps from scratch at N = 2 gave a policy worse than
 # a random walk, see RESULTS.md): budget = agent-steps added on top of the warm start.
 # The shipped N = 2..4 agents started from boxes-n1 at 4.0M agent-steps; boxes-n1 and
 # gaussian-n1 were then trained on (8M, 5M): to redo exactly that, first run boxes-n1
-# with a 4M budget, then boxes-n2..n4, then boxes-n1 again.
+# with a 4M budget, then boxes-n2..n4, then boxes-n1 again (that boxes-n1 with
+# --preset paper: its global-view network is what the N = 2..4 agents continue).
 declare -A WARM=([boxes-n2]=boxes-n1 [boxes-n3]=boxes-n1 [boxes-n4]=boxes-n1)
 ORDER=(boxes-n1 gaussian-n1 boxes-n1-gp gaussian-n1-gp boxes-n2 terrain-n1 boxes-n3 boxes-n4)
 [ $# -gt 0 ] && ORDER=("$@")

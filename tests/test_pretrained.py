@@ -56,3 +56,13 @@ def test_unknown_agents_name_what_ships() -> None:
         deepig.pretrained("boxes", robots=9)
     with pytest.raises(ValueError, match="estimator must be"):
         deepig.pretrained("boxes", estimator="kalman")
+
+
+def test_shipped_boxes_agent_beats_the_meander() -> None:
+    """The tuned boxes-n1 (RESULTS.md, "Learning study"): 0.88 of the meander's AUC on
+    1000 episodes; on 100 others it must stay clearly below the meander, evaluated in the
+    egocentric view it was trained in."""
+    policy = deepig.pretrained("boxes", robots=1)
+    assert policy.metadata["env"]["view"] == "egocentric"
+    ev = deepig.evaluate({"agent": policy, "meander": "meander"}, episodes=100, seed=4242)
+    assert ev["agent"].auc_mean < 0.95 * ev["meander"].auc_mean

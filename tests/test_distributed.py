@@ -20,6 +20,9 @@ from deepig.train import read_learning_curve
 
 # A small task keeps rollouts and evaluations fast (8 x 8 observations, 12-step episodes).
 SMALL = dict(rows=6, cols=6, nt=12, obs_height=8, obs_width=8)
+# The trainers get the paper preset: these tests are about the distributed machinery, and
+# the tuned preset's egocentric view needs observations of at least 11 x 11 here.
+TRAIN = dict(SMALL, preset="paper")
 CURVE_HEADER = "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate"
 
 
@@ -82,7 +85,7 @@ def test_server_checkpoint_is_the_trainers_format(tmp_path):
     np.testing.assert_array_equal(policy.params, server.params())
     assert policy.metadata["updates"] == 3 and policy.metadata["task"] == "boxes"
     trainer = deepig.Trainer(
-        robots=2, agent_steps=100, progress=False, eval_episodes=1, resume=path, **SMALL
+        robots=2, agent_steps=100, progress=False, eval_episodes=1, resume=path, **TRAIN
     )
     assert trainer.updates == 3
     np.testing.assert_array_equal(trainer.policy().params, server.params())
@@ -137,7 +140,7 @@ def test_bad_input_is_a_value_error_naming_the_parameter(tmp_path):
     other = tmp_path / "16x16.ckpt"
     _core.ParameterServer(16, 16).save(str(other))
     with pytest.raises(ValueError, match="resume: checkpoint is for another architecture"):
-        DistributedTrainer(minutes=1, resume=other, **SMALL)
+        DistributedTrainer(minutes=1, resume=other, **TRAIN)
 
 
 # ----------------------------------------------------------------------------------
@@ -196,7 +199,7 @@ def first_run(local_ray, tmp_path_factory):
         eval_episodes=3,
         checkpoint_minutes=0.02,
         progress=killer,
-        **SMALL,
+        **TRAIN,
     )
     killer.trainer = trainer
     start = time.monotonic()
@@ -244,7 +247,7 @@ def test_a_worker_that_cannot_be_restarted_is_replaced(local_ray):
         eval_episodes=0,
         max_restarts=0,
         progress=killer,
-        **SMALL,
+        **TRAIN,
     )
     killer.trainer = trainer
     start = time.monotonic()
@@ -267,7 +270,7 @@ def test_an_error_in_the_callback_saves_and_frees_the_cluster(local_ray, tmp_pat
         return True
 
     trainer = DistributedTrainer(
-        workers=2, units=1, minutes=0.5, out=tmp_path, eval_episodes=0, progress=fail, **SMALL
+        workers=2, units=1, minutes=0.5, out=tmp_path, eval_episodes=0, progress=fail, **TRAIN
     )
     with pytest.raises(RuntimeError, match="callback failed"):
         trainer.train()
@@ -320,7 +323,7 @@ def test_resume_continues_the_counters(first_run, tmp_path):
         eval_interval=30.0,
         eval_episodes=2,
         progress=False,
-        **SMALL,
+        **TRAIN,
     )
     curve = read_learning_curve(out / "learning_curve.csv")
     assert curve["updates"][0] == first["updates"]

@@ -48,6 +48,9 @@ def run(tmp_path_factory):
         nt=40,
     )
     tr.train()
+    # tensorboardX writes events from a background thread; close() waits for it, so the
+    # file is complete before the tests read it.
+    tr.tensorboard.close()
     return tr, out
 
 

@@ -54,26 +54,14 @@ T A3cLoss(int steps, int batch, int actions, const T* values, const T* log_probs
       v_next = v;
 
       const T* lp = log_probs + k * actions;
-      T* dz = dlogits + k * actions;
-      double entropy = 0.0;
-      for (int j = 0; j < actions; ++j) {
-        const double l = static_cast<double>(lp[j]);
-        entropy -= std::exp(l) * l;
-      }
+      const double entropy = PolicyEntropy(lp, actions);
       const int a = action_taken[k];
       policy_loss -= static_cast<double>(lp[a]) * gae + hyper.entropy_coef * entropy;
       pg_sum -= static_cast<double>(lp[a]) * gae;
       entropy_sum += entropy;
 
       dvalues[k] = static_cast<T>(-hyper.value_coef * advantage);
-      // d/dz_j of -gae * log p_a - c * H through the log-softmax:
-      //   -gae * (1[j == a] - p_j) + c * p_j * (log p_j + H)
-      for (int j = 0; j < actions; ++j) {
-        const double l = static_cast<double>(lp[j]);
-        const double p = std::exp(l);
-        const double onehot = j == a ? 1.0 : 0.0;
-        dz[j] = static_cast<T>(-gae * (onehot - p) + hyper.entropy_coef * p * (l + entropy));
-      }
+      PolicyLogitGradient(lp, actions, a, -gae, hyper.entropy_coef, entropy, dlogits + k * actions);
     }
   }
   if (stats) {

@@ -12,6 +12,8 @@
 #ifndef DEEPIG_NN_A3C_LOSS_H_
 #define DEEPIG_NN_A3C_LOSS_H_
 
+#include <cmath>
+
 namespace deepig::nn {
 
 struct A3cHyper {
@@ -34,6 +36,31 @@ struct A3cStats {
   double reward = 0.0;
   long long count = 0;
 };
+
+// The entropy H of pi(.|s) from its log-probabilities lp [actions].
+template <typename T>
+inline double PolicyEntropy(const T* lp, int actions) {
+  double entropy = 0.0;
+  for (int j = 0; j < actions; ++j) {
+    const double l = static_cast<double>(lp[j]);
+    entropy -= std::exp(l) * l;
+  }
+  return entropy;
+}
+
+// d/dz_j, through the log-softmax, of g * log pi(a|s) - entropy_coef * H (A3cLoss:
+// g = -advantage; PpoLoss: g = d(-surrogate)/d log pi(a|s)):
+//   dz_j = g (1[j == a] - p_j) + entropy_coef p_j (log p_j + H).
+template <typename T>
+inline void PolicyLogitGradient(const T* lp, int actions, int a, double g, double entropy_coef,
+                                double entropy, T* dz) {
+  for (int j = 0; j < actions; ++j) {
+    const double l = static_cast<double>(lp[j]);
+    const double p = std::exp(l);
+    const double onehot = j == a ? 1.0 : 0.0;
+    dz[j] = static_cast<T>(g * (onehot - p) + entropy_coef * p * (l + entropy));
+  }
+}
 
 // values [steps x batch], log_probs [steps x batch x actions], actions [steps x batch],
 // rewards [steps x batch] (raw; clipped inside), bootstrap [batch].

@@ -43,21 +43,11 @@ T PpoLoss(int steps, int batch, int actions, const T* values, const T* log_probs
     // d(-surrogate)/d log pi(a|s): -ratio A where the unclipped term is the minimum (the
     // two are equal inside the clip range), 0 where the clipped one is.
     const double dlogp = ratio * adv <= clipped * adv ? -ratio * adv : 0.0;
-    double entropy = 0.0;
-    for (int j = 0; j < actions; ++j) {
-      const double l = static_cast<double>(lp[j]);
-      entropy -= std::exp(l) * l;
-    }
+    const double entropy = PolicyEntropy(lp, actions);
     policy_loss += -surrogate - hyper.entropy_coef * entropy;
     pg_sum -= surrogate;
     entropy_sum += entropy;
-    T* dz = dlogits + k * actions;
-    for (int j = 0; j < actions; ++j) {
-      const double l = static_cast<double>(lp[j]);
-      const double p = std::exp(l);
-      const double onehot = j == a ? 1.0 : 0.0;
-      dz[j] = static_cast<T>(dlogp * (onehot - p) + hyper.entropy_coef * p * (l + entropy));
-    }
+    PolicyLogitGradient(lp, actions, a, dlogp, hyper.entropy_coef, entropy, dlogits + k * actions);
   }
   if (stats) {
     stats->policy_loss += pg_sum;

@@ -260,6 +260,7 @@ void InitEnv(py::module_& mod) {
       .def_readwrite("bump_weight_max", &Config::bump_weight_max)
       .def_readwrite("gp_lengthscale", &Config::gp_lengthscale)
       .def_readwrite("dataset_block", &Config::dataset_block)
+      .def_readwrite("dataset_order", &Config::dataset_order)
       .def_readwrite("reward_mode", &Config::reward_mode)
       .def_readwrite("coverage_bonus", &Config::coverage_bonus)
       .def_readwrite("render", &Config::render)
@@ -346,6 +347,7 @@ void InitEnv(py::module_& mod) {
       .def_property_readonly("collisions", &World::collisions)
       .def_property_readonly("coverage", &World::coverage)
       .def_property_readonly("field", [](const World& w) { return GridToArray(w.field()); })
+      .def_property_readonly("field_index", &World::field_index)
       .def_property_readonly(
           "estimate",
           [](const World& w) {
@@ -448,12 +450,23 @@ void InitEnv(py::module_& mod) {
           py::arg("index"), "A copy of environment `index`'s ground-truth field.")
       .def(
           "world_estimate",
+          [](VecEnv& v, int i) {
+            if (i < 0 || i >= v.num_envs()) throw py::index_error("environment index out of range");
+            return GridToArray(v.EstimateCopy(i));
+          },
+          py::arg("index"),
+          "A copy of environment `index`'s estimate P~ (the GP mean with estimator 'gp'), "
+          "as World.estimate.")
+      .def(
+          "world_measured_means",
           [](const VecEnv& v, int i) {
             if (i < 0 || i >= v.num_envs()) throw py::index_error("environment index out of range");
             return VectorToArray(v.world(i).estimate().values(),
                                  {v.config().rows, v.config().cols});
           },
-          py::arg("index"), "A copy of environment `index`'s estimate.")
+          py::arg("index"),
+          "A copy of environment `index`'s per-cell measurement means, as "
+          "World.measured_means.")
       .def_property_readonly("num_envs", &VecEnv::num_envs)
       .def_property_readonly("num_robots", &VecEnv::num_robots)
       .def_property_readonly("num_threads", &VecEnv::num_threads)

@@ -28,8 +28,77 @@ def trainer_kwargs(args: argparse.Namespace) -> dict:
     )
 
 
+def add_dataset_arguments(p: argparse.ArgumentParser, fields: str, order: str) -> None:
+    """``--dataset FILE`` and how it becomes a task (docs/datasets.md)."""
+    g = p.add_argument_group("your own raster (docs/datasets.md)")
+    g.add_argument(
+        "--dataset",
+        type=Path,
+        default=None,
+        help="a raster file (GeoTIFF, netCDF, .npy, .npz): the task's fields; the task is "
+        "named after the file unless --task names it",
+    )
+    g.add_argument("--band", type=int, default=1, help="1-based band / 2-D layer")
+    g.add_argument("--variable", default=None, help="netCDF variable (default: the only one)")
+    g.add_argument("--dataset-block", type=int, default=1, help="raster cells per grid cell")
+    g.add_argument(
+        "--fields",
+        choices=["windows", "cut"],
+        default=fields,
+        help="windows: a random window of the raster per episode; cut: the raster cut into "
+        f"non-overlapping fields, nodata windows left out (default: {fields})",
+    )
+    g.add_argument(
+        "--dataset-order",
+        choices=["random", "sequential"],
+        default=order,
+        help=f"which field an episode takes (default: {order}; sequential: episode i, field i)",
+    )
+
+
+def register_dataset(args: argparse.Namespace) -> None:
+    """Registers ``--dataset`` as a task and points ``args.task`` at it."""
+    from deepig.datasets import BUILTIN_TASKS, cut_fields, load_raster, register_task
+
+    if args.dataset is None:
+        if args.task is None:
+            args.task = "boxes"
+        return
+    side = args.rows or 10
+    raster = load_raster(
+        args.dataset,
+        band=args.band,
+        variable=args.variable,
+        nodata="nan" if args.fields == "cut" else "refuse",
+    )
+    if args.fields == "cut":
+        fields = cut_fields(raster, side, side, args.dataset_block)
+    else:
+        fields = raster
+    name = args.task if args.task not in (None, *BUILTIN_TASKS) else args.dataset.stem
+    register_task(
+        name,
+        fields,
+        block=args.dataset_block,
+        order=args.dataset_order,
+        source=str(args.dataset),
+        overwrite=True,
+        rows=side,
+        cols=side,
+    )
+    n = fields.shape[0] if args.fields == "cut" else 1
+    print(
+        f"task {name!r}: {n} field(s) from {args.dataset} ({raster.shape[0]} x "
+        f"{raster.shape[1]} cells, {args.fields}, {args.dataset_order} order)",
+        flush=True,
+    )
+    args.task = name
+
+
 def _train(args: argparse.Namespace) -> int:
     from deepig.train import Trainer
+
+    register_dataset(args)
 
     options = {}
     for name in (
@@ -130,8 +199,14 @@ def _baselines(args: argparse.Namespace) -> int:
 
 def _evaluate(args: argparse.Namespace) -> int:
     from deepig import plots
+    from deepig.datasets import task_fields
     from deepig.evaluate import evaluate
 
+    register_dataset(args)
+    if args.episodes is None:  # a cut dataset: every field once; else the paper's 1000
+        fields = task_fields(args.task).get("dataset")
+        cut = args.dataset is not None and args.fields == "cut"
+        args.episodes = len(fields) if cut and fields is not None else 1000
     config: dict = {}
     if args.estimator:
         config["estimator"] = args.estimator
@@ -139,9 +214,10 @@ def _evaluate(args: argparse.Namespace) -> int:
         config["noise_std"] = args.noise_std
     if args.rows:
         config["rows"] = config["cols"] = args.rows
+    seeds = "" if args.seed is None else f" (seeds {args.seed}..{args.seed + args.episodes - 1})"
     print(
         f"evaluating {len(args.methods)} method(s) on {args.episodes} episodes of "
-        f"{args.task}, N={args.robots} (seeds {args.seed}..{args.seed + args.episodes - 1})",
+        f"{args.task}, N={args.robots}{seeds}",
         flush=True,
     )
     ev = evaluate(
@@ -190,7 +266,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     p = argparse.ArgumentParser(prog="deepig", description="DeepIG command line")
     sub = p.add_subparsers(dest="command", required=True)
     t = sub.add_parser("train", help="train an MR-A3C agent")
-    t.add_argument("--task", default="boxes", choices=list(TASKS))
+    t.add_argument("--task", default=None, help=f"{', '.join(TASKS)} (default boxes)")
     t.add_argument("--robots", type=int, default=1)
     t.add_argument("--minutes", type=float, default=None)
     t.add_argument("--agent-steps", type=int, default=None)
@@ -255,6 +331,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         help="train on a Ray cluster: auto, ray://HOST:10001, or local (docs/distributed.md)",
     )
     t.add_argument("--workers", type=int, default=2, help="Ray worker actors (with --ray)")
+    add_dataset_arguments(t, fields="windows", order="random")
     c = sub.add_parser("plot-curve", help="plot a run's learning curve with baseline lines")
     c.add_argument("run", type=Path, help="a training output directory")
     c.add_argument("--reference", nargs="*", default=["meander"])
@@ -275,10 +352,20 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         default=["random", "smart_random", "meander"],
         help="planner names, checkpoint paths, or pretrained:NAME",
     )
-    e.add_argument("--task", default="boxes", choices=list(TASKS))
+    e.add_argument("--task", default=None, help=f"{', '.join(TASKS)} (default boxes)")
     e.add_argument("--robots", type=int, default=1)
-    e.add_argument("--episodes", type=int, default=1000)
-    e.add_argument("--seed", type=int, default=DEFAULT_SEED)
+    e.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help="default 1000; with a cut --dataset, one episode per field",
+    )
+    e.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help=f"first episode's seed (default {DEFAULT_SEED}; 0 with a sequential dataset)",
+    )
     e.add_argument("--estimator", choices=["mean", "gp"], default=None)
     e.add_argument("--noise-std", type=float, default=None)
     e.add_argument("--rows", type=int, default=None, help="grid side (rows = cols)")
@@ -287,6 +374,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     e.add_argument("--threads", type=int, default=None)
     e.add_argument("--reference", default="meander", help="the table's ratio column")
     e.add_argument("--out", type=Path, default=None)
+    add_dataset_arguments(e, fields="cut", order="sequential")
     r = sub.add_parser("reproduce", help="the paper's experiments from the shipped agents")
     r.add_argument("--only", nargs="+", choices=list(EXPERIMENTS), default=None)
     r.add_argument("--episodes", type=int, default=1000)

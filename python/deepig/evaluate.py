@@ -37,7 +37,7 @@ import numpy as np
 from deepig import _core
 from deepig import gp as _gp
 from deepig.config import config_dict, make_config
-from deepig.datasets import task_fields
+from deepig.datasets import dataset_record, task_fields
 
 #: Seeds of the final evaluations: episode i uses DEFAULT_SEED + i. Far from the
 #: trainer's learning-curve seeds (1_000_000_007 + i) and from training streams.
@@ -183,6 +183,11 @@ class Evaluation:
     config: dict[str, Any]
     methods: dict[str, MethodResult]
     entropy_gp: Optional[tuple[float, float, float]] = None
+    #: The rasters of a dataset task (:func:`deepig.datasets.dataset_record`: count,
+    #: shape, content hash, source, order, block); None for generated fields.
+    dataset: Optional[dict[str, Any]] = None
+    #: The raster each episode took (dataset tasks), else None.
+    field_index: Optional[np.ndarray] = None
 
     def __getitem__(self, name: str) -> MethodResult:
         return self.methods[name]
@@ -235,6 +240,8 @@ class Evaluation:
             "greedy": self.greedy,
             "config": self.config,
             "entropy_gp": list(self.entropy_gp) if self.entropy_gp else None,
+            "dataset": self.dataset,
+            "field_index": None if self.field_index is None else self.field_index.tolist(),
             "methods": [m.to_dict() for m in self.methods.values()],
         }
 
@@ -277,6 +284,7 @@ class Evaluation:
             raise ValueError(f"{path}: not a deepig evaluation file")
         methods = [MethodResult.from_dict(m) for m in d["methods"]]
         gp_h = d.get("entropy_gp")
+        fields = d.get("field_index")
         return cls(
             task=d["task"],
             robots=int(d["robots"]),
@@ -286,6 +294,8 @@ class Evaluation:
             config=dict(d["config"]),
             methods={m.name: m for m in methods},
             entropy_gp=tuple(gp_h) if gp_h else None,
+            dataset=d.get("dataset"),
+            field_index=None if fields is None else np.asarray(fields, dtype=np.int64),
         )
 
 
@@ -348,7 +358,7 @@ def evaluate(
     task: str = "boxes",
     robots: int = 1,
     episodes: int = 1000,
-    seed: int = DEFAULT_SEED,
+    seed: Optional[int] = None,
     entropy: Optional[bool] = None,
     greedy: bool = True,
     num_threads: Optional[int] = None,
@@ -359,10 +369,13 @@ def evaluate(
 
     Args:
         methods: a list of methods or a ``{label: method}`` dict (module doc).
-        task: a task of :data:`deepig.datasets.TASKS` (boxes, gaussian, gp, terrain).
+        task: a task of :data:`deepig.datasets.TASKS` (boxes, gaussian, gp, terrain, or
+            one of :func:`deepig.datasets.register_task`).
         robots: robots per episode (N).
         episodes: how many episodes; episode ``i`` is ``World(config).reset(seed + i)``.
-        seed: the first episode's seed.
+        seed: the first episode's seed. Default :data:`DEFAULT_SEED`; ``0`` for a dataset
+            task with ``dataset_order="sequential"``, so that episode ``i`` takes raster
+            ``i mod n`` (raster ``(seed + i) mod n`` for any other seed).
         entropy: record the GP posterior entropy after every step for every method, with
             one set of hyperparameters (the task's est_* ones with ``estimator="gp"``,
             else fitted on fresh fields of the task). Default: when a GP is involved
@@ -380,9 +393,11 @@ def evaluate(
         raise ValueError(f"robots must be a positive integer, got {robots!r}")
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+    if seed is not None and (
+        isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+    ):
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    if int(seed) + int(episodes) > 2**64:
+    if seed is not None and int(seed) + int(episodes) > 2**64:
         raise ValueError("seed + episodes must stay below 2**64")
     if num_threads is None:
         num_threads = os.cpu_count() or 1
@@ -401,6 +416,9 @@ def evaluate(
 
     task_kwargs = {**task_fields(task), "num_robots": int(robots), **config}
     base = make_config(**task_kwargs)
+    dataset = dataset_record(base, task)
+    if seed is None:
+        seed = 0 if dataset is not None and base.dataset_order == "sequential" else DEFAULT_SEED
     # Fix the estimator's hyperparameters once, so every method sees the same ones.
     if base.estimator == "gp":
         for name in ("est_lengthscale", "est_sigma_f", "est_sigma_n"):
@@ -419,6 +437,13 @@ def evaluate(
             hyper = _gp.fit(_gp.sample_config_fields(base, 32, _gp.DEFAULT_FIT_SEED))
             entropy_gp = tuple(float(v) for v in hyper)  # type: ignore[assignment]
     seeds = [int(seed) + i for i in range(int(episodes))]
+    field_index = None
+    if dataset is not None:  # which raster each episode takes (a reset is cheap)
+        world = _core.World(base)
+        field_index = np.empty(len(seeds), dtype=np.int64)
+        for i, s in enumerate(seeds):
+            world.reset(s)
+            field_index[i] = world.field_index
 
     results: dict[str, MethodResult] = {}
     for label, method in resolved:
@@ -463,6 +488,8 @@ def evaluate(
         config=config_dict(base),
         methods=results,
         entropy_gp=entropy_gp,
+        dataset=dataset,
+        field_index=field_index,
     )
 
 

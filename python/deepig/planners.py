@@ -69,6 +69,7 @@ import numpy as np
 from deepig import _core
 from deepig import gp as _gp
 from deepig.config import config_dict, make_config
+from deepig.datasets import fingerprint
 
 #: Every planner name, in the paper's order.
 NAMES: tuple[str, ...] = tuple(_core.PLANNER_NAMES)
@@ -107,7 +108,11 @@ class PlannerState:
 
 
 def _config_key(config: _core.Config) -> tuple:
-    return tuple(sorted(config_dict(config).items()))
+    """What a cached core or fitted GP depends on: every field, the rasters included
+    (by content hash: two datasets with the same fields differ only there)."""
+    rasters = config.dataset if config.generator == "dataset" else None
+    data = fingerprint(rasters) if rasters is not None else None
+    return (*sorted(config_dict(config).items()), ("dataset", data))
 
 
 class Planner:

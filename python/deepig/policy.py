@@ -113,15 +113,39 @@ class Policy:
         return cls(ck["params"], ck["in_height"], ck["in_width"], metadata, seed)
 
     def evaluate(
-        self, episodes: int = 100, seed: int = 1_000_000_007, greedy: bool = True, **config: Any
+        self,
+        episodes: int = 100,
+        seed: int = 1_000_000_007,
+        greedy: bool = True,
+        task: Optional[str] = None,
+        **config: Any,
     ) -> dict[str, Any]:
-        """Mean AUC and collisions over ``episodes`` seeded episodes of a task."""
-        from deepig.config import make_config
+        """Mean AUC and collisions over ``episodes`` seeded episodes of a task.
 
+        The task defaults to the policy's own (``metadata["task"]``, with the robots and
+        the environment fields it was trained with); ``task=`` picks another one (the
+        policy's observation settings still apply). ``config`` overrides any field.
+        """
+        from deepig.config import CONFIG_FIELDS, make_config
+        from deepig.datasets import TASKS, task_fields
+
+        env = dict(self.metadata.get("env", {}))
+        fields: dict[str, Any] = {}
+        if task is None and "task" in self.metadata:
+            task = str(self.metadata["task"])
+            if task not in TASKS:
+                raise ValueError(
+                    f"task: this policy was trained on task {task!r}, which is not "
+                    "registered in this process; deepig.datasets.register_task it first, "
+                    "or pass task=..."
+                )
+            # The training environment, less its seed (episodes bring their own).
+            fields = {k: v for k, v in env.items() if k in CONFIG_FIELDS and k != "seed"}
+        if task is not None:
+            fields.update(task_fields(task))
         # The policy's own observation settings unless the caller overrides them.
-        env = self.metadata.get("env", {})
-        for key in ("view", "obs_height", "obs_width"):
-            if key in env and key not in config:
-                config[key] = env[key]
-        cfg = make_config(**config)
+        for key in ("view", "obs_height", "obs_width", "render"):
+            if key in env:
+                fields[key] = env[key]
+        cfg = make_config(**{**fields, **config})
         return _core.evaluate_policy(self._core, cfg, list(range(seed, seed + episodes)), greedy)

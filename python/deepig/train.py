@@ -11,7 +11,7 @@ from typing import Any, Callable, Optional, Union
 
 from deepig import _core
 from deepig.config import config_dict, make_config
-from deepig.datasets import task_fields
+from deepig.datasets import dataset_record, task_fields
 from deepig.policy import Policy
 
 #: Table I of the paper (and the spec's MR-A3C section).
@@ -149,7 +149,8 @@ class Trainer:
 
     Args:
         task: a task of :data:`deepig.datasets.TASKS` (``boxes``, ``gaussian``, ``gp``,
-            ``terrain``).
+            ``terrain``, or one of :func:`deepig.datasets.register_task`; the metadata
+            then records the rasters, :func:`deepig.datasets.dataset_record`).
         robots: robots per environment (N).
         threads: worker threads; units: basic units (environments) per thread.
         minutes / agent_steps: the budget of one ``train()`` call (either or both).
@@ -220,6 +221,9 @@ class Trainer:
             "env": config_dict(self.env_config),
             "trainer": {k: v for k, v in trainer_options.items()},
         }
+        dataset = dataset_record(self.env_config, task)
+        if dataset is not None:
+            self.metadata["dataset"] = dataset
         if self.out is not None:
             self.out.mkdir(parents=True, exist_ok=True)
             trainer_options["curve_path"] = str(self.curve_path)

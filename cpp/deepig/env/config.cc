@@ -73,6 +73,13 @@ ViewKind Config::view_kind() const {
   Fail("view", "unknown view '" + view + "' (expected global or egocentric)");
 }
 
+DatasetOrder Config::dataset_order_kind() const {
+  if (dataset_order == "random") return DatasetOrder::kRandom;
+  if (dataset_order == "sequential") return DatasetOrder::kSequential;
+  Fail("dataset_order",
+       "unknown dataset order '" + dataset_order + "' (expected random or sequential)");
+}
+
 void Config::Validate() const {
   constexpr int kMaxSide = 4096;
   if (rows < 1 || rows > kMaxSide) Fail("rows", "must be in [1, 4096], got " + Str(rows));
@@ -112,6 +119,7 @@ void Config::Validate() const {
     Fail("generator", "gp fields are limited to grids of at most 1024 cells per side");
   }
   if (dataset_block < 1) Fail("dataset_block", "must be >= 1, got " + Str(dataset_block));
+  dataset_order_kind();
   if (kind == GeneratorKind::kDataset) {
     if (!dataset || dataset->empty())
       Fail("dataset", "generator 'dataset' needs at least one raster");

@@ -19,6 +19,7 @@ enum class RewardMode { kIndividual, kTeam };
 enum class EstimatorKind { kMean, kGp };
 enum class RenderKind { kMeasurements, kEstimate };
 enum class ViewKind { kGlobal, kEgocentric };
+enum class DatasetOrder { kRandom, kSequential };
 
 struct Config {
   // World.
@@ -62,6 +63,10 @@ struct Config {
   // and min-max scales it to [0, A].
   std::shared_ptr<const std::vector<Grid>> dataset;
   int dataset_block = 1;
+  // Which raster an episode takes (docs/datasets.md): random (uniform, with
+  // replacement) | sequential (an episode reset with seed s takes raster s mod n, an
+  // episode that continues the stream takes the raster after the previous one's).
+  std::string dataset_order = "random";
 
   // Reward and observation.
   std::string reward_mode = "individual";  // individual | team
@@ -87,6 +92,7 @@ struct Config {
   EstimatorKind estimator_kind() const;
   RenderKind render_kind() const;
   ViewKind view_kind() const;
+  DatasetOrder dataset_order_kind() const;
   int num_cells() const { return rows * cols; }
 };
 

@@ -53,7 +53,7 @@ FieldGenerator::FieldGenerator(const Config& config)
   }
 }
 
-void FieldGenerator::Generate(Rng* rng, Grid* field) const {
+int64_t FieldGenerator::Generate(Rng* rng, Grid* field, int64_t raster) const {
   field->resize(config_.rows, config_.cols);
   switch (kind_) {
     case GeneratorKind::kBoxes:
@@ -66,9 +66,9 @@ void FieldGenerator::Generate(Rng* rng, Grid* field) const {
       GpSample(rng, field);
       break;
     case GeneratorKind::kDataset:
-      Dataset(rng, field);
-      break;
+      return Dataset(rng, field, raster);
   }
+  return -1;
 }
 
 void FieldGenerator::Boxes(Rng* rng, Grid* field) const {
@@ -118,11 +118,12 @@ void FieldGenerator::GpSample(Rng* rng, Grid* field) const {
   ScaleToAmplitude(config_.amplitude, field);
 }
 
-void FieldGenerator::Dataset(Rng* rng, Grid* field) const {
+int64_t FieldGenerator::Dataset(Rng* rng, Grid* field, int64_t raster) const {
   const Config& c = config_;
   const auto& rasters = *c.dataset;
-  const Grid& src =
-      rasters[static_cast<size_t>(rng->UniformInt(0, static_cast<int64_t>(rasters.size()) - 1))];
+  const int64_t n = static_cast<int64_t>(rasters.size());
+  const int64_t index = raster >= 0 ? raster % n : rng->UniformInt(0, n - 1);
+  const Grid& src = rasters[static_cast<size_t>(index)];
   const int b = c.dataset_block;
   const int wr = c.rows * b, wc = c.cols * b;
   const int r0 = static_cast<int>(rng->UniformInt(0, src.rows() - wr));
@@ -133,6 +134,7 @@ void FieldGenerator::Dataset(Rng* rng, Grid* field) const {
     }
   }
   ScaleToAmplitude(c.amplitude, field);
+  return index;
 }
 
 }  // namespace deepig

@@ -8,6 +8,8 @@
 #ifndef DEEPIG_ENV_FIELD_GENERATOR_H_
 #define DEEPIG_ENV_FIELD_GENERATOR_H_
 
+#include <cstdint>
+
 #include "deepig/common/rng.h"
 #include "deepig/env/config.h"
 
@@ -19,14 +21,16 @@ class FieldGenerator {
   // (the GP sampler's factors), so construction may cost more than Generate.
   explicit FieldGenerator(const Config& config);
 
-  // Writes a new field into *field (resized to rows x cols).
-  void Generate(Rng* rng, Grid* field) const;
+  // Writes a new field into *field (resized to rows x cols). For the dataset
+  // generator, `raster` in [0, n) picks the raster (taken mod n) and -1 draws one at
+  // random; returns the raster used (-1 for the other generators).
+  int64_t Generate(Rng* rng, Grid* field, int64_t raster = -1) const;
 
  private:
   void Boxes(Rng* rng, Grid* field) const;
   void Gaussian(Rng* rng, Grid* field) const;
   void GpSample(Rng* rng, Grid* field) const;
-  void Dataset(Rng* rng, Grid* field) const;
+  int64_t Dataset(Rng* rng, Grid* field, int64_t raster) const;
 
   Config config_;
   GeneratorKind kind_;

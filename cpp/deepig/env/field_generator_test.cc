@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <set>
+#include <stdexcept>
 
 namespace deepig {
 namespace {
@@ -124,6 +125,52 @@ TEST(FieldGeneratorTest, DatasetWindowsVary) {
     firsts.insert(f(0, 1));
   }
   EXPECT_GT(firsts.size(), 3u);
+}
+
+// Constant rasters 0, 1, 2 (plus a ramp so that scaling keeps them apart): the field
+// tells which raster an episode took.
+Config ThreeRasters() {
+  Config c = WithGenerator("dataset");
+  c.rows = 2;
+  c.cols = 2;
+  auto rasters = std::make_shared<std::vector<Grid>>();
+  for (int k = 0; k < 3; ++k) {
+    Grid g(2, 2);
+    g << 0, 1, 2, 3 + k;
+    rasters->push_back(g);
+  }
+  c.dataset = rasters;
+  return c;
+}
+
+TEST(FieldGeneratorTest, DatasetRasterChosenOrDrawn) {
+  Config c = ThreeRasters();
+  c.Validate();
+  FieldGenerator gen(c);
+  Rng rng(3);
+  Grid f;
+  for (int64_t k = 0; k < 7; ++k) {
+    EXPECT_EQ(gen.Generate(&rng, &f, k), k % 3);
+    EXPECT_DOUBLE_EQ(f(1, 0), 4.0 * 2.0 / static_cast<double>(3 + k % 3));  // 2 x A / max
+  }
+  std::set<int64_t> drawn;
+  for (int ep = 0; ep < 60; ++ep) {
+    const int64_t k = gen.Generate(&rng, &f);
+    ASSERT_GE(k, 0);
+    ASSERT_LT(k, 3);
+    drawn.insert(k);
+  }
+  EXPECT_EQ(drawn.size(), 3u);
+  Config boxes = WithGenerator("boxes");
+  EXPECT_EQ(FieldGenerator(boxes).Generate(&rng, &f), -1);
+}
+
+TEST(FieldGeneratorTest, DatasetOrderIsValidated) {
+  Config c = ThreeRasters();
+  c.dataset_order = "shuffled";
+  EXPECT_THROW(c.Validate(), std::invalid_argument);
+  c.dataset_order = "sequential";
+  EXPECT_NO_THROW(c.Validate());
 }
 
 }  // namespace

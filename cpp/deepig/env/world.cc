@@ -42,17 +42,25 @@ World::World(const Config& config)
         (config.nt + 1) * config.num_robots);
     gp_scratch_.resize(static_cast<size_t>(config.num_cells()));
   }
+  if (config.generator_kind() == GeneratorKind::kDataset &&
+      config.dataset_order_kind() == DatasetOrder::kSequential) {
+    next_raster_ = static_cast<int64_t>(config.seed % config.dataset->size());
+  }
   history_.reserve(n * (static_cast<size_t>(config.nt) + 1));
   nrmse_history_.reserve(static_cast<size_t>(config.nt) + 1);
 }
 
 void World::Reset(uint64_t seed) {
   rng_.Seed(seed);
+  if (next_raster_ >= 0) next_raster_ = static_cast<int64_t>(seed % config_.dataset->size());
   Reset();
 }
 
 void World::Reset() {
-  generator_.Generate(&rng_, &field_);
+  field_index_ = generator_.Generate(&rng_, &field_, next_raster_);
+  if (next_raster_ >= 0) {
+    next_raster_ = (next_raster_ + 1) % static_cast<int64_t>(config_.dataset->size());
+  }
   // Distinct uniformly random start cells: a partial Fisher-Yates shuffle.
   const int cells = config_.num_cells();
   perm_.resize(static_cast<size_t>(cells));
@@ -85,6 +93,7 @@ void World::ResetTo(const Grid& field, const std::vector<Cell>& starts) {
     }
   }
   field_ = field;
+  field_index_ = -1;
   std::copy(starts.begin(), starts.end(), positions_.begin());
   StartEpisode();
 }

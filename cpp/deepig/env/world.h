@@ -58,6 +58,9 @@ class World {
   int t() const { return t_; }
   bool truncated() const { return t_ >= config_.nt; }
   const Grid& field() const { return field_; }
+  // The dataset raster this episode's field came from (generator "dataset"), else -1;
+  // -1 too after ResetTo.
+  int64_t field_index() const { return field_index_; }
   // The measurements' per-cell means and counts (what the "measurements" render draws).
   const MeanEstimate& estimate() const { return estimate_; }
   // The estimate P~ that the NRMSE and the reward use: the per-cell means (DeepIG) or
@@ -96,6 +99,9 @@ class World {
   FieldGenerator generator_;
   ObservationRenderer renderer_;
   Rng rng_;
+  // dataset_order "sequential": the raster the next Reset() takes (-1: random order).
+  int64_t next_raster_ = -1;
+  int64_t field_index_ = -1;
 
   bool started_ = false;
   int t_ = 0;

@@ -173,6 +173,45 @@ TEST(WorldTest, ResetStartsOnDistinctCellsAndSeedsReproduce) {
   EXPECT_NEAR(a.nrmse(), 0.0, 1e-15);
 }
 
+Config SequentialDataset(int rasters) {
+  Config c = Small(2, 2, 1);
+  c.generator = "dataset";
+  c.dataset_order = "sequential";
+  auto stack = std::make_shared<std::vector<Grid>>();
+  for (int k = 0; k < rasters; ++k) stack->push_back(Ramp(2, 2) * (k + 1));
+  c.dataset = stack;
+  return c;
+}
+
+TEST(WorldTest, SequentialDatasetOrderFollowsTheSeedThenCycles) {
+  Config c = SequentialDataset(3);
+  World w(c);
+  w.Reset(7);  // 7 mod 3
+  EXPECT_EQ(w.field_index(), 1);
+  w.Reset();  // continuing the stream: the next raster
+  EXPECT_EQ(w.field_index(), 2);
+  w.Reset();
+  EXPECT_EQ(w.field_index(), 0);
+  w.Reset(3);
+  EXPECT_EQ(w.field_index(), 0);
+  // A fresh world starts at its config's seed.
+  c.seed = 5;
+  World fresh(c);
+  fresh.Reset();
+  EXPECT_EQ(fresh.field_index(), 2);
+  // Random order reports the raster it drew; ResetTo reports none.
+  c.dataset_order = "random";
+  World random(c);
+  random.Reset(7);
+  EXPECT_GE(random.field_index(), 0);
+  EXPECT_LT(random.field_index(), 3);
+  random.ResetTo(Ramp(2, 2), {{0, 0}});
+  EXPECT_EQ(random.field_index(), -1);
+  World boxes(Small(3, 3, 1));
+  boxes.Reset(1);
+  EXPECT_EQ(boxes.field_index(), -1);
+}
+
 TEST(WorldTest, ResetToRejectsBadStarts) {
   World w(Small(3, 3, 2));
   EXPECT_THROW(w.ResetTo(Ramp(3, 3), {{0, 0}, {0, 0}}), std::invalid_argument);

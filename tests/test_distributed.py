@@ -334,3 +334,31 @@ def test_resume_continues_the_counters(first_run, tmp_path):
     resumed = deepig.Policy.load(out / "checkpoint.ckpt")
     assert resumed.metadata["updates"] == curve["updates"][-1]
     np.testing.assert_array_equal(resumed.params, policy.params)
+
+
+def test_workers_get_the_rasters_of_a_task_registered_in_the_driver(local_ray, tmp_path):
+    """Ray workers are other processes: a register_task task reaches them with the spec."""
+    from deepig import datasets
+    from deepig.distributed import DistributedTrainer
+
+    fields = np.random.default_rng(1).uniform(size=(3, 8, 8))
+    name = datasets.register_task("ray_fields", fields, source="unit", rows=6, cols=6)
+    try:
+        trainer = DistributedTrainer(
+            task=name,
+            workers=2,
+            units=2,
+            agent_steps=2_000,
+            out=tmp_path,
+            eval_interval=100.0,
+            eval_episodes=2,
+            progress=False,
+            **{k: v for k, v in TRAIN.items() if k not in ("rows", "cols")},
+        )
+        trainer.train()
+    finally:
+        datasets.unregister_task(name)
+    assert trainer.agent_steps_done >= 2_000
+    meta = json.loads((tmp_path / "config.json").read_text())
+    assert meta["task"] == name
+    assert meta["dataset"]["sha256"] == datasets.fingerprint(fields)

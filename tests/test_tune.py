@@ -197,3 +197,37 @@ def test_cli_maps_its_arguments_onto_tune_trainer(monkeypatch, tmp_path):
         dtune.parse_assignments(["rows=5.5"], grid=False)
     with pytest.raises(ValueError, match="KEY=VALUE"):
         dtune.parse_assignments(["gamma"], grid=True)
+
+
+def test_trials_see_a_task_registered_in_the_driver(tmp_path):
+    """Tune's trials run in other processes: a register_task task reaches them."""
+    from deepig import datasets
+    from deepig.tune import tune_trainer
+
+    fields = np.random.default_rng(0).uniform(size=(4, 5, 5))
+    name = datasets.register_task("tune_fields", fields, source="unit", rows=5, cols=5)
+    started = not ray.is_initialized()
+    if started:
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        results = tune_trainer(
+            {"lr": 1e-3},
+            task=name,
+            agent_steps=2_000,
+            seeds=(0,),
+            threads=2,
+            units=2,
+            eval_interval=0.5,
+            eval_episodes=4,
+            out=tmp_path,
+            name="user_task",
+            verbose=0,
+            obs_height=10,
+            obs_width=10,
+        )
+    finally:
+        if started:
+            ray.shutdown()
+        datasets.unregister_task(name)
+    (trial,) = results.trials
+    assert trial["status"] == "done", trial["error"]

@@ -34,6 +34,7 @@ import numpy as np
 
 from deepig import _core
 from deepig.config import config_dict, make_config
+from deepig.datasets import dataset_record
 from deepig.policy import Policy
 from deepig.train import (
     TABLE_I,
@@ -91,10 +92,12 @@ def _env_fields(task: str) -> dict[str, Any]:
     return task_fields(task)
 
 
-def _rebuild_config(env: dict[str, Any], task: str) -> _core.Config:
-    """The driver's config in another process: plain fields plus the task's rasters."""
+def _rebuild_config(env: dict[str, Any], task: str, dataset: Any = None) -> _core.Config:
+    """The driver's config in another process: plain fields plus the rasters (sent with
+    the spec: a task registered in the driver is unknown in the workers' processes)."""
     fields = dict(env)
-    dataset = _env_fields(task).get("dataset")
+    if dataset is None and env.get("generator") == "dataset":
+        dataset = _env_fields(task).get("dataset")
     if dataset is not None:
         fields["dataset"] = dataset
     return make_config(**fields)
@@ -125,7 +128,7 @@ class ParameterServerActor:
         import ray
 
         self.spec = spec
-        env = _rebuild_config(spec["env"], spec["task"])
+        env = _rebuild_config(spec["env"], spec["task"], spec.get("dataset"))
         self.env_config = env
         adam = {k: spec["adam"][k] for k in _ADAM_OPTIONS}
         self.server = _core.ParameterServer(
@@ -297,7 +300,7 @@ class WorkerActor:
         self.server = server
         self.incarnation, start_updates = ray.get(server.register.remote(index))
         self.seed = worker_seed(spec["seed"], index, self.incarnation, start_updates)
-        config = _rebuild_config(spec["env"], spec["task"])
+        config = _rebuild_config(spec["env"], spec["task"], spec.get("dataset"))
         rollout = {k: spec["rollout"][k] for k in _ROLLOUT_OPTIONS}
         self.worker = _core.GradientWorker(
             config, index=index, seed=self.seed, units=spec["units"], **rollout
@@ -463,9 +466,13 @@ class DistributedTrainer:
             },
             "distributed": {"address": address, "workers": workers},
         }
+        dataset = dataset_record(self.env_config, task)
+        if dataset is not None:
+            self.metadata["dataset"] = dataset
         self.spec: dict[str, Any] = {
             "task": task,
             "env": env,
+            "dataset": self.env_config.dataset if dataset is not None else None,
             "units": units,
             "seed": seed,
             "rollout": {k: table[k] for k in _ROLLOUT_OPTIONS},

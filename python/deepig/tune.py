@@ -28,6 +28,7 @@ from typing import Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
+from deepig import datasets
 from deepig.config import CONFIG_FIELDS
 from deepig.train import _format_seconds
 
@@ -189,6 +190,17 @@ def _run_trial(config: dict[str, Any], settings: dict[str, Any]) -> None:
 
     from deepig.train import Trainer
 
+    for t, (fields, source) in settings.get("user_tasks", {}).items():
+        fields = dict(fields)
+        datasets.register_task(
+            t,
+            fields.pop("dataset"),
+            block=fields.pop("dataset_block"),
+            order=fields.pop("dataset_order"),
+            source=source,
+            overwrite=True,
+            **{k: v for k, v in fields.items() if k != "generator"},
+        )
     options = dict(config)
     seed = int(options.pop("seed"))
     trial_args = {k: options.pop(k, settings[k]) for k in _TRIAL_KEYS}
@@ -615,6 +627,13 @@ def tune_trainer(
         eval_episodes=int(eval_episodes),
         fixed=dict(fixed_options),
         experiment_dir=str(out / name),
+        # Tasks of deepig.datasets.register_task live in this process only: the trials
+        # (other processes, other machines) register them again from these fields.
+        user_tasks={
+            t: (dict(datasets.TASKS[t]), datasets.SOURCES.get(t))
+            for t in {task, *(_candidates(search_space.get("task")) or [])}
+            if isinstance(t, str) and t in datasets.TASKS and t not in datasets.BUILTIN_TASKS
+        },
     )
     started = not ray.is_initialized()
     if started:

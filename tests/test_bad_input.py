@@ -142,7 +142,7 @@ def test_parallel_env_bad_actions(actions, error, match):
         (dict(reward_mode="greedy"), ValueError, "reward_mode"),
         (dict(rows=2.5), TypeError, "rows"),
         (dict(rows="10"), TypeError, "rows"),
-        (dict(seed=-1), TypeError, "seed"),
+        (dict(seed=-1), ValueError, "seed"),
         (dict(robots=2), TypeError, "robots"),
         (dict(generator="dataset"), ValueError, "dataset"),
         (dict(generator="dataset", dataset=np.zeros((9, 30))), ValueError, "dataset"),

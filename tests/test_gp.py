@@ -211,7 +211,7 @@ def test_bad_gp_input():
         model.add(9, 1.0)
     with pytest.raises(ValueError, match="off the"):
         model.add((3, 0), 1.0)
-    with pytest.raises(ValueError, match="NaN"):
+    with pytest.raises(ValueError, match="z must be finite"):
         model.add(0, float("nan"))
     with pytest.raises(TypeError):
         model.add("a", 1.0)

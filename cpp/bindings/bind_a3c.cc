@@ -3,8 +3,10 @@
 #include <pybind11/functional.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 
 #include "bindings/bindings.h"
 #include "deepig/a3c/checkpoint.h"
@@ -134,8 +136,30 @@ py::dict CheckpointToDict(const a3c::Checkpoint& ck) {
   d["env_steps"] = ck.env_steps;
   d["episodes"] = ck.episodes;
   d["wall_seconds"] = ck.wall_seconds;
-  d["metadata"] = ck.metadata;
+  // str when the metadata is UTF-8 (it always is when DeepIG wrote it), else bytes:
+  // Policy.load then says what is wrong instead of a UnicodeDecodeError.
+  PyObject* text = PyUnicode_DecodeUTF8(ck.metadata.data(),
+                                        static_cast<Py_ssize_t>(ck.metadata.size()), "strict");
+  if (text != nullptr) {
+    d["metadata"] = py::reinterpret_steal<py::str>(text);
+  } else {
+    PyErr_Clear();
+    d["metadata"] = py::bytes(ck.metadata);
+  }
   return d;
+}
+
+// ValueError naming `name` unless every value is finite (and |v| <= limit when > 0).
+void RequireFiniteArray(const float* v, size_t n, const char* name, double limit) {
+  size_t bad = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const float x = v[i];
+    bad += (!std::isfinite(x) || (limit > 0.0 && std::abs(x) > limit)) ? 1 : 0;
+  }
+  if (bad > 0) {
+    throw py::value_error(std::string(name) + " holds " + std::to_string(bad) + " value(s) that " +
+                          (limit > 0.0 ? "are NaN, inf or beyond +-1e6" : "are NaN or inf"));
+  }
 }
 
 std::vector<float> ParamsFrom(const py::handle& obj, size_t expected) {
@@ -145,6 +169,7 @@ std::vector<float> ParamsFrom(const py::handle& obj, size_t expected) {
     throw py::value_error("params has " + std::to_string(a.size()) + " values; the network needs " +
                           std::to_string(expected));
   }
+  RequireFiniteArray(a.data(), static_cast<size_t>(a.size()), "params", 0.0);
   return std::vector<float>(a.data(), a.data() + a.size());
 }
 
@@ -158,7 +183,13 @@ class PyPolicy {
   const a3c::Policy& policy() const { return *policy_; }
 
   py::tuple Act(const py::handle& obs_in, const py::handle& h_in, const py::handle& c_in,
-                bool greedy) {
+                const py::handle& greedy_in) {
+    if (!py::isinstance<py::bool_>(greedy_in) &&
+        !py::isinstance(greedy_in, py::module_::import("numpy").attr("bool_"))) {
+      throw py::type_error("greedy must be a bool, got " +
+                           std::string(py::str(py::type::handle_of(greedy_in).attr("__name__"))));
+    }
+    const bool greedy = greedy_in.cast<bool>();
     const auto& net = policy_->net();
     auto obs = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(obs_in);
     if (!obs) throw py::type_error("observations must be a float array");
@@ -181,6 +212,10 @@ class PyPolicy {
         throw py::value_error("state arrays must have shape " + ShapeString(state_shape));
       }
     }
+    // Inputs outside [-1e6, 1e6] (or NaN) would give NaN values and log-probabilities.
+    RequireFiniteArray(obs.data(), static_cast<size_t>(obs.size()), "observations", 1e6);
+    RequireFiniteArray(h.data(), static_cast<size_t>(h.size()), "h", 1e6);
+    RequireFiniteArray(c.data(), static_cast<size_t>(c.size()), "c", 1e6);
     py::array_t<float> h_out(state_shape), c_out(state_shape);
     std::memcpy(h_out.mutable_data(), h.data(), sizeof(float) * h.size());
     std::memcpy(c_out.mutable_data(), c.data(), sizeof(float) * c.size());

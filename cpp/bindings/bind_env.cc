@@ -101,9 +101,15 @@ std::vector<int> ActionsFromArray(const py::handle& obj, const std::vector<py::s
     if (size == 2) ConvertActions<uint16_t>(arr, shape, name, &out);
     if (size == 4) ConvertActions<uint32_t>(arr, shape, name, &out);
     if (size == 8) ConvertActions<uint64_t>(arr, shape, name, &out);
-  } else if (kind == 'f' && (size == 4 || size == 8)) {
-    if (size == 4) ConvertActions<float>(arr, shape, name, &out);
-    if (size == 8) ConvertActions<double>(arr, shape, name, &out);
+  } else if (kind == 'f') {
+    if (size == 4) {
+      ConvertActions<float>(arr, shape, name, &out);
+    } else if (size == 8) {
+      ConvertActions<double>(arr, shape, name, &out);
+    } else {  // float16, longdouble: whole values are exact in float64
+      py::array wide = arr.attr("astype")("float64");
+      ConvertActions<double>(wide, shape, name, &out);
+    }
   } else {
     throw py::type_error(std::string(name) + " must hold integers (or whole floats), got dtype " +
                          py::str(arr.dtype()).cast<std::string>());

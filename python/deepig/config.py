@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
+import numpy as np
+
 from deepig import _core
+from deepig._checks import INT32_MAX, UINT64_MAX
 
 #: Every configurable field, with its default (the behaviour spec's defaults).
 CONFIG_FIELDS: dict[str, Any] = {
@@ -25,6 +29,7 @@ def make_config(**kwargs: Any) -> _core.Config:
         if key not in CONFIG_FIELDS:
             valid = ", ".join(sorted(CONFIG_FIELDS))
             raise TypeError(f"unknown config field {key!r}; valid fields are: {valid}")
+        _check_int_width(key, value)
         try:
             setattr(config, key, value)
         except TypeError:
@@ -38,6 +43,13 @@ def make_config(**kwargs: Any) -> _core.Config:
         config.est_sigma_f,
         config.est_sigma_n,
     ):
+        # Every other field is checked before the (expensive) fit: placeholders for the
+        # hyperparameters still to be learned.
+        probe = copy.copy(config)
+        for name in ("est_lengthscale", "est_sigma_f", "est_sigma_n"):
+            if getattr(probe, name) == 0.0:
+                setattr(probe, name, 1.0)
+        probe.validate()
         # MB-DeepIG: learn the GP hyperparameters before the task, on fresh sample
         # fields of that task (never the evaluation seeds).
         from deepig.gp import fit_task
@@ -49,6 +61,24 @@ def make_config(**kwargs: Any) -> _core.Config:
                 setattr(config, name, float(value))
     config.validate()
     return config
+
+
+def _check_int_width(key: str, value: Any) -> None:
+    """ValueError naming the field for an int the C++ field cannot hold (instead of
+    pybind11's "incompatible function arguments")."""
+    default = CONFIG_FIELDS[key]
+    if not isinstance(default, int) or isinstance(default, bool):
+        return
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        return  # the setter's TypeError names the field and the expected type
+    v = int(value)
+    lo, hi = (0, UINT64_MAX) if key == "seed" else (-INT32_MAX - 1, INT32_MAX)
+    if not lo <= v <= hi:
+        what = "a seed in [0, 2**64 - 1]" if key == "seed" else "a 32-bit integer"
+        raise ValueError(
+            f"invalid config field {key!r}: must be {what} (see docs/semantics.md, "
+            f"'Valid ranges'), got {v}"
+        )
 
 
 def config_dict(config: _core.Config) -> dict[str, Any]:

@@ -36,12 +36,17 @@ import numpy as np
 
 from deepig import _core
 from deepig import gp as _gp
+from deepig._checks import INT32_MAX, UINT64_MAX, check_bool, check_int, check_seed
 from deepig.config import config_dict, make_config
 from deepig.datasets import dataset_record, task_fields
 
 #: Seeds of the final evaluations: episode i uses DEFAULT_SEED + i. Far from the
 #: trainer's learning-curve seeds (1_000_000_007 + i) and from training streams.
 DEFAULT_SEED = 3_000_000_019
+
+#: Limits of :func:`evaluate` (docs/semantics.md, "Valid ranges").
+MAX_EPISODES = 10**7
+MAX_RESULT_BYTES = 4 * 10**9
 
 #: The z value of a two-sided 95% normal confidence interval.
 _Z95 = 1.959963984540054
@@ -389,20 +394,24 @@ def evaluate(
     Returns:
         an :class:`Evaluation`.
     """
-    if isinstance(robots, bool) or not isinstance(robots, (int, np.integer)) or robots < 1:
-        raise ValueError(f"robots must be a positive integer, got {robots!r}")
-    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    if seed is not None and (
-        isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
-    ):
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    if seed is not None and int(seed) + int(episodes) > 2**64:
-        raise ValueError("seed + episodes must stay below 2**64")
+    robots = check_int("robots", robots, 1, INT32_MAX)
+    episodes = check_int("episodes", episodes, 1, MAX_EPISODES)
+    if seed is not None:
+        seed = check_seed("seed", seed)
+        if seed + episodes - 1 > UINT64_MAX:
+            raise ValueError(f"seed + episodes - 1 must be <= 2**64 - 1, got {seed + episodes - 1}")
+    greedy = check_bool("greedy", greedy)
+    progress = check_bool("progress", progress)
+    if entropy is not None:
+        entropy = check_bool("entropy", entropy)
     if num_threads is None:
         num_threads = os.cpu_count() or 1
-    if isinstance(num_threads, bool) or not isinstance(num_threads, int) or num_threads < 1:
-        raise ValueError(f"num_threads must be a positive integer, got {num_threads!r}")
+    num_threads = check_int("num_threads", num_threads, 1, 1024)
+    if methods is None or isinstance(methods, (str, bytes, Path)):
+        raise TypeError(
+            "methods: expected a list of methods or a {label: method} dict, got "
+            f"{type(methods).__name__} ({methods!r}); e.g. ['meander', 'pretrained:boxes-n1']"
+        )
     if isinstance(methods, Mapping):
         items = [(str(k), v) for k, v in methods.items()]
         resolved = [(label, _resolve(m)[1]) for label, m in items]
@@ -416,6 +425,14 @@ def evaluate(
 
     task_kwargs = {**task_fields(task), "num_robots": int(robots), **config}
     base = make_config(**task_kwargs)
+    # Per method: NRMSE (and entropy) curves of every episode, in float64.
+    need = len(resolved) * episodes * (base.nt + 1) * 8 * (2 if entropy is not False else 1)
+    if need > MAX_RESULT_BYTES:
+        raise ValueError(
+            f"episodes: {episodes} episodes of nt={base.nt} for {len(resolved)} method(s) "
+            f"would hold {need / 1e9:.1f} GB of curves, more than the {MAX_RESULT_BYTES / 1e9:.0f}"
+            " GB limit; evaluate fewer episodes at a time"
+        )
     dataset = dataset_record(base, task)
     if seed is None:
         seed = 0 if dataset is not None and base.dataset_order == "sequential" else DEFAULT_SEED

@@ -39,6 +39,7 @@ import numpy as np
 import numpy.typing as npt
 
 from deepig import _core
+from deepig._checks import check_bool, check_float, check_int, check_seed
 
 #: First seed of the sample fields :func:`fit_task` draws by default: far from the small
 #: seeds evaluations use, so hyperparameters are never learned on evaluation episodes.
@@ -56,6 +57,31 @@ class Hyperparameters(NamedTuple):
     sigma_n: float
 
 
+#: Limits of :class:`GP` (the C++ GridGp's, docs/semantics.md "Valid ranges").
+MAX_CELLS = 65536
+MAX_MEASUREMENT = 1e12
+
+
+def _cell(cell: Any) -> Any:
+    """A cell as an int index or an (int, int) pair; TypeError for anything else
+    (strings included: ``"12"`` is not the cell (1, 2))."""
+    if isinstance(cell, (bool, np.bool_)):
+        raise TypeError(f"cell must be a row-major index or a (row, col) pair, got {cell!r}")
+    if isinstance(cell, (int, np.integer)):
+        return int(cell)
+    if isinstance(cell, (tuple, list, np.ndarray)) and len(cell) == 2:
+        r, c = cell[0], cell[1]
+        ok = all(
+            isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)) for v in (r, c)
+        )
+        if ok:
+            return (int(r), int(c))
+    raise TypeError(
+        f"cell must be a row-major index or a (row, col) pair of ints, got "
+        f"{type(cell).__name__} ({cell!r})"
+    )
+
+
 class GP:
     """A zero-mean SE-kernel GP over one ``rows x cols`` grid with fixed hyperparameters.
 
@@ -71,7 +97,19 @@ class GP:
         sigma_n: float,
         capacity: int = 0,
     ) -> None:
-        """``capacity``: measurements to allocate for up front (grows on demand)."""
+        """``capacity``: measurements to allocate for up front (grows on demand).
+
+        Valid ranges (docs/semantics.md): ``rows * cols <= 65536`` cells, lengthscale in
+        [1e-3, 1e6] cells, sigma_f and sigma_n in [1e-9, 1e9], capacity in [0, 16384].
+        """
+        rows = check_int("rows", rows, 1, MAX_CELLS)
+        cols = check_int("cols", cols, 1, MAX_CELLS)
+        if rows * cols > MAX_CELLS:
+            raise ValueError(f"rows * cols must be <= {MAX_CELLS} cells, got {rows * cols}")
+        lengthscale = check_float("lengthscale", lengthscale, 1e-3, 1e6)
+        sigma_f = check_float("sigma_f", sigma_f, 1e-9, 1e9)
+        sigma_n = check_float("sigma_n", sigma_n, 1e-9, 1e9)
+        capacity = check_int("capacity", capacity, 0, 16384)
         self._gp = _core.GridGp(rows, cols, lengthscale, sigma_f, sigma_n, capacity)
 
     @property
@@ -120,28 +158,33 @@ class GP:
         self._gp.reset()
 
     def add(self, cell: CellLike, z: float) -> None:
-        """Conditions on one measurement ``z`` of ``cell``."""
-        self._gp.add(cell, float(z))
+        """Conditions on one measurement ``z`` of ``cell`` (``|z| <= 1e12``)."""
+        self._gp.add(_cell(cell), check_float("z", z, -MAX_MEASUREMENT, MAX_MEASUREMENT))
 
     def add_many(self, cells: Sequence[CellLike], values: npt.ArrayLike) -> None:
         """Adds measurements one by one (each is a separate noisy observation)."""
         values = np.asarray(values, dtype=float).reshape(-1)
         if len(cells) != values.size:
             raise ValueError(f"{len(cells)} cells but {values.size} values")
-        for cell, z in zip(cells, values):
-            self._gp.add(cell if not isinstance(cell, np.integer) else int(cell), float(z))
+        checked = [_cell(c) for c in cells]
+        for i, z in enumerate(values):
+            check_float(f"values[{i}]", z, -MAX_MEASUREMENT, MAX_MEASUREMENT)
+        for cell, z in zip(checked, values):
+            self._gp.add(cell, float(z))
 
     def covariance(self, a: CellLike, b: CellLike) -> float:
         """Posterior covariance of the latent field at two cells."""
-        return self._gp.covariance(a, b)
+        return self._gp.covariance(_cell(a), _cell(b))
 
     def covariance_row(self, cell: CellLike) -> np.ndarray:
         """Posterior covariance of ``cell`` with every cell, ``(rows, cols)``."""
-        return self._gp.covariance_row(cell)
+        return self._gp.covariance_row(_cell(cell))
 
     def mean_if_added(self, cell: CellLike, z: float) -> np.ndarray:
         """The posterior mean if one more measurement were added (state unchanged)."""
-        return self._gp.mean_if_added(cell, float(z))
+        return self._gp.mean_if_added(
+            _cell(cell), check_float("z", z, -MAX_MEASUREMENT, MAX_MEASUREMENT)
+        )
 
     def entropy(self) -> float:
         """Posterior differential entropy (nats): sum of the cells' marginal entropies."""
@@ -204,6 +247,18 @@ def fit(
     """
     if isinstance(fields, (list, tuple)) and len(fields) == 0:
         raise ValueError("GP fit needs at least one field, got none")
+    max_iterations = check_int("max_iterations", max_iterations, 1, 100_000)
+    tolerance = check_float("tolerance", tolerance, 0.0, 1.0, lo_open=True)
+    full_output = check_bool("full_output", full_output)
+    if not isinstance(fields, (list, tuple)):
+        try:
+            arr = np.asarray(fields, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise TypeError(
+                "fields must be a 2-D array, a 3-D stack or a list of 2-D arrays"
+            ) from None
+        if arr.size and np.isfinite(arr).all() and np.abs(arr).max() > MAX_MEASUREMENT:
+            raise ValueError(f"fields: values must be within +-{MAX_MEASUREMENT:g} to be fitted")
     info = _core.gp_fit(
         fields,
         lengthscale_bounds,
@@ -229,8 +284,10 @@ def sample_fields(num_fields: int, seed: int = DEFAULT_FIT_SEED, **config: Any) 
 
 def sample_config_fields(config: _core.Config, num_fields: int, seed: int) -> np.ndarray:
     """:func:`sample_fields` for a ready :class:`deepig.Config` (datasets included)."""
-    if int(num_fields) < 1:
-        raise ValueError(f"num_fields must be >= 1, got {num_fields}")
+    num_fields = check_int("num_fields", num_fields, 1, 100_000)
+    seed = check_seed("seed", seed)
+    if seed + num_fields - 1 > 2**64 - 1:
+        raise ValueError("seed + num_fields - 1 must be <= 2**64 - 1")
     world = _core.World(config)
     out = []
     for i in range(int(num_fields)):

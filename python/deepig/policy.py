@@ -13,6 +13,31 @@ from deepig import _core
 State = tuple[np.ndarray, np.ndarray]
 
 
+def _parse_metadata(raw: Any, path: Path) -> dict[str, Any]:
+    """A checkpoint's metadata as a dict: a JSON object (``{}`` when empty), or the raw
+    text under ``"text"`` when it is not JSON; ValueError for JSON that is not an object
+    or an ``env`` that is not one."""
+    if isinstance(raw, bytes):
+        try:
+            raw = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise ValueError(f"Policy.load: {path}: its metadata is not UTF-8 text") from None
+    if not raw:
+        return {}
+    try:
+        metadata = json.loads(raw)
+    except json.JSONDecodeError:
+        return {"text": raw}
+    if not isinstance(metadata, dict):
+        raise ValueError(
+            f"Policy.load: {path}: its metadata is JSON but not an object "
+            f"({type(metadata).__name__})"
+        )
+    if not isinstance(metadata.get("env", {}), dict):
+        raise ValueError(f"Policy.load: {path}: metadata 'env' must be an object")
+    return metadata
+
+
 class Policy:
     """The actor-critic of paper Fig. 4 with trained weights.
 
@@ -102,11 +127,11 @@ class Policy:
     @classmethod
     def load(cls, path: Union[str, Path], seed: int = 0) -> Policy:
         """Reads a trainer or policy checkpoint; ValueError if truncated or corrupted."""
+        path = Path(path)
+        if path.is_dir():
+            raise ValueError(f"Policy.load: {str(path)!r} is a directory, not a checkpoint file")
         ck = _core.load_checkpoint(str(path))
-        try:
-            metadata = json.loads(ck["metadata"]) if ck["metadata"] else {}
-        except json.JSONDecodeError:
-            metadata = {"text": ck["metadata"]}
+        metadata = _parse_metadata(ck["metadata"], path)
         metadata.setdefault("updates", ck["updates"])
         metadata.setdefault("env_steps", ck["env_steps"])
         metadata.setdefault("wall_seconds", ck["wall_seconds"])

@@ -61,7 +61,7 @@ def checkpoint_metadata(path: Union[str, Path]) -> dict[str, Any]:
     text = _core.load_checkpoint(str(path))["metadata"]
     try:
         meta = json.loads(text) if text else {}
-    except ValueError:
+    except (ValueError, TypeError):  # not JSON, or not UTF-8 (bytes)
         return {}
     return meta if isinstance(meta, dict) else {}
 

@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from deepig import _core
+from deepig._checks import INT32_MAX, check_bool, check_int, check_optional_int
 from deepig.config import make_config
 
 SeedLike = Union[None, int, Sequence[int]]
@@ -39,11 +40,9 @@ class VecEnv:
         **config: Any,
     ) -> None:
         """Creates the batch; ``config`` takes any :data:`deepig.CONFIG_FIELDS` name."""
-        for name, value in (("num_envs", num_envs), ("num_threads", num_threads)):
-            if value is not None and (
-                not isinstance(value, (int, np.integer)) or isinstance(value, bool)
-            ):
-                raise TypeError(f"{name} must be an int, got {type(value).__name__}")
+        num_envs = check_int("num_envs", num_envs, 1, INT32_MAX)
+        num_threads = check_optional_int("num_threads", num_threads, 1, INT32_MAX)
+        autoreset = check_bool("autoreset", autoreset)
         if num_threads is None:
             num_threads = max(1, min(os.cpu_count() or 1, int(num_envs)))
         self._config = make_config(**config)

@@ -4,12 +4,15 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <sstream>
 #include <stdexcept>
+#include <system_error>
 
 namespace deepig::a3c {
 
@@ -98,7 +101,21 @@ std::string DescribeNetwork(const nn::ActorCriticConfig& n) {
   return os.str();
 }
 
+namespace {
+
+size_t NonFinite(const std::vector<float>& v) {
+  size_t bad = 0;
+  for (float x : v) bad += std::isfinite(x) ? 0 : 1;
+  return bad;
+}
+
+}  // namespace
+
 void SaveCheckpoint(const std::string& path, const Checkpoint& ck) {
+  if (NonFinite(ck.params) > 0) {
+    throw std::invalid_argument("refusing to save a checkpoint with " +
+                                std::to_string(NonFinite(ck.params)) + " NaN or inf parameters");
+  }
   const nn::ActorCriticLayout layout(ck.net);
   if (ck.params.size() != layout.num_params()) {
     throw std::invalid_argument("checkpoint parameters do not match the network layout");
@@ -164,6 +181,10 @@ void SaveCheckpoint(const std::string& path, const Checkpoint& ck) {
 }
 
 Checkpoint LoadCheckpoint(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw std::invalid_argument("cannot read checkpoint '" + path + "': it is a directory");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::invalid_argument("cannot open checkpoint '" + path + "'");
   const std::vector<char> buf((std::istreambuf_iterator<char>(in)),
@@ -214,6 +235,11 @@ Checkpoint LoadCheckpoint(const std::string& path) {
       layout.params().size() != tensors) {
     throw std::invalid_argument("checkpoint '" + path +
                                 "' does not describe a consistent network layout");
+  }
+  const size_t bad = NonFinite(ck.params) + NonFinite(ck.adam_m) + NonFinite(ck.adam_v);
+  if (bad > 0) {
+    throw std::invalid_argument("checkpoint '" + path + "' holds " + std::to_string(bad) +
+                                " NaN or inf parameter or optimiser values");
   }
   return ck;
 }

@@ -3,9 +3,13 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -71,6 +75,35 @@ TEST(CheckpointTest, RoundTripAndNoTemporaryLeft) {
   EXPECT_EQ(back.metadata, ck.metadata);
   EXPECT_NO_THROW(RequireNetwork(back, nn::ActorCriticConfig{}));
   std::remove(path.c_str());
+}
+
+TEST(CheckpointTest, RefusesNonFiniteParametersAndDirectories) {
+  Checkpoint ck = Sample({});
+  ck.params[5] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(SaveCheckpoint(TempPath("nan.ckpt"), ck), std::invalid_argument);
+  // A file whose optimiser state holds an inf (written before the check existed, or by
+  // hand): patch a good file and recompute its checksum (FNV-1a, last 8 bytes).
+  const std::string path = TempPath("inf.ckpt");
+  Checkpoint good = Sample({});
+  good.adam_v[0] = 1234.5f;
+  SaveCheckpoint(path, good);
+  std::vector<char> bytes = ReadAll(path);
+  const float marker = 1234.5f, inf = std::numeric_limits<float>::infinity();
+  char pattern[4], patch[4];
+  std::memcpy(pattern, &marker, 4);
+  std::memcpy(patch, &inf, 4);
+  auto at = std::search(bytes.begin(), bytes.end(), pattern, pattern + 4);
+  ASSERT_NE(at, bytes.end());
+  std::copy(patch, patch + 4, at);
+  uint64_t h = 0xcbf29ce484222325ULL;
+  for (size_t i = 0; i < bytes.size() - 8; ++i) {
+    h = (h ^ static_cast<uint8_t>(bytes[i])) * 0x100000001b3ULL;
+  }
+  std::memcpy(bytes.data() + bytes.size() - 8, &h, 8);
+  WriteAll(path, bytes);
+  ExpectRejected(path, "NaN or inf");
+  std::remove(path.c_str());
+  ExpectRejected("/tmp", "directory");
 }
 
 TEST(CheckpointTest, RejectsTruncatedCorruptedForeignAndOtherArchitecture) {

@@ -1,8 +1,11 @@
 #include "deepig/env/config.h"
 
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 #include <stdexcept>
+
+#include "deepig/gp/grid_gp.h"
 
 namespace deepig {
 
@@ -31,6 +34,26 @@ void RequirePositive(const std::string& field, double v) {
 void RequireNonNegative(const std::string& field, double v) {
   RequireFinite(field, v);
   if (v < 0) Fail(field, "must be >= 0, got " + Str(v));
+}
+
+// |v| <= hi (and finite): the documented magnitude limit of a real field.
+void RequireAtMost(const std::string& field, double v, double hi) {
+  RequireFinite(field, v);
+  if (std::abs(v) > hi)
+    Fail(field, "must be in [-" + Str(hi) + ", " + Str(hi) + "], got " + Str(v));
+}
+
+void RequireIn(const std::string& field, double v, double lo, double hi) {
+  RequireFinite(field, v);
+  if (!(v >= lo && v <= hi)) {
+    Fail(field, "must be in [" + Str(lo) + ", " + Str(hi) + "], got " + Str(v));
+  }
+}
+
+void RequireIntIn(const std::string& field, int64_t v, int64_t lo, int64_t hi) {
+  if (v < lo || v > hi) {
+    Fail(field, "must be in [" + Str(lo) + ", " + Str(hi) + "], got " + Str(v));
+  }
 }
 
 template <typename T>
@@ -81,44 +104,54 @@ DatasetOrder Config::dataset_order_kind() const {
 }
 
 void Config::Validate() const {
+  // The limits of docs/semantics.md, "Valid ranges": inside them every quantity the
+  // environment computes stays finite and every buffer stays below a few GiB.
   constexpr int kMaxSide = 4096;
-  if (rows < 1 || rows > kMaxSide) Fail("rows", "must be in [1, 4096], got " + Str(rows));
-  if (cols < 1 || cols > kMaxSide) Fail("cols", "must be in [1, 4096], got " + Str(cols));
-  RequirePositive("delta", delta);
+  constexpr double kMaxValue = 1e6;  // amplitude, |phi|, noise_std, delta, eta, sizes
+  RequireIntIn("rows", rows, 1, kMaxSide);
+  RequireIntIn("cols", cols, 1, kMaxSide);
+  RequireIn("delta", delta, 1e-9, kMaxValue);
   if (num_robots < 1) Fail("num_robots", "must be >= 1, got " + Str(num_robots));
   if (num_robots > num_cells()) {
     Fail("num_robots", Str(num_robots) + " robots do not fit on distinct cells of a " + Str(rows) +
                            "x" + Str(cols) + " grid");
   }
-  if (nt < 1) Fail("nt", "must be >= 1, got " + Str(nt));
-  RequireNonNegative("eta", eta);
-  RequireFinite("phi", phi);
-  RequireNonNegative("noise_std", noise_std);
-  RequirePositive("amplitude", amplitude);
+  RequireIntIn("nt", nt, 1, kMaxSteps);
+  // Position and NRMSE histories hold (nt + 1) x robots entries per world.
+  if ((int64_t{nt} + 1) * num_robots > kMaxHistory) {
+    Fail("nt", "(nt + 1) x num_robots must be <= " + Str(kMaxHistory) + ", got " +
+                   Str((int64_t{nt} + 1) * num_robots));
+  }
+  RequireIn("eta", eta, 0.0, kMaxValue);
+  RequireAtMost("phi", phi, kMaxValue);
+  RequireIn("noise_std", noise_std, 0.0, kMaxValue);
+  RequireIn("amplitude", amplitude, 1e-9, kMaxValue);
 
   const GeneratorKind kind = generator_kind();
-  if (boxes_min < 1) Fail("boxes_min", "must be >= 1, got " + Str(boxes_min));
+  RequireIntIn("boxes_min", boxes_min, 1, kMaxShapes);
+  RequireIntIn("boxes_max", boxes_max, 1, kMaxShapes);
   RequireOrdered("boxes_min", boxes_min, "boxes_max", boxes_max);
   RequirePositive("box_side_min", box_side_min);
-  RequireFinite("box_side_max", box_side_max);
+  RequireIn("box_side_max", box_side_max, 0.0, kMaxValue);
   RequireOrdered("box_side_min", box_side_min, "box_side_max", box_side_max);
   RequireNonNegative("box_height_min", box_height_min);
-  RequireFinite("box_height_max", box_height_max);
+  RequireIn("box_height_max", box_height_max, 0.0, kMaxValue);
   RequireOrdered("box_height_min", box_height_min, "box_height_max", box_height_max);
   if (box_height_max > 1.0) Fail("box_height_max", "is a fraction of A and must be <= 1");
-  if (bumps_min < 1) Fail("bumps_min", "must be >= 1, got " + Str(bumps_min));
+  RequireIntIn("bumps_min", bumps_min, 1, kMaxShapes);
+  RequireIntIn("bumps_max", bumps_max, 1, kMaxShapes);
   RequireOrdered("bumps_min", bumps_min, "bumps_max", bumps_max);
   RequirePositive("bump_sigma_min", bump_sigma_min);
-  RequireFinite("bump_sigma_max", bump_sigma_max);
+  RequireIn("bump_sigma_max", bump_sigma_max, 0.0, kMaxValue);
   RequireOrdered("bump_sigma_min", bump_sigma_min, "bump_sigma_max", bump_sigma_max);
   RequirePositive("bump_weight_min", bump_weight_min);
-  RequireFinite("bump_weight_max", bump_weight_max);
+  RequireIn("bump_weight_max", bump_weight_max, 0.0, kMaxValue);
   RequireOrdered("bump_weight_min", bump_weight_min, "bump_weight_max", bump_weight_max);
-  RequirePositive("gp_lengthscale", gp_lengthscale);
+  RequireIn("gp_lengthscale", gp_lengthscale, gp::kMinLengthscale, gp::kMaxLengthscale);
   if (kind == GeneratorKind::kGp && (rows > 1024 || cols > 1024)) {
     Fail("generator", "gp fields are limited to grids of at most 1024 cells per side");
   }
-  if (dataset_block < 1) Fail("dataset_block", "must be >= 1, got " + Str(dataset_block));
+  RequireIntIn("dataset_block", dataset_block, 1, kMaxSide);
   dataset_order_kind();
   if (kind == GeneratorKind::kDataset) {
     if (!dataset || dataset->empty())
@@ -133,16 +166,25 @@ void Config::Validate() const {
                             " window that the grid (x dataset_block) needs");
       }
       if (!g.allFinite()) Fail("dataset", "raster " + Str(i) + " contains NaN or inf");
+      if (g.cwiseAbs().maxCoeff() > kMaxRasterValue) {
+        Fail("dataset", "raster " + Str(i) + " has values beyond +-" + Str(kMaxRasterValue));
+      }
     }
   }
 
   reward_mode_kind();
   if (estimator_kind() == EstimatorKind::kGp) {
-    RequirePositive("est_lengthscale", est_lengthscale);
-    RequirePositive("est_sigma_f", est_sigma_f);
-    RequirePositive("est_sigma_n", est_sigma_n);
+    RequireIn("est_lengthscale", est_lengthscale, gp::kMinLengthscale, gp::kMaxLengthscale);
+    RequireIn("est_sigma_f", est_sigma_f, gp::kMinSigma, gp::kMaxSigma);
+    RequireIn("est_sigma_n", est_sigma_n, gp::kMinSigma, gp::kMaxSigma);
     if (num_cells() > 4096)
       Fail("estimator", "the gp estimator supports grids of up to 4096 cells");
+    // The world's GP holds (nt + 1) x robots measurements x cells doubles.
+    if ((int64_t{nt} + 1) * num_robots * num_cells() > gp::kMaxGpStorage) {
+      Fail("nt", "with the gp estimator (nt + 1) x num_robots x cells must be <= " +
+                     Str(gp::kMaxGpStorage) + ", got " +
+                     Str((int64_t{nt} + 1) * num_robots * num_cells()));
+    }
   }
   render_kind();
   if (!std::isfinite(coverage_bonus) || coverage_bonus < 0 || coverage_bonus > 1) {

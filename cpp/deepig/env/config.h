@@ -21,6 +21,12 @@ enum class RenderKind { kMeasurements, kEstimate };
 enum class ViewKind { kGlobal, kEgocentric };
 enum class DatasetOrder { kRandom, kSequential };
 
+// Limits of Config::Validate besides the per-field ranges (docs/semantics.md).
+inline constexpr int kMaxSteps = 1'000'000;               // nt
+inline constexpr int64_t kMaxHistory = int64_t{1} << 24;  // (nt + 1) x num_robots
+inline constexpr int kMaxShapes = 1000;                   // boxes_max, bumps_max
+inline constexpr double kMaxRasterValue = 1e300;          // |dataset values|
+
 struct Config {
   // World.
   int rows = 10;

@@ -60,6 +60,52 @@ TEST(ConfigTest, RejectsBadFieldsByName) {
   ExpectRejected([](Config& c) { c.generator = "dataset"; }, "dataset");
 }
 
+// The documented limits (docs/semantics.md, "Valid ranges"): finite but extreme values
+// that would give NaN rewards or hang the generators are refused by name.
+TEST(ConfigTest, RejectsExtremeFiniteValuesByName) {
+  ExpectRejected([](Config& c) { c.phi = 1e300; }, "phi");
+  ExpectRejected([](Config& c) { c.phi = -1e7; }, "phi");
+  ExpectRejected([](Config& c) { c.amplitude = 1e160; }, "amplitude");
+  ExpectRejected([](Config& c) { c.noise_std = 1e300; }, "noise_std");
+  ExpectRejected([](Config& c) { c.delta = 1e300; }, "delta");
+  ExpectRejected([](Config& c) { c.eta = 1e300; }, "eta");
+  ExpectRejected([](Config& c) { c.nt = kMaxSteps + 1; }, "nt");
+  ExpectRejected([](Config& c) { c.boxes_max = kMaxShapes + 1; }, "boxes_max");
+  ExpectRejected([](Config& c) { c.bumps_max = 1 << 30; }, "bumps_max");
+  ExpectRejected([](Config& c) { c.box_side_max = 1e300; }, "box_side_max");
+  ExpectRejected([](Config& c) { c.gp_lengthscale = 1e-200; }, "gp_lengthscale");
+  ExpectRejected([](Config& c) { c.dataset_order = "shuffled"; }, "dataset_order");
+  ExpectRejected(
+      [](Config& c) {
+        c.estimator = "gp";
+        c.est_lengthscale = 1e-200;
+        c.est_sigma_f = c.est_sigma_n = 1.0;
+      },
+      "est_lengthscale");
+  ExpectRejected(
+      [](Config& c) {  // the world's GP would need (nt + 1) x cells doubles beyond 2 GiB
+        c.estimator = "gp";
+        c.est_lengthscale = c.est_sigma_f = c.est_sigma_n = 1.0;
+        c.rows = c.cols = c.obs_height = c.obs_width = 64;
+        c.nt = 100000;
+      },
+      "nt");
+  // (nt + 1) x robots histories.
+  ExpectRejected(
+      [](Config& c) {
+        c.nt = kMaxSteps;
+        c.num_robots = 50;
+      },
+      "nt");
+  // The limits themselves are valid.
+  Config edge;
+  edge.phi = -1e6;
+  edge.amplitude = 1e6;
+  edge.noise_std = 1e6;
+  edge.nt = kMaxSteps;
+  EXPECT_NO_THROW(edge.Validate());
+}
+
 TEST(ConfigTest, DatasetChecks) {
   Config c;
   c.generator = "dataset";
@@ -75,6 +121,9 @@ TEST(ConfigTest, DatasetChecks) {
   (*with_nan)[0](3, 4) = std::nan("");
   c.dataset = with_nan;
   c.dataset_block = 1;
+  EXPECT_THROW(c.Validate(), std::invalid_argument);
+  auto huge = std::make_shared<std::vector<Grid>>(1, Grid::Constant(10, 10, 1e301));
+  c.dataset = huge;
   EXPECT_THROW(c.Validate(), std::invalid_argument);
 }
 

@@ -33,7 +33,12 @@ void ScaleToAmplitude(double amplitude, Grid* field) {
   const double lo = field->minCoeff();
   const double hi = field->maxCoeff();
   if (hi > lo) {
-    *field = (field->array() - lo) * (amplitude / (hi - lo));
+    const double scale = amplitude / (hi - lo);
+    if (std::isfinite(scale)) {
+      *field = (field->array() - lo) * scale;
+    } else {  // a range of subnormals: divide first so that nothing overflows
+      *field = ((field->array() - lo) / (hi - lo)) * amplitude;
+    }
   } else {
     field->setZero();
   }

@@ -165,6 +165,23 @@ TEST(FieldGeneratorTest, DatasetRasterChosenOrDrawn) {
   EXPECT_EQ(FieldGenerator(boxes).Generate(&rng, &f), -1);
 }
 
+TEST(FieldGeneratorTest, SubnormalAndHugeRastersScaleToFiniteFields) {
+  for (double scale : {1e-320, 2e299}) {
+    Config c = WithGenerator("dataset");
+    c.rows = c.cols = 2;
+    Grid raster(2, 2);
+    raster << 1, 2, 3, 4;
+    c.dataset = std::make_shared<std::vector<Grid>>(1, raster * scale);
+    c.Validate();
+    Rng rng(1);
+    Grid f;
+    FieldGenerator(c).Generate(&rng, &f);
+    EXPECT_TRUE(f.allFinite()) << scale;
+    EXPECT_DOUBLE_EQ(f.maxCoeff(), 4.0);
+    EXPECT_DOUBLE_EQ(f.minCoeff(), 0.0);
+  }
+}
+
 TEST(FieldGeneratorTest, DatasetOrderIsValidated) {
   Config c = ThreeRasters();
   c.dataset_order = "shuffled";

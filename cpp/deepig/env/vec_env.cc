@@ -1,23 +1,61 @@
 #include "deepig/env/vec_env.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
 namespace deepig {
+
+double VecEnv::BytesNeeded(const Config& c, int num_envs) {
+  const double cells = static_cast<double>(c.num_cells());
+  const double robots = c.num_robots;
+  const double plane = static_cast<double>(c.obs_height) * c.obs_width;
+  const double steps = static_cast<double>(c.nt) + 1;
+  double world = cells * 48 + steps * robots * 24 + plane * 4;  // grids, histories, canvas
+  if (c.estimator == "gp") world += steps * robots * (cells + steps * robots) * 8;
+  const double batch = robots * plane * 4 * 2 + robots * 64;  // observations, per-robot
+  return static_cast<double>(num_envs) * (world + batch);
+}
+
+double VecEnv::MemoryLimit() {
+  constexpr double kCap = 16.0 * (1ULL << 30);
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+  if (pages <= 0 || page <= 0) return kCap;
+  return std::min(kCap, 0.5 * static_cast<double>(pages) * static_cast<double>(page));
+}
+
+void VecEnv::CheckMemory(const Config& c, int num_envs) {
+  const double need = BytesNeeded(c, num_envs), limit = MemoryLimit();
+  if (need > limit) {
+    char msg[256];
+    std::snprintf(msg, sizeof(msg),
+                  "num_envs: %d environments of this config need about %.2f GB, more than the "
+                  "limit of %.2f GB (half this machine's memory, at most 16 GiB)",
+                  num_envs, need / 1e9, limit / 1e9);
+    throw std::length_error(msg);
+  }
+}
+
+int VecEnv::ValidatedThreads(const Config& config, int num_envs, int num_threads) {
+  if (num_envs < 1)
+    throw std::invalid_argument("num_envs must be >= 1, got " + std::to_string(num_envs));
+  if (num_threads < 1) {
+    throw std::invalid_argument("num_threads must be >= 1, got " + std::to_string(num_threads));
+  }
+  config.Validate();
+  CheckMemory(config, num_envs);
+  return std::min({num_threads, num_envs, kMaxThreads});
+}
 
 VecEnv::VecEnv(const Config& config, int num_envs, int num_threads, bool autoreset)
     : config_(config),
       num_envs_(num_envs),
       autoreset_(autoreset),
       plane_(static_cast<size_t>(config.obs_height) * config.obs_width),
-      pool_(std::clamp(num_threads, 1, std::max(num_envs, 1))) {
-  if (num_envs < 1)
-    throw std::invalid_argument("num_envs must be >= 1, got " + std::to_string(num_envs));
-  if (num_threads < 1) {
-    throw std::invalid_argument("num_threads must be >= 1, got " + std::to_string(num_threads));
-  }
-  config_.Validate();
+      pool_(ValidatedThreads(config, num_envs, num_threads)) {
   worlds_.reserve(static_cast<size_t>(num_envs));
   for (int i = 0; i < num_envs; ++i) {
     Config c = config_;

@@ -42,6 +42,14 @@ class VecEnv {
   // throws std::logic_error instead of racing.
   void Step(const int* actions, float* obs_out = nullptr);
 
+  // Approximate bytes num_envs worlds of config and their batch buffers take, and the
+  // limit the constructor enforces (std::length_error naming num_envs beyond it).
+  static double BytesNeeded(const Config& config, int num_envs);
+  static double MemoryLimit();
+  static void CheckMemory(const Config& config, int num_envs);
+  // Worker threads are capped at min(num_threads, num_envs, kMaxThreads).
+  static constexpr int kMaxThreads = 256;
+
   int num_envs() const { return num_envs_; }
   int num_robots() const { return config_.num_robots; }
   int num_threads() const { return pool_.num_threads(); }
@@ -69,6 +77,9 @@ class VecEnv {
   std::vector<double>& coverage() { return coverage_; }                       // B
 
  private:
+  // Validates the arguments and the config (before any allocation); the thread count.
+  static int ValidatedThreads(const Config& config, int num_envs, int num_threads);
+
   void WriteState(int i, float* obs_out);
   void ResetRange(int begin, int end, float* obs_out);
   std::unique_lock<std::mutex> Exclusive();

@@ -3,10 +3,27 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace deepig {
 namespace {
+
+TEST(VecEnvTest, RefusesBatchesBeyondTheMemoryLimitBeforeAllocating) {
+  Config c;
+  const int too_many = 1'000'000;  // ~30 GB of worlds and buffers
+  EXPECT_GT(VecEnv::BytesNeeded(c, too_many), VecEnv::MemoryLimit());
+  try {
+    VecEnv v(c, too_many, 2);
+    FAIL() << "accepted a batch beyond the memory limit";
+  } catch (const std::length_error& e) {
+    EXPECT_NE(std::string(e.what()).find("num_envs"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("GB"), std::string::npos) << e.what();
+  }
+  VecEnv ok(c, 2, 1000);  // threads are capped, not refused
+  EXPECT_EQ(ok.num_threads(), 2);
+}
 
 TEST(VecEnvTest, MatchesSingleWorldsForAnyThreadCount) {
   Config c;

@@ -342,5 +342,27 @@ TEST(ComplementTest, MatchesDenseConditioning) {
   EXPECT_NEAR(cv.ConditionalVariance(0), 1.0 / (*q)(0, 0), 1e-12);
 }
 
+// The documented limits: sizes whose products would overflow or exhaust memory, and
+// finite hyperparameters or measurements whose posterior would not stay finite.
+TEST(GridGpTest, RefusesSizesAndValuesBeyondItsLimits) {
+  const Hyper h{1.0, 1.0, 0.1};
+  EXPECT_THROW(GridGp(65536, 65537, h), std::invalid_argument);  // rows*cols overflows int
+  EXPECT_THROW(GridGp(257, 256, h), std::invalid_argument);      // > kMaxGpCells
+  EXPECT_NO_THROW(GridGp(256, 256, h));
+  EXPECT_THROW(GridGp(64, 64, h, 70000), std::length_error);  // capacity x cells
+  EXPECT_THROW(GridGp(5, 5, Hyper{1e-200, 1.0, 0.1}), std::invalid_argument);
+  EXPECT_THROW(GridGp(5, 5, Hyper{1.0, 1e-300, 0.1}), std::invalid_argument);
+  EXPECT_THROW(GridGp(5, 5, Hyper{1.0, 1.0, 1e10}), std::invalid_argument);
+  GridGp g(5, 5, h);
+  EXPECT_THROW(g.Add(0, 1e300), std::invalid_argument);
+  EXPECT_EQ(g.num_measurements(), 0);
+  g.Add(0, kMaxMeasurement);
+  EXPECT_TRUE(std::isfinite(g.LogMarginalLikelihood()));
+  GridGp edge(5, 5, Hyper{kMinLengthscale, kMinSigma, kMinSigma});
+  edge.Add(3, 1.0);
+  EXPECT_TRUE(std::isfinite(edge.Entropy()));
+  for (double m : edge.mean()) EXPECT_TRUE(std::isfinite(m));
+}
+
 }  // namespace
 }  // namespace deepig::gp

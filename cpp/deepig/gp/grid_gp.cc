@@ -26,6 +26,14 @@ GridGp::GridGp(int rows, int cols, const Hyper& hyper, int capacity)
 
 void GridGp::Reserve(int capacity) {
   if (capacity <= capacity_) return;
+  // V is capacity x cells and L capacity x capacity doubles: both within kMaxGpStorage.
+  const int64_t n64 = num_cells();
+  if (int64_t{capacity} * n64 > kMaxGpStorage ||
+      int64_t{capacity} * int64_t{capacity} > kMaxGpStorage) {
+    throw std::length_error("GP storage for " + std::to_string(capacity) + " measurements on " +
+                            std::to_string(n64) + " cells exceeds " +
+                            std::to_string(kMaxGpStorage) + " doubles (measurements x cells)");
+  }
   const size_t n = static_cast<size_t>(num_cells());
   v_.resize(static_cast<size_t>(capacity) * n);
   std::vector<double> l(static_cast<size_t>(capacity) * capacity, 0.0);
@@ -60,8 +68,14 @@ void GridGp::Add(int cell, double z) {
     throw std::invalid_argument("GP measurement cell " + std::to_string(cell) +
                                 " is off the grid (" + std::to_string(n) + " cells)");
   }
-  if (!std::isfinite(z)) throw std::invalid_argument("GP measurement is NaN or inf");
-  if (m_ == capacity_) Reserve(2 * capacity_);
+  if (!std::isfinite(z) || std::abs(z) > kMaxMeasurement) {
+    throw std::invalid_argument("GP measurement must be finite with |z| <= 1e12, got " +
+                                std::to_string(z));
+  }
+  if (m_ == capacity_) {
+    if (capacity_ > (1 << 29)) throw std::length_error("GP measurement capacity exhausted");
+    Reserve(2 * capacity_);
+  }
 
   // New row of L: l = L^-1 K_{A,a} = V[:, a]; d^2 = k(a,a) + sn^2 - |l|^2 = var_a + sn^2.
   double dot_beta = 0.0;

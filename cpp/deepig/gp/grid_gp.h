@@ -17,16 +17,21 @@
 #define DEEPIG_GP_GRID_GP_H_
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "deepig/gp/kernel.h"
 
 namespace deepig::gp {
 
+// Doubles of V (measurements x cells) or L (measurements^2) a GridGp may hold: 2 GiB.
+inline constexpr int64_t kMaxGpStorage = int64_t{1} << 28;
+
 class GridGp {
  public:
   // capacity: measurements to allocate for up front (grows on demand).
-  // Throws std::invalid_argument for a bad grid or hyperparameters.
+  // Throws std::invalid_argument for a bad grid or hyperparameters, std::length_error
+  // when capacity x cells exceeds kMaxGpStorage.
   GridGp(int rows, int cols, const Hyper& hyper, int capacity = 0);
 
   // Back to the prior (no measurements).

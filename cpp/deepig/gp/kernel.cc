@@ -1,6 +1,7 @@
 #include "deepig/gp/kernel.h"
 
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -8,10 +9,16 @@ namespace deepig::gp {
 
 namespace {
 
-void CheckPositive(double v, const char* name) {
-  if (!std::isfinite(v) || !(v > 0.0)) {
-    throw std::invalid_argument(std::string("GP hyperparameter ") + name +
-                                " must be finite and > 0, got " + std::to_string(v));
+std::string Num(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+void CheckRange(double v, double lo, double hi, const char* name) {
+  if (!std::isfinite(v) || !(v >= lo && v <= hi)) {
+    throw std::invalid_argument(std::string("GP hyperparameter ") + name + " must be in [" +
+                                Num(lo) + ", " + Num(hi) + "], got " + Num(v));
   }
 }
 
@@ -26,9 +33,9 @@ std::vector<double> Table(int size, double lengthscale) {
 }  // namespace
 
 void Hyper::Validate() const {
-  CheckPositive(lengthscale, "lengthscale");
-  CheckPositive(sigma_f, "sigma_f");
-  CheckPositive(sigma_n, "sigma_n");
+  CheckRange(lengthscale, kMinLengthscale, kMaxLengthscale, "lengthscale");
+  CheckRange(sigma_f, kMinSigma, kMaxSigma, "sigma_f");
+  CheckRange(sigma_n, kMinSigma, kMaxSigma, "sigma_n");
 }
 
 GridKernel::GridKernel(int rows, int cols, const Hyper& hyper)
@@ -36,6 +43,11 @@ GridKernel::GridKernel(int rows, int cols, const Hyper& hyper)
   if (rows < 1 || cols < 1) {
     throw std::invalid_argument("GP grid must be at least 1x1, got " + std::to_string(rows) + "x" +
                                 std::to_string(cols));
+  }
+  if (int64_t{rows} * int64_t{cols} > kMaxGpCells) {
+    throw std::invalid_argument("GP grid of " + std::to_string(rows) + "x" + std::to_string(cols) +
+                                " cells is larger than the limit of " +
+                                std::to_string(kMaxGpCells) + " cells (rows * cols)");
   }
   hyper.Validate();
   er_ = Table(rows, hyper.lengthscale);

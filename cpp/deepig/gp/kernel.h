@@ -9,9 +9,19 @@
 #define DEEPIG_GP_KERNEL_H_
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 namespace deepig::gp {
+
+// Documented limits (docs/semantics.md, "Valid ranges"): within them every posterior
+// quantity stays finite; outside them the constructors and Add throw.
+inline constexpr double kMinLengthscale = 1e-3;  // cells
+inline constexpr double kMaxLengthscale = 1e6;
+inline constexpr double kMinSigma = 1e-9;  // sigma_f and sigma_n
+inline constexpr double kMaxSigma = 1e9;
+inline constexpr int64_t kMaxGpCells = int64_t{1} << 16;  // rows * cols
+inline constexpr double kMaxMeasurement = 1e12;           // |z|
 
 struct Hyper {
   double lengthscale = 2.0;  // l, in cells
@@ -19,7 +29,8 @@ struct Hyper {
   double sigma_n = 0.1;      // measurement-noise standard deviation (> 0: repeated
                              // measurements of one cell must stay distinguishable)
 
-  // Throws std::invalid_argument unless all three are finite and > 0.
+  // Throws std::invalid_argument unless lengthscale is in [kMinLengthscale,
+  // kMaxLengthscale] and sigma_f, sigma_n in [kMinSigma, kMaxSigma].
   void Validate() const;
 };
 

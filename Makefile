@@ -5,12 +5,12 @@ PYTHON ?= python3
 PIP := $(PYTHON) -m pip
 APT_PACKAGES := libeigen3-dev libopencv-dev libgtest-dev clang-format
 PY_BUILD_DEPS := "scikit-build-core>=0.10" "pybind11>=2.12" cmake ninja
-PY_TEST_DEPS := torch==2.13.0 tensorboardX numpy gymnasium pettingzoo pillow matplotlib pytest ruff opencv-python-headless nbclient nbformat ipykernel scikit-learn rasterio xarray netCDF4
+PY_TEST_DEPS := torch==2.13.0 tensorboardX numpy gymnasium pettingzoo pillow matplotlib pytest ruff opencv-python-headless nbclient nbformat ipykernel scikit-learn rasterio xarray netCDF4 hypothesis
 # The RL libraries the adapters plug into (issue 6); torch stays pinned to 2.13.0.
 PY_ECOSYSTEM_DEPS := torch==2.13.0 stable-baselines3==2.9.2 "ray[rllib]==2.61.0" torchrl==0.15.0
 JOBS ?= 2
 
-.PHONY: demo test deps build cpp-test cpp-tsan py-test lint bench clean
+.PHONY: demo test deps build cpp-test cpp-tsan py-test lint bench clean fuzz
 
 deps:
 	@if ! dpkg -s $(APT_PACKAGES) >/dev/null 2>&1; then \
@@ -52,6 +52,11 @@ py-test: build
 	$(PYTHON) -m pytest -q tests
 
 test: cpp-test cpp-tsan py-test lint
+
+# The property-based tests of tests/fuzz/ with the deep profile (1500 examples per
+# property; make test runs them with 40).
+fuzz: build
+	DEEPIG_FUZZ_PROFILE=deep $(PYTHON) -m pytest -q tests/test_fuzz_api.py
 
 demo: build
 	$(PYTHON) -m deepig.demo --out results/demo

@@ -75,12 +75,25 @@ def test_coverage_bonus_adds_to_new_cells_only():
         for m, (r, c) in enumerate(base.positions):
             want = base.rewards[m]
             if not base.collided[m] and counts[r, c] == 0:
-                want += 0.25
+                want = min(1.0, want + 0.25)  # a reward never exceeds 1
                 seen_new += 1
             elif not base.collided[m]:
                 seen_old += 1
             assert bonus.rewards[m] == pytest.approx(want, abs=1e-6)
     assert seen_new > 0 and seen_old > 0
+
+
+def test_coverage_bonus_never_lifts_a_reward_above_one():
+    """The largest bonus on the first, most informative steps: rewards stay in [-1, 1]."""
+    w = deepig.World(
+        deepig.make_config(rows=3, cols=3, obs_height=5, obs_width=5, coverage_bonus=1.0, nt=20)
+    )
+    rng = np.random.default_rng(1)
+    for seed in range(5):
+        w.reset(seed=seed)
+        while not w.truncated:
+            w.step(rng.integers(0, 4, 1))
+            assert -1.0 <= w.rewards[0] <= 1.0
 
 
 def test_coverage_bonus_range():

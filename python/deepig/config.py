@@ -67,9 +67,14 @@ def _check_int_width(key: str, value: Any) -> None:
     """ValueError naming the field for an int the C++ field cannot hold (instead of
     pybind11's "incompatible function arguments")."""
     default = CONFIG_FIELDS[key]
+    numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
+    if numeric and isinstance(value, (bool, np.bool_)):
+        raise TypeError(
+            f"invalid config field {key!r}: expected {type(default).__name__}, got bool ({value!r})"
+        )
     if not isinstance(default, int) or isinstance(default, bool):
         return
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+    if not isinstance(value, (int, np.integer)):
         return  # the setter's TypeError names the field and the expected type
     v = int(value)
     lo, hi = (0, UINT64_MAX) if key == "seed" else (-INT32_MAX - 1, INT32_MAX)

@@ -40,6 +40,8 @@ from deepig.train import (
     TABLE_I,
     ProgressPrinter,
     check_view,
+    make_out_dir,
+    out_lock,
     preset_options,
     resolve_preset,
 )
@@ -556,12 +558,18 @@ class DistributedTrainer:
         final curve row and checkpoint, and is re-raised. The actors are killed at the end
         (also after an error); a Ray instance started here is shut down.
         """
+        if self.out is None:
+            return self._train()
+        make_out_dir(self.out)
+        with out_lock(self.out):  # one trainer per out directory, as the local trainer
+            return self._train()
+
+    def _train(self) -> Policy:
         ray = _require_ray()
         started_ray = not ray.is_initialized()
         if started_ray:
             ray.init(address=self.address, include_dashboard=False, log_to_driver=True)
         if self.out is not None:
-            self.out.mkdir(parents=True, exist_ok=True)
             (self.out / "config.json").write_text(json.dumps(self.metadata, indent=2))
         self.server, self.workers = None, []
         error: Optional[BaseException] = None

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import fcntl
 import json
+import os
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable, Optional, Union
+from typing import Any, Callable, Iterator, Optional, Union
 
 from deepig import _core
 from deepig.config import config_dict, make_config
@@ -51,6 +54,49 @@ DEFAULT_PRESET = "tuned"
 EXTRA_OPTIONS: dict[str, Any] = dict(epochs=1, clip_ratio=0.2, normalize_advantage=False)
 
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
+
+
+def make_out_dir(out: Path) -> None:
+    """Creates a run's output directory; ValueError naming ``out`` when it cannot be."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"out: cannot create the output directory {str(out)!r}: {e}") from None
+    probe = out / ".deepig-write-test"
+    try:
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise ValueError(f"out: cannot write into {str(out)!r}: {e}") from None
+
+
+@contextlib.contextmanager
+def out_lock(out: Path) -> Iterator[None]:
+    """Holds ``out/.deepig-train.lock`` (an exclusive flock) while a trainer writes there:
+    a second trainer on the same directory is refused instead of interleaving its
+    checkpoints and curve with the first's. The lock goes with the process, however it
+    ends (a SIGKILL included), so a killed run never blocks its ``--resume``."""
+    path = out / ".deepig-train.lock"
+    f = open(path, "a+")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.seek(0)
+        holder = f.read().strip() or "another process"
+        f.close()
+        raise ValueError(
+            f"out: {str(out)!r} is in use by another trainer ({holder}); give each run its "
+            "own out directory, or wait for that one to finish"
+        ) from None
+    try:
+        f.seek(0)
+        f.truncate()
+        f.write(f"pid {os.getpid()}")
+        f.flush()
+        yield
+    finally:
+        fcntl.flock(f, fcntl.LOCK_UN)
+        f.close()
 
 
 def checkpoint_metadata(path: Union[str, Path]) -> dict[str, Any]:
@@ -225,7 +271,7 @@ class Trainer:
         if dataset is not None:
             self.metadata["dataset"] = dataset
         if self.out is not None:
-            self.out.mkdir(parents=True, exist_ok=True)
+            make_out_dir(self.out)
             trainer_options["curve_path"] = str(self.curve_path)
             trainer_options["checkpoint_path"] = str(self.checkpoint_path)
         trainer_options["metadata"] = json.dumps(self.metadata)
@@ -267,6 +313,11 @@ class Trainer:
                 logger.progress(p)
                 return user(p) if user is not None else True
 
+        lock = out_lock(self.out) if self.out is not None else contextlib.nullcontext()
+        with lock:
+            return self._train_locked(progress)
+
+    def _train_locked(self, progress: Any) -> Policy:
         try:
             self.rows += self._trainer.train(progress)
         finally:

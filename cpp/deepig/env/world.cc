@@ -180,7 +180,9 @@ void World::Step(const int* actions) {
 
   if (config_.coverage_bonus > 0) {
     for (int m = 0; m < n; ++m) {
-      if (new_cell_[m]) rewards_[m] += static_cast<float>(config_.coverage_bonus);
+      if (new_cell_[m]) {
+        rewards_[m] = std::min(1.0f, rewards_[m] + static_cast<float>(config_.coverage_bonus));
+      }
     }
   }
 

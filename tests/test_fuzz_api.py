@@ -25,6 +25,9 @@ GROUPS = [
     "test_evaluate",
     "test_cut_fields_and_register_task",
     "test_load_raster_of_junk_files",
+    "test_parallel_env",
+    "test_planners",
+    "test_trainer_constructor",
 ]
 
 

@@ -340,3 +340,85 @@ def test_load_raster_of_junk_files(data, suffix, band, window):
         except CLEAN + (ImportError,):
             return
         assert r.ndim == 2 and np.isfinite(r).all()
+
+
+@given(kw=config_kwargs(), seed=anything, acts=actions())
+def test_parallel_env(kw, seed, acts):
+    try:
+        env = deepig.parallel_env(**kw)
+    except CLEAN:
+        return
+    try:
+        obs, _ = env.reset(seed=seed)
+    except CLEAN:
+        return
+    for o in obs.values():
+        assert np.isfinite(o).all()
+    try:
+        step = {a: acts[i] if np.ndim(acts) else acts for i, a in enumerate(env.agents)}
+    except (IndexError, TypeError):
+        step = {a: acts for a in env.agents}
+    try:
+        _, rewards, _, _, _ = env.step(step)
+    except CLEAN:
+        return
+    assert all(math.isfinite(r) and -1 <= r <= 1 for r in rewards.values())
+
+
+PLANNERS = list(deepig.planners.NAMES)
+
+
+@given(
+    name=st.one_of(st.sampled_from(PLANNERS), junk),
+    options=st.dictionaries(
+        st.sampled_from(
+            ["seed", "depth", "discount", "num_threads", "fit_fields", "lengthscale", "colour"]
+        ),
+        anything,
+        max_size=2,
+    ),
+    seeds=st.one_of(st.lists(anything, min_size=1, max_size=2), junk),
+)
+def test_planners(name, options, seeds):
+    try:
+        p = deepig.planners.make(name, **options)
+        out = p.evaluate(seeds, **SMALL)
+    except CLEAN:
+        return
+    assert np.isfinite(out["auc"]).all()
+
+
+@given(
+    options=st.dictionaries(
+        st.sampled_from(
+            [
+                "threads",
+                "units",
+                "minutes",
+                "agent_steps",
+                "eval_interval",
+                "eval_episodes",
+                "checkpoint_minutes",
+                "seed",
+                "lr",
+                "gamma",
+                "entropy_coef",
+                "tmax",
+                "epochs",
+                "reward_scale",
+                "preset",
+                "robots",
+                "task",
+            ]
+        ),
+        anything,
+        max_size=3,
+    )
+)
+def test_trainer_constructor(options):
+    options.setdefault("agent_steps", 200)
+    try:
+        trainer = deepig.Trainer(progress=False, **{**SMALL, **options})
+    except CLEAN:
+        return
+    assert trainer.agent_steps >= 0

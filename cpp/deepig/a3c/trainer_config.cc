@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
+
+#include "deepig/env/vec_env.h"
 
 namespace deepig::a3c {
 
@@ -34,6 +37,18 @@ void TrainerConfig::ValidateRollout() const {
   RequireInRange("clip_ratio", clip_ratio, 1e-6, 10.0);
   if (units_per_thread < 1 || units_per_thread > 4096)
     Fail("units_per_thread", "must be in [1, 4096]");
+  // One thread's rollout: its environments plus, per robot-step, the observation and the
+  // network's stored activations (~24 floats per input pixel) and LSTM state.
+  const double plane = static_cast<double>(env.obs_height) * env.obs_width;
+  const double per_step = plane * 4.0 * 24.0 + 16384.0;
+  const double need =
+      VecEnv::BytesNeeded(env, units_per_thread) +
+      static_cast<double>(units_per_thread) * env.num_robots * (tmax + 1) * per_step;
+  if (need > VecEnv::MemoryLimit()) {
+    Fail("units_per_thread", "x tmax x robots: one thread's rollout needs about " +
+                                 std::to_string(need / 1e9) + " GB, more than the limit of " +
+                                 std::to_string(VecEnv::MemoryLimit() / 1e9) + " GB");
+  }
 }
 
 void ValidateAdam(const nn::AdamConfig& adam) {
@@ -47,6 +62,18 @@ void TrainerConfig::Validate() const {
   ValidateRollout();
   ValidateAdam(adam);
   if (threads < 1 || threads > 256) Fail("threads", "must be in [1, 256]");
+  {
+    const double plane = static_cast<double>(env.obs_height) * env.obs_width;
+    const double per_thread = VecEnv::BytesNeeded(env, units_per_thread) +
+                              static_cast<double>(units_per_thread) * env.num_robots * (tmax + 1) *
+                                  (plane * 4.0 * 24.0 + 16384.0);
+    if (per_thread * threads > VecEnv::MemoryLimit()) {
+      Fail("threads", "x units_per_thread: the rollouts need about " +
+                          std::to_string(per_thread * threads / 1e9) +
+                          " GB, more than the limit of " +
+                          std::to_string(VecEnv::MemoryLimit() / 1e9) + " GB");
+    }
+  }
   if (!(max_seconds >= 0) || !std::isfinite(max_seconds)) Fail("max_seconds", "must be >= 0");
   if (max_agent_steps < 0) Fail("max_agent_steps", "must be >= 0");
   if (max_seconds == 0 && max_agent_steps == 0) {

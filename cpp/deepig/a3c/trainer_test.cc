@@ -116,6 +116,23 @@ TEST(TrainerTest, RejectsBadOptions) {
   c = Tiny();
   c.hyper.gamma = 1.5;
   EXPECT_THROW(Trainer{c}, std::invalid_argument);
+  // Rollouts beyond the memory limit are refused by name before anything is allocated.
+  c = Tiny();
+  c.units_per_thread = 4096;
+  c.tmax = 10000;
+  try {
+    c.Validate();
+    FAIL() << "accepted rollouts of hundreds of GB";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("units_per_thread"), std::string::npos) << e.what();
+  }
+  c = Tiny();
+  c.env.rows = c.env.cols = 200;
+  c.env.obs_height = c.env.obs_width = 4096;
+  c.units_per_thread = 1;
+  c.tmax = 1;
+  c.threads = 256;
+  EXPECT_THROW(c.Validate(), std::invalid_argument);
 }
 
 }  // namespace

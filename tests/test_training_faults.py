@@ -140,3 +140,32 @@ def test_two_trainers_on_one_output_directory_are_refused(tmp_path):
     second.train()
     assert json.loads((out / "config.json").read_text())["task"] == "boxes"
     assert os.path.exists(out / "checkpoint.ckpt")
+
+
+def test_training_without_matplotlib_warns_instead_of_failing(tmp_path, monkeypatch):
+    """Plotting after training is optional: without matplotlib (the plot extra) train()
+    returns its policy and warns; it never raises from its clean-up."""
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_matplotlib(name, *args, **kwargs):
+        if name == "deepig.plots" or name.startswith("matplotlib"):
+            raise ModuleNotFoundError(f"No module named {name!r}")
+        return real_import(name, *args, **kwargs)
+
+    trainer = deepig.Trainer(
+        out=tmp_path / "run",
+        agent_steps=300,
+        progress=False,
+        preset="paper",
+        eval_episodes=2,
+        units=2,
+        **SMALL,
+    )
+    monkeypatch.setattr(builtins, "__import__", no_matplotlib)
+    with pytest.warns(UserWarning, match="learning_curve.png not written"):
+        policy = trainer.train()
+    assert policy.params.size > 0
+    assert (tmp_path / "run" / "checkpoint.ckpt").exists()
+    assert not (tmp_path / "run" / "learning_curve.png").exists()

@@ -9,6 +9,7 @@ import json
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterator, Optional, Union
 
@@ -328,14 +329,26 @@ class Trainer:
             if self.out is not None:
                 (self.out / "config.json").write_text(json.dumps(self.metadata, indent=2))
                 if self.curve_path.exists():
-                    from deepig.plots import plot_learning_curves
-
-                    plot_learning_curves(
-                        {f"DeepIG N={self.metadata['robots']}": self.curve_path},
-                        self.out / "learning_curve.png",
-                        title=f"MR-A3C on {self.metadata['task']}",
-                    )
+                    self._plot_curve()
         return self.policy()
+
+    def _plot_curve(self) -> None:
+        """learning_curve.png beside the CSV: optional (matplotlib is the ``plot``
+        extra), so a failure here warns and never replaces training's own outcome."""
+        try:
+            from deepig.plots import plot_learning_curves
+
+            plot_learning_curves(
+                {f"DeepIG N={self.metadata['robots']}": self.curve_path},
+                self.out / "learning_curve.png",
+                title=f"MR-A3C on {self.metadata['task']}",
+            )
+        except Exception as e:  # noqa: BLE001 - ImportError, a backend error, a full disk
+            warnings.warn(
+                f"learning_curve.png not written ({type(e).__name__}: {e}); the curve is in "
+                f"{self.curve_path}",
+                stacklevel=3,
+            )
 
     def policy(self) -> Policy:
         """The current global network as a :class:`Policy`."""

@@ -19,7 +19,7 @@ import deepig
 import numpy as np
 import pytest
 from deepig import datasets, gp
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -126,6 +126,9 @@ def test_make_config_and_world(kw):
     num_envs=anything, num_threads=st.one_of(st.none(), anything), autoreset=anything, seed=anything
 )
 def test_vec_env_constructor_and_reset(num_envs, num_threads, autoreset, seed):
+    # A valid batch of a million small worlds is real work (seconds), not a hang: the
+    # bound applies to what is refused. Valid sizes above 1000 are left out here.
+    assume(not (type(num_envs) is int and 1000 < num_envs <= 2**31 - 1))
     try:
         env = deepig.VecEnv(
             num_envs=num_envs, num_threads=num_threads, autoreset=autoreset, **SMALL

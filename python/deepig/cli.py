@@ -58,24 +58,34 @@ def add_dataset_arguments(p: argparse.ArgumentParser, fields: str, order: str) -
 
 def register_dataset(args: argparse.Namespace) -> None:
     """Registers ``--dataset`` as a task and points ``args.task`` at it."""
-    from deepig.datasets import BUILTIN_TASKS, cut_fields, load_raster, register_task
+    import numpy as np
+
+    from deepig.datasets import BUILTIN_TASKS, TASKS, cut_fields, load_raster, register_task
 
     if args.dataset is None:
         if args.task is None:
             args.task = "boxes"
+        if args.task not in TASKS:
+            raise SystemExit(
+                f"deepig: unknown task {args.task!r}; known tasks: {', '.join(TASKS)} "
+                "(or give your own raster with --dataset FILE)"
+            )
         return
     side = args.rows or 10
-    raster = load_raster(
-        args.dataset,
-        band=args.band,
-        variable=args.variable,
-        nodata="nan" if args.fields == "cut" else "refuse",
-    )
+    raster = load_raster(args.dataset, band=args.band, variable=args.variable, nodata="nan")
+    holes = int(np.isnan(raster).sum())
+    if holes and args.fields == "windows":
+        raise SystemExit(
+            f"deepig: {args.dataset} has {holes} nodata cells; --fields windows needs a raster "
+            "without any: use --fields cut (it leaves out the windows that touch them)"
+        )
     if args.fields == "cut":
         fields = cut_fields(raster, side, side, args.dataset_block)
     else:
         fields = raster
     name = args.task if args.task not in (None, *BUILTIN_TASKS) else args.dataset.stem
+    if name in BUILTIN_TASKS:  # a file called terrain.tif must not shadow the built-in task
+        name = f"{name}-file"
     register_task(
         name,
         fields,

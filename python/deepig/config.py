@@ -72,6 +72,13 @@ def _check_int_width(key: str, value: Any) -> None:
         raise TypeError(
             f"invalid config field {key!r}: expected {type(default).__name__}, got bool ({value!r})"
         )
+    if isinstance(default, float) and isinstance(value, (int, np.integer)):
+        if abs(int(value)) > 1.7e308:
+            raise ValueError(
+                f"invalid config field {key!r}: {value} is beyond the float range (see "
+                "docs/semantics.md, 'Valid ranges')"
+            )
+        return
     if not isinstance(default, int) or isinstance(default, bool):
         return
     if not isinstance(value, (int, np.integer)):

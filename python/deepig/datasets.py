@@ -35,12 +35,17 @@ from typing import Any, Optional, Sequence, Union
 
 import numpy as np
 
+from deepig._checks import check_int
+
 #: Block size of the ``terrain`` task: grid cells are means of 8 x 8 DEM cells.
 TERRAIN_BLOCK = 8
 
 #: Suffixes read with rasterio (GDAL) and with xarray (netCDF / HDF5).
 RASTERIO_SUFFIXES = (".tif", ".tiff", ".gtiff", ".asc", ".img", ".vrt")
 XARRAY_SUFFIXES = (".nc", ".nc4", ".netcdf", ".cdf", ".h5", ".hdf5")
+
+#: The most memory :func:`cut_fields` may return.
+MAX_FIELDS_BYTES = 4 * 10**9
 
 #: The tasks every installation has; :func:`register_task` never replaces them.
 BUILTIN_TASKS = ("boxes", "gaussian", "gp", "terrain")
@@ -153,12 +158,11 @@ def describe(fields: Rasters, source: Optional[str] = None) -> dict[str, Any]:
 
 def _window(raster_shape: tuple[int, int], window: Any, path: str) -> tuple[slice, slice]:
     """Row and column slices of ``window = (row, col, height, width)`` inside the raster."""
-    try:
-        r0, c0, h, w = (int(v) for v in window)
-    except (TypeError, ValueError):
-        raise ValueError(
+    if isinstance(window, (str, bytes)) or not hasattr(window, "__len__") or len(window) != 4:
+        raise TypeError(
             f"window: expected (row, col, height, width) in raster cells, got {window!r}"
-        ) from None
+        )
+    r0, c0, h, w = (check_int(f"window[{i}]", v, 0, 2**31 - 1) for i, v in enumerate(window))
     rows, cols = raster_shape
     if h < 1 or w < 1 or r0 < 0 or c0 < 0 or r0 + h > rows or c0 + w > cols:
         raise ValueError(
@@ -259,8 +263,11 @@ def load_raster(
     """
     if nodata not in ("refuse", "nan"):
         raise ValueError(f"nodata: expected 'refuse' or 'nan', got {nodata!r}")
-    if isinstance(band, bool) or not isinstance(band, (int, np.integer)) or band < 1:
-        raise ValueError(f"band: a 1-based band number, got {band!r}")
+    band = check_int("band", band, 1, 2**31 - 1)
+    if not isinstance(path, (str, Path)):
+        raise TypeError(f"path must be a str or Path, got {type(path).__name__}")
+    if variable is not None and not isinstance(variable, str):
+        raise TypeError(f"variable must be a str, got {type(variable).__name__}")
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"{path}: no such file" + (" (a directory)" if path.is_dir() else ""))
@@ -332,8 +339,7 @@ def cut_fields(
             touching nodata.
     """
     for name, v in (("rows", rows), ("cols", cols), ("block", block)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= 4096:
-            raise ValueError(f"{name}: an integer in [1, 4096], got {v!r}")
+        check_int(name, v, 1, 4096)
     try:
         a = np.asarray(raster, dtype=np.float64)
     except (TypeError, ValueError):
@@ -349,9 +355,13 @@ def cut_fields(
     if stride is None:
         sr, sc = h, w
     else:
-        if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
-            raise ValueError(f"stride: a positive integer, got {stride!r}")
-        sr = sc = int(stride)
+        sr = sc = check_int("stride", stride, 1, 2**31 - 1)
+    count = ((a.shape[0] - h) // sr + 1) * ((a.shape[1] - w) // sc + 1)
+    if count * h * w * 8 > MAX_FIELDS_BYTES:
+        raise ValueError(
+            f"stride: {count} windows of {h} x {w} cells would take {count * h * w * 8 / 1e9:.1f}"
+            f" GB, more than {MAX_FIELDS_BYTES / 1e9:.0f} GB; use a larger stride"
+        )
     out = [
         a[r : r + h, c : c + w]
         for r in range(0, a.shape[0] - h + 1, sr)
@@ -400,8 +410,16 @@ def register_task(
     """
     from deepig.config import make_config
 
-    if not isinstance(name, str) or not name.strip() or name != name.strip():
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a str, got {type(name).__name__}")
+    if not name.strip() or name != name.strip():
         raise ValueError(f"name: a non-empty task name without surrounding spaces, got {name!r}")
+    reserved = {"generator", "dataset", "dataset_block", "dataset_order"} & set(config)
+    if reserved:
+        raise TypeError(
+            f"register_task: {', '.join(sorted(reserved))} come from fields, block and order; "
+            "they cannot be given as config"
+        )
     if name in BUILTIN_TASKS:
         raise ValueError(f"name: {name!r} is a built-in task; choose another name")
     if name in TASKS and not overwrite:
@@ -436,6 +454,8 @@ def register_task(
 
 def unregister_task(name: str) -> None:
     """Removes a task added by :func:`register_task` (ValueError for a built-in one)."""
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a str, got {type(name).__name__}")
     if name in BUILTIN_TASKS:
         raise ValueError(f"name: {name!r} is a built-in task")
     if name not in TASKS:

@@ -281,9 +281,16 @@ class Evaluation:
     @classmethod
     def load(cls, path: Union[str, Path]) -> Evaluation:
         """Reads a file written by :meth:`save` (ValueError if it is not one)."""
+        if not isinstance(path, (str, Path)):
+            raise TypeError(f"path must be a str or Path, got {type(path).__name__}")
+        if not Path(path).is_file():
+            raise ValueError(
+                f"{path}: no such evaluation file"
+                + (" (a directory)" if Path(path).is_dir() else "")
+            )
         try:
             d = json.loads(Path(path).read_text())
-        except json.JSONDecodeError as e:
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
             raise ValueError(f"{path}: not an evaluation file ({e})") from None
         if not isinstance(d, dict) or d.get("format") != "deepig-evaluation-1":
             raise ValueError(f"{path}: not a deepig evaluation file")

@@ -33,6 +33,7 @@ exact *reduction* of the joint entropy is available as :meth:`GP.mutual_informat
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple, Optional, Sequence, Union
 
 import numpy as np
@@ -163,10 +164,26 @@ class GP:
 
     def add_many(self, cells: Sequence[CellLike], values: npt.ArrayLike) -> None:
         """Adds measurements one by one (each is a separate noisy observation)."""
-        values = np.asarray(values, dtype=float).reshape(-1)
+        if isinstance(cells, (str, bytes)) or not hasattr(cells, "__len__"):
+            raise TypeError(f"cells must be a sequence of cells, got {type(cells).__name__}")
+        try:
+            values = np.asarray(values, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise TypeError("values must be an array of numbers") from None
         if len(cells) != values.size:
             raise ValueError(f"{len(cells)} cells but {values.size} values")
-        checked = [_cell(c) for c in cells]
+        # Every cell and value is checked before the first is added: all or nothing.
+        rows, cols = self.shape
+        checked = []
+        for i, c in enumerate(cells):
+            cell = _cell(c)
+            index = cell if isinstance(cell, int) else cell[0] * cols + cell[1]
+            inside = 0 <= index < rows * cols
+            if isinstance(cell, tuple):
+                inside = 0 <= cell[0] < rows and 0 <= cell[1] < cols
+            if not inside:
+                raise ValueError(f"cells[{i}] = {c!r} is off the {rows}x{cols} grid")
+            checked.append(cell)
         for i, z in enumerate(values):
             check_float(f"values[{i}]", z, -MAX_MEASUREMENT, MAX_MEASUREMENT)
         for cell, z in zip(checked, values):
@@ -250,15 +267,31 @@ def fit(
     max_iterations = check_int("max_iterations", max_iterations, 1, 100_000)
     tolerance = check_float("tolerance", tolerance, 0.0, 1.0, lo_open=True)
     full_output = check_bool("full_output", full_output)
-    if not isinstance(fields, (list, tuple)):
-        try:
-            arr = np.asarray(fields, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TypeError(
-                "fields must be a 2-D array, a 3-D stack or a list of 2-D arrays"
-            ) from None
-        if arr.size and np.isfinite(arr).all() and np.abs(arr).max() > MAX_MEASUREMENT:
+    try:
+        values = (
+            np.concatenate([np.asarray(f, dtype=np.float64).ravel() for f in fields])
+            if (isinstance(fields, (list, tuple)))
+            else np.asarray(fields, dtype=np.float64).ravel()
+        )
+    except (TypeError, ValueError):
+        raise TypeError("fields must be a 2-D array, a 3-D stack or a list of 2-D arrays") from None
+    scale = 1.0
+    if values.size and np.isfinite(values).all():
+        if np.abs(values).max() > MAX_MEASUREMENT:
             raise ValueError(f"fields: values must be within +-{MAX_MEASUREMENT:g} to be fitted")
+        rms = float(np.sqrt(np.mean(values**2)))
+        # The SE kernel is scale-equivariant: fields far from unit size are fitted at unit
+        # size and sigma_f, sigma_n scaled back (bit-identical behaviour inside the band).
+        if rms > 0 and not 1e-3 <= rms <= 1e3:
+            scale = rms
+    if scale != 1.0:
+        fields = (
+            [np.asarray(f, dtype=np.float64) / scale for f in fields]
+            if isinstance(fields, (list, tuple))
+            else np.asarray(fields, dtype=np.float64) / scale
+        )
+        sigma_f_bounds = _scaled(sigma_f_bounds, scale)
+        sigma_n_bounds = _scaled(sigma_n_bounds, scale)
     info = _core.gp_fit(
         fields,
         lengthscale_bounds,
@@ -267,8 +300,18 @@ def fit(
         int(max_iterations),
         float(tolerance),
     )
+    if scale != 1.0:  # log p(y) of the original values: minus log(scale) per value
+        shift = values.size * math.log(scale)
+        info["log_likelihood"] -= shift
+        info["start_log_likelihoods"] = [v - shift for v in info["start_log_likelihoods"]]
+        info["sigma_f"] *= scale
+        info["sigma_n"] *= scale
     hyper = Hyperparameters(info.pop("lengthscale"), info.pop("sigma_f"), info.pop("sigma_n"))
     return (hyper, info) if full_output else hyper
+
+
+def _scaled(bounds: Bounds, scale: float) -> Bounds:
+    return None if bounds is None else (bounds[0] / scale, bounds[1] / scale)
 
 
 def sample_fields(num_fields: int, seed: int = DEFAULT_FIT_SEED, **config: Any) -> np.ndarray:

@@ -68,6 +68,7 @@ import numpy as np
 
 from deepig import _core
 from deepig import gp as _gp
+from deepig._checks import check_bool, check_float, check_int, check_seed
 from deepig.config import config_dict, make_config
 from deepig.datasets import fingerprint
 
@@ -115,6 +116,20 @@ def _config_key(config: _core.Config) -> tuple:
     return (*sorted(config_dict(config).items()), ("dataset", data))
 
 
+#: Checks of the planners' options (docs/semantics.md, "Valid ranges").
+_OPTION_CHECKS: dict[str, Any] = {
+    "seed": check_seed,
+    "num_threads": lambda k, v: check_int(k, v, 1, 1024),
+    "depth": lambda k, v: check_int(k, v, 1, 8),
+    "discount": lambda k, v: check_float(k, v, 0.0, 1.0),
+    "fit_fields": lambda k, v: check_int(k, v, 1, 100_000),
+    "fit_seed": check_seed,
+    "lengthscale": lambda k, v: check_float(k, v, 1e-3, 1e6),
+    "sigma_f": lambda k, v: check_float(k, v, 1e-9, 1e9),
+    "sigma_n": lambda k, v: check_float(k, v, 1e-9, 1e9),
+}
+
+
 class Planner:
     """A baseline planner; build one with :func:`make`."""
 
@@ -132,11 +147,12 @@ class Planner:
         given = [k for k in _GP_KEYS if k in options]
         if given and len(given) != 3:
             raise ValueError("give all of lengthscale, sigma_f and sigma_n, or none (to fit)")
+        for key, check in _OPTION_CHECKS.items():
+            if key in options:
+                options[key] = check(key, options[key])
         self._name = name
         self._options = dict(options)
         self._num_threads = int(options.get("num_threads", 1))
-        if self._num_threads < 1:
-            raise ValueError("num_threads must be >= 1")
         self._cores: dict[tuple, _core.Planner] = {}
         self._hyper: dict[tuple, _gp.Hyperparameters] = {}
 
@@ -244,7 +260,14 @@ class Planner:
         fitted on fresh fields of the task for the others.
         """
         cfg = make_config(**config)
-        seeds = [int(s) for s in seeds]
+        if isinstance(seeds, (str, bytes)) or not hasattr(seeds, "__iter__"):
+            raise TypeError(f"seeds must be a sequence of ints, got {type(seeds).__name__}")
+        seeds = [check_seed(f"seeds[{i}]", s) for i, s in enumerate(seeds)]
+        if not seeds:
+            raise ValueError("seeds: give at least one seed")
+        if num_threads is not None:
+            num_threads = check_int("num_threads", num_threads, 1, 1024)
+        entropy = check_bool("entropy", entropy)
         if num_threads is None:
             num_threads = max(1, min(os.cpu_count() or 1, len(seeds)))
         entropy_gp = None

@@ -9,8 +9,19 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from deepig import _core
+from deepig._checks import check_bool, check_int, check_seed
 
 State = tuple[np.ndarray, np.ndarray]
+
+
+def _state(state: Any) -> tuple[Any, Any]:
+    """``(h, c)`` from a state argument; TypeError naming it otherwise."""
+    if not isinstance(state, (tuple, list)) or len(state) != 2:
+        raise TypeError(
+            f"state must be an (h, c) pair of arrays (Policy.initial_state), got "
+            f"{type(state).__name__}"
+        )
+    return state[0], state[1]
 
 
 def _parse_metadata(raw: Any, path: Path) -> dict[str, Any]:
@@ -56,7 +67,16 @@ class Policy:
         seed: int = 0,
     ) -> None:
         """Wraps flat float32 parameters in the PyTorch ActorCritic's order."""
-        self._core = _core.Policy(np.asarray(params, np.float32), in_height, in_width, seed)
+        in_height = check_int("in_height", in_height, 1, 4096)
+        in_width = check_int("in_width", in_width, 1, 4096)
+        seed = check_seed("seed", seed)
+        if metadata is not None and not isinstance(metadata, dict):
+            raise TypeError(f"metadata must be a dict, got {type(metadata).__name__}")
+        try:
+            flat = np.asarray(params, np.float32)
+        except (TypeError, ValueError):
+            raise TypeError("params must be a 1-D array of numbers") from None
+        self._core = _core.Policy(flat, in_height, in_width, seed)
         self.metadata: dict[str, Any] = dict(metadata or {})
 
     @property
@@ -96,7 +116,11 @@ class Policy:
 
     def initial_state(self, *batch: int) -> State:
         """Zero LSTM state for a batch: ``initial_state(n)`` gives (n, 256) arrays."""
+        for i, n in enumerate(batch):
+            check_int(f"batch[{i}]", n, 0, 2**24)
         shape = (*batch, self.hidden)
+        if int(np.prod(shape, dtype=np.int64)) > 2**28:
+            raise ValueError(f"initial_state: a batch of {batch} states is too large (> 2**20)")
         return np.zeros(shape, np.float32), np.zeros(shape, np.float32)
 
     def act(
@@ -107,12 +131,14 @@ class Policy:
         ``greedy`` takes the most probable action; otherwise actions are sampled from
         the policy with the policy's own seeded stream. The GIL is released in C++.
         """
-        actions, h, c, _, _ = self._core.act(observations, state[0], state[1], greedy)
+        h0, c0 = _state(state)
+        actions, h, c, _, _ = self._core.act(observations, h0, c0, greedy)
         return actions, (h, c)
 
     def evaluate_outputs(self, observations: np.ndarray, state: State) -> dict[str, np.ndarray]:
         """Value, log-probabilities and next state for a batch (no action chosen)."""
-        _, h, c, value, log_probs = self._core.act(observations, state[0], state[1], True)
+        h0, c0 = _state(state)
+        _, h, c, value, log_probs = self._core.act(observations, h0, c0, True)
         return {"value": value, "log_probs": log_probs, "h": h, "c": c}
 
     def save(self, path: Union[str, Path]) -> Path:
@@ -127,6 +153,9 @@ class Policy:
     @classmethod
     def load(cls, path: Union[str, Path], seed: int = 0) -> Policy:
         """Reads a trainer or policy checkpoint; ValueError if truncated or corrupted."""
+        if not isinstance(path, (str, Path)):
+            raise TypeError(f"path must be a str or Path, got {type(path).__name__}")
+        seed = check_seed("seed", seed)
         path = Path(path)
         if path.is_dir():
             raise ValueError(f"Policy.load: {str(path)!r} is a directory, not a checkpoint file")
@@ -153,6 +182,13 @@ class Policy:
         """
         from deepig.config import CONFIG_FIELDS, make_config
         from deepig.datasets import TASKS, task_fields
+        from deepig.evaluate import MAX_EPISODES
+
+        episodes = check_int("episodes", episodes, 1, MAX_EPISODES)
+        seed = check_seed("seed", seed)
+        if seed + episodes - 1 > 2**64 - 1:
+            raise ValueError("seed + episodes - 1 must be <= 2**64 - 1")
+        greedy = check_bool("greedy", greedy)
 
         env = dict(self.metadata.get("env", {}))
         fields: dict[str, Any] = {}

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Optional, Union
 
 from deepig import _core
+from deepig._checks import check_bool, check_float, check_int, check_seed
 from deepig.config import config_dict, make_config
 from deepig.datasets import dataset_record, task_fields
 from deepig.policy import Policy
@@ -55,6 +56,25 @@ DEFAULT_PRESET = "tuned"
 EXTRA_OPTIONS: dict[str, Any] = dict(epochs=1, clip_ratio=0.2, normalize_advantage=False)
 
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
+
+
+_OPTION_DEFAULTS: dict[str, Any] = {
+    **TABLE_I,
+    **EXTRA_OPTIONS,
+    "units_per_thread": 8,
+    "eval_greedy": True,
+}
+
+
+def _check_option(key: str, value: Any) -> Any:
+    """A trainer option of the right kind (the C++ trainer checks the ranges): a TypeError
+    or ValueError naming it instead of pybind11's "Unable to cast"."""
+    default = _OPTION_DEFAULTS[key]
+    if isinstance(default, bool):
+        return check_bool(key, value)
+    if isinstance(default, int):
+        return check_int(key, value, -(2**31), 2**31 - 1)
+    return check_float(key, value)
 
 
 def make_out_dir(out: Path) -> None:
@@ -240,12 +260,31 @@ class Trainer:
         """See the class docstring."""
         if minutes is None and agent_steps is None:
             raise ValueError("give a budget: minutes=... and/or agent_steps=...")
+        if minutes is not None:
+            minutes = check_float("minutes", minutes, 0.0, 1e7, lo_open=True)
+        if agent_steps is not None:
+            agent_steps = check_int("agent_steps", agent_steps, 1, 2**62)
+        robots = check_int("robots", robots, 1, 2**31 - 1)
+        threads = check_int("threads", threads, 1, 256)
+        units = check_int("units", units, 1, 4096)
+        seed = check_seed("seed", seed)
+        eval_interval = check_float("eval_interval", eval_interval, 0.0, 1e9, lo_open=True)
+        eval_episodes = check_int("eval_episodes", eval_episodes, 0, 100_000)
+        checkpoint_minutes = check_float(
+            "checkpoint_minutes", checkpoint_minutes, 0.0, 1e9, lo_open=True
+        )
+        if not isinstance(task, str):
+            raise TypeError(f"task must be a str, got {type(task).__name__}")
+        if out is not None and not isinstance(out, (str, Path)):
+            raise TypeError(f"out must be a str or Path, got {type(out).__name__}")
+        if resume is not None and not isinstance(resume, (str, Path)):
+            raise TypeError(f"resume must be a str or Path, got {type(resume).__name__}")
         preset = resolve_preset(preset, resume, options)
         explicit = dict(options)
         options = {**preset_options(preset), **options}
         check_view(options, explicit, task, resume)
         env_kwargs = {k: v for k, v in options.items() if k not in _TRAINER_OPTIONS}
-        hyper = {k: v for k, v in options.items() if k in _TRAINER_OPTIONS}
+        hyper = {k: _check_option(k, v) for k, v in options.items() if k in _TRAINER_OPTIONS}
         # The task's fields, overridden by the caller's (e.g. generator="dataset").
         self.env_config = make_config(**{**task_fields(task), **env_kwargs}, num_robots=robots)
         self.out = Path(out) if out is not None else None

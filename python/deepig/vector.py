@@ -99,7 +99,7 @@ class VecEnv:
 
     def field(self, index: int) -> np.ndarray:
         """A copy of environment ``index``'s ground-truth field (rows, cols)."""
-        return self._env.field(index)
+        return self._env.field(check_int("index", index, 0, self.num_envs - 1))
 
     def reset(self, seed: SeedLike = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Resets every environment: ``seed`` int (env i gets seed + i), one per env, or None."""

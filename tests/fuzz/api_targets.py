@@ -40,6 +40,31 @@ settings.load_profile(os.environ.get("DEEPIG_FUZZ_PROFILE", "ci"))
 
 CLEAN = (TypeError, ValueError)
 
+# Fragments of messages that name neither the parameter nor its range: pybind11's and
+# the C++ library's internals, and raw Python errors from deep inside a call.
+RAW = (
+    "incompatible function arguments",
+    "incompatible constructor arguments",
+    "Unable to cast",
+    "std::",
+    "basic_filebuf",
+    "is not subscriptable",
+    "has no len()",
+    "object is not iterable",
+    "unhashable type",
+    "invalid literal",
+    "expected int, got int",
+)
+
+
+def _clean(e: BaseException) -> None:
+    """The contract for a refused call: a TypeError/ValueError whose message is ours."""
+    msg = str(e)
+    assert msg, f"{type(e).__name__} without a message"
+    for raw in RAW:
+        assert raw not in msg, f"unclear {type(e).__name__}: {msg[:300]}"
+
+
 # Values that are hard for a binding: huge and negative ints, non-finite and extreme
 # floats, wrong types.
 ints = st.one_of(
@@ -113,7 +138,8 @@ def _finite_episode(world_like) -> None:
 def test_make_config_and_world(kw):
     try:
         config = deepig.make_config(**kw)
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     config.validate()
     world = deepig.World(config)
@@ -133,12 +159,14 @@ def test_vec_env_constructor_and_reset(num_envs, num_threads, autoreset, seed):
         env = deepig.VecEnv(
             num_envs=num_envs, num_threads=num_threads, autoreset=autoreset, **SMALL
         )
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     assert env.num_envs == num_envs
     try:
         obs, _ = env.reset(seed=seed)
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     assert np.isfinite(obs).all()
 
@@ -177,7 +205,8 @@ def test_vec_env_step_is_clean_and_atomic(a):
     before = np.array(env.core.positions)
     try:
         _, rewards, _, _, info = env.step(a)
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         np.testing.assert_array_equal(env.core.positions, before)
         return
     assert np.isfinite(rewards).all() and (np.abs(rewards) <= 1).all()
@@ -201,13 +230,15 @@ cells = st.one_of(
 def test_gp(rows, cols, ls, sf, sn, capacity, adds):
     try:
         g = gp.GP(rows, cols, ls, sf, sn, capacity)
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     for cell, z in adds:
         m = g.num_measurements
         try:
             g.add(cell, z)
-        except CLEAN:
+        except CLEAN as e:
+            _clean(e)
             assert g.num_measurements == m
     assert np.isfinite(g.mean).all() and np.isfinite(g.variance).all()
     assert (g.variance >= -1e-9).all()
@@ -229,7 +260,8 @@ def test_gp(rows, cols, ls, sf, sn, capacity, adds):
 def test_gp_fit(fields, max_iterations, tolerance):
     try:
         h = gp.fit(fields, max_iterations=max_iterations, tolerance=tolerance)
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     assert all(math.isfinite(v) and v > 0 for v in h)
 
@@ -252,7 +284,8 @@ def test_policy_act(obs, h_scale, greedy):
     h = h + np.float32(h_scale)
     try:
         actions, (h2, c2) = POLICY.act(obs, (h, c), greedy=greedy)
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     assert ((actions >= 0) & (actions < 4)).all()
     assert np.isfinite(h2).all() and np.isfinite(c2).all()
@@ -273,7 +306,8 @@ def test_policy_load_of_damaged_files(cut, flip, byte, metadata):
         path.write_bytes(bytes(data[: len(data) - cut]))
         try:
             pol = deepig.Policy.load(path)
-        except CLEAN:
+        except CLEAN as e:
+            _clean(e)
             return
         assert np.isfinite(pol.params).all()
         assert isinstance(pol.metadata, dict)
@@ -293,7 +327,8 @@ def test_evaluate(episodes, seed, num_threads, greedy, methods):
         ev = deepig.evaluate(
             methods, episodes=episodes, seed=seed, num_threads=num_threads, greedy=greedy, **SMALL
         )
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     for m in ev:
         assert np.isfinite(m.auc).all() and (m.auc >= 0).all()
@@ -303,7 +338,8 @@ def test_evaluate(episodes, seed, num_threads, greedy, methods):
 def test_cut_fields_and_register_task(raster, rows, block, stride):
     try:
         fields = datasets.cut_fields(raster, rows, rows, block, stride)
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     assert np.isfinite(fields).all()
     try:
@@ -317,7 +353,8 @@ def test_cut_fields_and_register_task(raster, rows, block, stride):
             obs_height=max(42, rows),
             obs_width=max(42, rows),
         )
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     try:
         w = deepig.World(deepig.make_config(**datasets.task_fields(name)))
@@ -340,7 +377,8 @@ def test_load_raster_of_junk_files(data, suffix, band, window):
         path.write_bytes(data)
         try:
             r = datasets.load_raster(path, band=band, window=window)
-        except CLEAN + (ImportError,):
+        except CLEAN + (ImportError,) as e:
+            _clean(e)
             return
         assert r.ndim == 2 and np.isfinite(r).all()
 
@@ -349,11 +387,13 @@ def test_load_raster_of_junk_files(data, suffix, band, window):
 def test_parallel_env(kw, seed, acts):
     try:
         env = deepig.parallel_env(**kw)
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     try:
         obs, _ = env.reset(seed=seed)
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     for o in obs.values():
         assert np.isfinite(o).all()
@@ -363,7 +403,8 @@ def test_parallel_env(kw, seed, acts):
         step = {a: acts for a in env.agents}
     try:
         _, rewards, _, _, _ = env.step(step)
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     assert all(math.isfinite(r) and -1 <= r <= 1 for r in rewards.values())
 
@@ -386,7 +427,8 @@ def test_planners(name, options, seeds):
     try:
         p = deepig.planners.make(name, **options)
         out = p.evaluate(seeds, **SMALL)
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     assert np.isfinite(out["auc"]).all()
 
@@ -422,6 +464,7 @@ def test_trainer_constructor(options):
     options.setdefault("agent_steps", 200)
     try:
         trainer = deepig.Trainer(progress=False, **{**SMALL, **options})
-    except CLEAN:
+    except CLEAN as e:
+        _clean(e)
         return
     assert trainer.agent_steps >= 0

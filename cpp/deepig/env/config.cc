@@ -180,6 +180,11 @@ void Config::Validate() const {
     if (num_cells() > 4096)
       Fail("estimator", "the gp estimator supports grids of up to 4096 cells");
     // The world's GP holds (nt + 1) x robots measurements x cells doubles.
+    const int64_t measurements = (int64_t{nt} + 1) * num_robots;
+    if (measurements * measurements > gp::kMaxGpStorage) {  // the Cholesky factor
+      Fail("nt", "with the gp estimator (nt + 1) x num_robots must be <= 16384, got " +
+                     Str(measurements));
+    }
     if ((int64_t{nt} + 1) * num_robots * num_cells() > gp::kMaxGpStorage) {
       Fail("nt", "with the gp estimator (nt + 1) x num_robots x cells must be <= " +
                      Str(gp::kMaxGpStorage) + ", got " +

@@ -22,9 +22,19 @@ double VecEnv::BytesNeeded(const Config& c, int num_envs) {
 
 double VecEnv::MemoryLimit() {
   constexpr double kCap = 16.0 * (1ULL << 30);
+  double memory = kCap * 2;
   const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
-  if (pages <= 0 || page <= 0) return kCap;
-  return std::min(kCap, 0.5 * static_cast<double>(pages) * static_cast<double>(page));
+  if (pages > 0 && page > 0) memory = static_cast<double>(pages) * static_cast<double>(page);
+  // A container's own limit (cgroup v2, then v1) when it is below the machine's RAM.
+  for (const char* path :
+       {"/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"}) {
+    if (FILE* f = std::fopen(path, "r")) {
+      double limit = 0;
+      if (std::fscanf(f, "%lf", &limit) == 1 && limit > 0) memory = std::min(memory, limit);
+      std::fclose(f);
+    }
+  }
+  return std::min(kCap, 0.5 * memory);
 }
 
 void VecEnv::CheckMemory(const Config& c, int num_envs) {

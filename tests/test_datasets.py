@@ -146,6 +146,24 @@ def test_random_order_draws_with_replacement_and_vec_env_follows_the_order():
         np.testing.assert_array_equal(v.field(i), w.field)
 
 
+def test_a_sequential_vec_env_takes_the_rasters_in_turn():
+    """World i starts on raster (seed + i) mod n and, at each autoreset, moves on by the
+    batch size: the batch's episodes take the rasters in turn, none twice per round."""
+    stack = _stack(6)
+    scaled = [4.0 * (r - r.min()) / (r.max() - r.min()) for r in stack]
+    v = deepig.VecEnv(
+        num_envs=3, generator="dataset", dataset=stack, dataset_order="sequential", nt=2
+    )
+    v.reset(seed=0)
+    seen = []
+    for _ in range(2):  # two episodes per world
+        for i in range(3):
+            seen.append(next(k for k in range(6) if np.allclose(v.field(i), scaled[k])))
+        for _ in range(2):
+            v.step(np.zeros((3, 1), dtype=np.int64))
+    assert seen == [0, 1, 2, 3, 4, 5]
+
+
 def test_dataset_order_is_validated():
     with pytest.raises(ValueError, match="dataset_order"):
         deepig.make_config(generator="dataset", dataset=_stack(2), dataset_order="shuffled")

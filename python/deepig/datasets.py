@@ -172,7 +172,7 @@ def _window(raster_shape: tuple[int, int], window: Any, path: str) -> tuple[slic
     return slice(r0, r0 + h), slice(c0, c0 + w)
 
 
-def _read_rasterio(path: Path, band: int) -> np.ndarray:
+def _read_rasterio(path: Path, band: int, window: Optional[Sequence[int]]) -> np.ndarray:
     try:
         import rasterio
         from rasterio.errors import RasterioIOError
@@ -184,14 +184,22 @@ def _read_rasterio(path: Path, band: int) -> np.ndarray:
         with rasterio.open(path) as src:
             if not 1 <= band <= src.count:
                 raise ValueError(f"band: {path} has bands 1..{src.count}, got {band}")
-            data = src.read(band, masked=True)
+            win = None
+            if window is not None:  # only the window is read
+                from rasterio.windows import Window
+
+                rs, cs = _window((src.height, src.width), window, str(path))
+                win = Window(cs.start, rs.start, cs.stop - cs.start, rs.stop - rs.start)
+            data = src.read(band, masked=True, window=win)
     except RasterioIOError as e:
         raise ValueError(f"{path}: not a raster rasterio can read ({e})") from None
     values = np.asarray(data.filled(np.nan) if np.ma.isMaskedArray(data) else data, np.float64)
     return values
 
 
-def _read_xarray(path: Path, variable: Optional[str], band: int) -> np.ndarray:
+def _read_xarray(
+    path: Path, variable: Optional[str], band: int, window: Optional[Sequence[int]]
+) -> np.ndarray:
     try:
         import xarray as xr
     except ImportError as e:
@@ -218,19 +226,22 @@ def _read_xarray(path: Path, variable: Optional[str], band: int) -> np.ndarray:
             )
         da = ds[variable]
         if da.ndim > 2:
-            lead = int(np.prod(da.shape[:-2]))
+            lead_shape = da.shape[:-2]
+            lead = int(np.prod(lead_shape))
             if not 1 <= band <= lead:
                 raise ValueError(
                     f"band: {path}:{variable} has shape {da.shape}; band picks one of its "
                     f"{lead} 2-D layers (1..{lead}), got {band}"
                 )
-            values = np.asarray(da.values, np.float64).reshape(lead, *da.shape[-2:])[band - 1]
-        elif da.ndim == 2:
-            if band != 1:
-                raise ValueError(f"band: {path}:{variable} is 2-D, so band must be 1")
-            values = np.asarray(da.values, np.float64)
-        else:  # pragma: no cover - filtered above
-            raise ValueError(f"variable: {path}:{variable} is not gridded")
+            # Only that layer is read (lazily indexed); the last two dims are (y, x).
+            index = np.unravel_index(band - 1, lead_shape)
+            da = da.isel({dim: int(i) for dim, i in zip(da.dims[:-2], index)})
+        elif band != 1:
+            raise ValueError(f"band: {path}:{variable} is 2-D, so band must be 1")
+        if window is not None:
+            rs, cs = _window(da.shape, window, f"{path}:{variable}")
+            da = da.isel({da.dims[0]: rs, da.dims[1]: cs})
+        values = np.asarray(da.values, np.float64)
     return values
 
 
@@ -290,9 +301,11 @@ def load_raster(
         except (OSError, EOFError) as e:
             raise ValueError(f"{path}: not a numpy .npz file ({e})") from None
     elif suffix in XARRAY_SUFFIXES:
-        values = _read_xarray(path, variable, int(band))
+        values = _read_xarray(path, variable, int(band), window)
+        window = None  # applied while reading
     else:
-        values = _read_rasterio(path, int(band))
+        values = _read_rasterio(path, int(band), window)
+        window = None  # applied while reading
     try:
         values = np.asarray(values, dtype=np.float64)
     except (TypeError, ValueError):

@@ -169,7 +169,7 @@ class Policy:
     def evaluate(
         self,
         episodes: int = 100,
-        seed: int = 1_000_000_007,
+        seed: Optional[int] = None,
         greedy: bool = True,
         task: Optional[str] = None,
         **config: Any,
@@ -179,14 +179,16 @@ class Policy:
         The task defaults to the policy's own (``metadata["task"]``, with the robots and
         the environment fields it was trained with); ``task=`` picks another one (the
         policy's observation settings still apply). ``config`` overrides any field.
+        ``seed`` defaults to the trainer's held-out seeds (1_000_000_007 + i), or to 0 on
+        a sequential dataset task (episode i on field i, as :func:`deepig.evaluate`).
         """
         from deepig.config import CONFIG_FIELDS, make_config
         from deepig.datasets import TASKS, task_fields
         from deepig.evaluate import MAX_EPISODES
 
         episodes = check_int("episodes", episodes, 1, MAX_EPISODES)
-        seed = check_seed("seed", seed)
-        if seed + episodes - 1 > 2**64 - 1:
+        seed = None if seed is None else check_seed("seed", seed)
+        if seed is not None and seed + episodes - 1 > 2**64 - 1:
             raise ValueError("seed + episodes - 1 must be <= 2**64 - 1")
         greedy = check_bool("greedy", greedy)
 
@@ -209,4 +211,7 @@ class Policy:
             if key in env:
                 fields[key] = env[key]
         cfg = make_config(**{**fields, **config})
+        if seed is None:  # the trainer's held-out seeds; field i first on a sequential dataset
+            sequential = cfg.generator == "dataset" and cfg.dataset_order == "sequential"
+            seed = 0 if sequential else 1_000_000_007
         return _core.evaluate_policy(self._core, cfg, list(range(seed, seed + episodes)), greedy)

@@ -71,7 +71,8 @@ struct Config {
   int dataset_block = 1;
   // Which raster an episode takes (docs/datasets.md): random (uniform, with
   // replacement) | sequential (an episode reset with seed s takes raster s mod n, an
-  // episode that continues the stream takes the raster after the previous one's).
+  // episode that continues the stream takes the raster after the previous one's; in a
+  // VecEnv of B worlds, the raster B after it, so the batch takes them in turn).
   std::string dataset_order = "random";
 
   // Reward and observation.

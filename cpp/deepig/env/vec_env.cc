@@ -71,6 +71,7 @@ VecEnv::VecEnv(const Config& config, int num_envs, int num_threads, bool autores
     Config c = config_;
     c.seed = config_.seed + static_cast<uint64_t>(i);
     worlds_.push_back(std::make_unique<World>(c));
+    worlds_.back()->set_dataset_stride(num_envs);
   }
   const size_t b = static_cast<size_t>(num_envs), n = static_cast<size_t>(config_.num_robots);
   observations_.assign(b * n * plane_, 1.0f);

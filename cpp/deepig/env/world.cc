@@ -59,7 +59,7 @@ void World::Reset(uint64_t seed) {
 void World::Reset() {
   field_index_ = generator_.Generate(&rng_, &field_, next_raster_);
   if (next_raster_ >= 0) {
-    next_raster_ = (next_raster_ + 1) % static_cast<int64_t>(config_.dataset->size());
+    next_raster_ = (next_raster_ + dataset_stride_) % static_cast<int64_t>(config_.dataset->size());
   }
   // Distinct uniformly random start cells: a partial Fisher-Yates shuffle.
   const int cells = config_.num_cells();

@@ -61,6 +61,9 @@ class World {
   // The dataset raster this episode's field came from (generator "dataset"), else -1;
   // -1 too after ResetTo.
   int64_t field_index() const { return field_index_; }
+  // dataset_order "sequential": how far Reset() (continuing the stream) moves through
+  // the rasters; a VecEnv of B worlds sets B, so that its episodes take them in turn.
+  void set_dataset_stride(int64_t stride) { dataset_stride_ = stride < 1 ? 1 : stride; }
   // The measurements' per-cell means and counts (what the "measurements" render draws).
   const MeanEstimate& estimate() const { return estimate_; }
   // The estimate P~ that the NRMSE and the reward use: the per-cell means (DeepIG) or
@@ -102,6 +105,7 @@ class World {
   // dataset_order "sequential": the raster the next Reset() takes (-1: random order).
   int64_t next_raster_ = -1;
   int64_t field_index_ = -1;
+  int64_t dataset_stride_ = 1;
 
   bool started_ = false;
   int t_ = 0;

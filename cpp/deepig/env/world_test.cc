@@ -194,6 +194,13 @@ TEST(WorldTest, SequentialDatasetOrderFollowsTheSeedThenCycles) {
   EXPECT_EQ(w.field_index(), 0);
   w.Reset(3);
   EXPECT_EQ(w.field_index(), 0);
+  // A stride (a VecEnv of B worlds sets B) moves B rasters on per continuing reset.
+  w.set_dataset_stride(2);
+  w.Reset(0);
+  w.Reset();
+  EXPECT_EQ(w.field_index(), 2);
+  w.Reset();
+  EXPECT_EQ(w.field_index(), 1);
   // A fresh world starts at its config's seed.
   c.seed = 5;
   World fresh(c);

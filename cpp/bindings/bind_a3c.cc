@@ -35,6 +35,11 @@ void ApplyOptions(TrainerConfig* c, const py::dict& options) {
       if (!py::isinstance<py::int_>(v) || py::isinstance<py::bool_>(v)) {
         throw py::type_error("trainer option '" + std::string(name) + "' must be an int");
       }
+      const py::int_ i = py::reinterpret_borrow<py::int_>(v);
+      if (i < py::int_(-(1LL << 62)) || i > py::int_(1LL << 62)) {
+        throw py::value_error("trainer option '" + std::string(name) + "' is out of range, got " +
+                              py::str(v).cast<std::string>());
+      }
       return v.cast<long long>();
     };
     auto as_bool = [&](const char* name) {
@@ -76,9 +81,7 @@ void ApplyOptions(TrainerConfig* c, const py::dict& options) {
     else if (key == "units_per_thread")
       c->units_per_thread = static_cast<int>(as_int("units_per_thread"));
     else if (key == "seed") {
-      const long long s = as_int("seed");
-      if (s < 0) throw py::value_error("trainer option 'seed' must be >= 0");
-      c->seed = static_cast<uint64_t>(s);
+      c->seed = SeedFrom(v);  // [0, 2**64 - 1], a ValueError naming the seed otherwise
     } else if (key == "max_seconds")
       c->max_seconds = as_double("max_seconds");
     else if (key == "max_agent_steps")

@@ -414,7 +414,7 @@ def evaluate(
     if num_threads is None:
         num_threads = os.cpu_count() or 1
     num_threads = check_int("num_threads", num_threads, 1, 1024)
-    if methods is None or isinstance(methods, (str, bytes, Path)):
+    if not isinstance(methods, (Mapping, list, tuple)):
         raise TypeError(
             "methods: expected a list of methods or a {label: method} dict, got "
             f"{type(methods).__name__} ({methods!r}); e.g. ['meander', 'pretrained:boxes-n1']"

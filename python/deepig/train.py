@@ -137,6 +137,8 @@ def resolve_preset(preset: Optional[str], resume: Any, options: dict[str, Any]) 
     """The preset a run uses: the caller's; else, when resuming, the checkpoint's
     (``paper`` for checkpoints from before presets existed); else :data:`DEFAULT_PRESET`."""
     if preset is not None:
+        if not isinstance(preset, str):
+            raise TypeError(f"preset must be a str ({', '.join(PRESETS)}), got {preset!r}")
         preset_options(preset)  # validates the name
         return preset
     if resume is not None:

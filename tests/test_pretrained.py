@@ -59,7 +59,7 @@ def test_unknown_agents_name_what_ships() -> None:
 
 
 def test_shipped_boxes_agent_beats_the_meander() -> None:
-    """The tuned boxes-n1 (RESULTS.md, "Learning study"): 0.88 of the meander's AUC on
+    """The tuned boxes-n1 (RESULTS.md, "Learning study"): 0.86 of the meander's AUC on
     1000 episodes; on 100 others it must stay clearly below the meander, evaluated in the
     egocentric view it was trained in."""
     policy = deepig.pretrained("boxes", robots=1)

@@ -5,7 +5,7 @@ PYTHON ?= python3
 PIP := $(PYTHON) -m pip
 APT_PACKAGES := libeigen3-dev libopencv-dev libgtest-dev clang-format
 PY_BUILD_DEPS := "scikit-build-core>=0.10" "pybind11>=2.12" cmake ninja
-PY_TEST_DEPS := torch==2.13.0 tensorboardX numpy gymnasium pettingzoo pillow matplotlib pytest ruff opencv-python-headless nbclient nbformat ipykernel scikit-learn rasterio xarray netCDF4 hypothesis
+PY_TEST_DEPS := torch==2.13.0 tensorboardX numpy gymnasium pettingzoo pillow matplotlib pytest ruff opencv-python-headless nbclient nbformat ipykernel scikit-learn rasterio xarray netCDF4 hypothesis mypy
 # The RL libraries the adapters plug into (issue 6); torch stays pinned to 2.13.0.
 PY_ECOSYSTEM_DEPS := torch==2.13.0 stable-baselines3==2.9.2 "ray[rllib]==2.61.0" torchrl==0.15.0
 JOBS ?= 2
@@ -50,6 +50,7 @@ lint: deps
 
 py-test: build
 	$(PYTHON) -m pytest -q tests
+	$(PYTHON) -m mypy.stubtest deepig._core
 
 test: cpp-test cpp-tsan py-test lint
 

@@ -290,6 +290,10 @@ void InitEnv(py::module_& mod) {
 
   py::class_<World>(mod, "World", "One environment: N robots on a grid measuring a field.")
       .def(py::init<const Config&>(), py::arg("config"))
+      .def(py::init([](const py::args&, const py::kwargs&) -> World* {
+        throw py::type_error(
+            "World(config): config must be a deepig.Config (deepig.make_config(...))");
+      }))
       .def(
           "reset",
           [](World& w, const py::object& seed) {

@@ -114,6 +114,8 @@ void InitNn(py::module_& mod) {
       "The network's parameter tensors in order, as (name, shape) pairs: the names, shapes "
       "and order of the PyTorch ActorCritic's named_parameters(). The flat parameter vector "
       "is their concatenation (each tensor row-major).");
+  mod.def("nn_param_specs",
+          BadArguments("nn_param_specs(in_height=42, in_width=42): ints in [1, 4096]"));
 
   mod.def(
       "nn_init",
@@ -131,6 +133,8 @@ void InitNn(py::module_& mod) {
       py::arg("seed"), py::arg("in_height") = 42, py::arg("in_width") = 42,
       "The reference initialisation (ikostrikov/pytorch-a3c) as flat float32 parameters, "
       "deterministic in seed.");
+  mod.def("nn_init", BadArguments("nn_init(seed, in_height=42, in_width=42): seed an int in "
+                                  "[0, 2**64), in_height and in_width ints in [1, 4096]"));
 
   mod.def(
       "nn_forward",

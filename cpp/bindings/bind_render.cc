@@ -32,6 +32,9 @@ void InitRender(py::module_& mod) {
       },
       py::arg("world"), py::arg("cell_px") = 32, py::arg("show_nrmse") = true,
       "Draws ground truth, estimate, robots with trails and the NRMSE curve: (H, W, 3) uint8 RGB.");
+  mod.def("render_rgb",
+          BadArguments("render_rgb(world, cell_px=32, show_nrmse=True): world a deepig.World "
+                       "after reset(), cell_px an int in [4, 256], show_nrmse a bool"));
   mod.def(
       "write_video",
       [](const std::string& path, const py::list& frames, double fps) {
@@ -55,6 +58,9 @@ void InitRender(py::module_& mod) {
       },
       py::arg("path"), py::arg("frames"), py::arg("fps") = 8.0,
       "Writes RGB frames as a video (.avi: MJPG, .mp4: mp4v) with OpenCV.");
+  mod.def("write_video",
+          BadArguments("write_video(path, frames, fps=8.0): path a str, frames a list of "
+                       "(H, W, 3) uint8 arrays, fps a number in (0, 1000]"));
 }
 
 }  // namespace deepig::bindings

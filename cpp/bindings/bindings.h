@@ -61,6 +61,13 @@ const gp::Hyper* HyperFrom(const py::object& obj, const char* name, gp::Hyper* s
 // coverage, cover_step (B,), and entropy (B, nt+1) when recorded.
 py::dict EpisodeBatchToDict(const EpisodeBatch& batch);
 
+// A last overload for a bound function or constructor: when no typed overload matched,
+// raises TypeError with `usage` (what the parameters must be) instead of pybind11's
+// generic "incompatible function arguments" (docs/semantics.md, "Valid ranges").
+inline auto BadArguments(std::string usage) {
+  return [usage](const py::args&, const py::kwargs&) -> py::object { throw py::type_error(usage); };
+}
+
 }  // namespace deepig::bindings
 
 #endif  // DEEPIG_BINDINGS_BINDINGS_H_

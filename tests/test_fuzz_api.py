@@ -28,6 +28,9 @@ GROUPS = [
     "test_parallel_env",
     "test_planners",
     "test_trainer_constructor",
+    "test_world_methods",
+    "test_gp_methods",
+    "test_evaluation_load_of_junk_files",
 ]
 
 

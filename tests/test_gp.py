@@ -207,7 +207,7 @@ def test_bad_gp_input():
     with pytest.raises(ValueError, match="lengthscale"):
         gp.GP(3, 3, -1.0, 1.0, 0.1)
     model = gp.GP(3, 3, 1.0, 1.0, 0.1)
-    with pytest.raises(ValueError, match="off the grid"):
+    with pytest.raises(ValueError, match="cell 9 is off the 3x3 grid"):
         model.add(9, 1.0)
     with pytest.raises(ValueError, match="off the"):
         model.add((3, 0), 1.0)

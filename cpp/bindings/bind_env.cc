@@ -324,6 +324,8 @@ void InitEnv(py::module_& mod) {
             w.ResetTo(g, cells);
           },
           py::arg("field"), py::arg("starts"))
+      .def("reset_to", BadArguments("reset_to(field, starts): field a (rows, cols) array of "
+                                    "finite numbers, starts a (num_robots, 2) int array"))
       .def(
           "step",
           [](World& w, const py::handle& actions) {

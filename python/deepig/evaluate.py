@@ -294,6 +294,16 @@ class Evaluation:
             raise ValueError(f"{path}: not an evaluation file ({e})") from None
         if not isinstance(d, dict) or d.get("format") != "deepig-evaluation-1":
             raise ValueError(f"{path}: not a deepig evaluation file")
+        try:
+            return cls._from_dict(d)
+        except (KeyError, TypeError, ValueError, AttributeError) as e:
+            raise ValueError(
+                f"{path}: a damaged deepig evaluation file ({type(e).__name__}: {e})"
+            ) from None
+
+    @classmethod
+    def _from_dict(cls, d: dict[str, Any]) -> Evaluation:
+        """The inverse of :meth:`to_dict`."""
         methods = [MethodResult.from_dict(m) for m in d["methods"]]
         gp_h = d.get("entropy_gp")
         fields = d.get("field_index")

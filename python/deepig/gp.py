@@ -113,6 +113,17 @@ class GP:
         capacity = check_int("capacity", capacity, 0, 16384)
         self._gp = _core.GridGp(rows, cols, lengthscale, sigma_f, sigma_n, capacity)
 
+    def _on_grid(self, cell: Any, name: str = "cell") -> Any:
+        """:func:`_cell`, and on this grid (ValueError naming ``name`` otherwise)."""
+        c = _cell(cell)
+        rows, cols = self.shape
+        inside = (
+            0 <= c[0] < rows and 0 <= c[1] < cols if isinstance(c, tuple) else 0 <= c < rows * cols
+        )
+        if not inside:
+            raise ValueError(f"{name} {cell!r} is off the {rows}x{cols} grid")
+        return c
+
     @property
     def core(self) -> _core.GridGp:
         """The underlying C++ object."""
@@ -160,7 +171,7 @@ class GP:
 
     def add(self, cell: CellLike, z: float) -> None:
         """Conditions on one measurement ``z`` of ``cell`` (``|z| <= 1e12``)."""
-        self._gp.add(_cell(cell), check_float("z", z, -MAX_MEASUREMENT, MAX_MEASUREMENT))
+        self._gp.add(self._on_grid(cell), check_float("z", z, -MAX_MEASUREMENT, MAX_MEASUREMENT))
 
     def add_many(self, cells: Sequence[CellLike], values: npt.ArrayLike) -> None:
         """Adds measurements one by one (each is a separate noisy observation)."""
@@ -173,17 +184,7 @@ class GP:
         if len(cells) != values.size:
             raise ValueError(f"{len(cells)} cells but {values.size} values")
         # Every cell and value is checked before the first is added: all or nothing.
-        rows, cols = self.shape
-        checked = []
-        for i, c in enumerate(cells):
-            cell = _cell(c)
-            index = cell if isinstance(cell, int) else cell[0] * cols + cell[1]
-            inside = 0 <= index < rows * cols
-            if isinstance(cell, tuple):
-                inside = 0 <= cell[0] < rows and 0 <= cell[1] < cols
-            if not inside:
-                raise ValueError(f"cells[{i}] = {c!r} is off the {rows}x{cols} grid")
-            checked.append(cell)
+        checked = [self._on_grid(c, f"cells[{i}]") for i, c in enumerate(cells)]
         for i, z in enumerate(values):
             check_float(f"values[{i}]", z, -MAX_MEASUREMENT, MAX_MEASUREMENT)
         for cell, z in zip(checked, values):
@@ -191,16 +192,16 @@ class GP:
 
     def covariance(self, a: CellLike, b: CellLike) -> float:
         """Posterior covariance of the latent field at two cells."""
-        return self._gp.covariance(_cell(a), _cell(b))
+        return self._gp.covariance(self._on_grid(a, "a"), self._on_grid(b, "b"))
 
     def covariance_row(self, cell: CellLike) -> np.ndarray:
         """Posterior covariance of ``cell`` with every cell, ``(rows, cols)``."""
-        return self._gp.covariance_row(_cell(cell))
+        return self._gp.covariance_row(self._on_grid(cell))
 
     def mean_if_added(self, cell: CellLike, z: float) -> np.ndarray:
         """The posterior mean if one more measurement were added (state unchanged)."""
         return self._gp.mean_if_added(
-            _cell(cell), check_float("z", z, -MAX_MEASUREMENT, MAX_MEASUREMENT)
+            self._on_grid(cell), check_float("z", z, -MAX_MEASUREMENT, MAX_MEASUREMENT)
         )
 
     def entropy(self) -> float:

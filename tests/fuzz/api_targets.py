@@ -468,3 +468,75 @@ def test_trainer_constructor(options):
         _clean(e)
         return
     assert trainer.agent_steps >= 0
+
+
+@given(
+    seed=anything,
+    field=st.one_of(
+        hnp.arrays(np.float64, st.sampled_from([(5, 5), (4, 5), (5,)]), elements=floats), junk
+    ),
+    starts=st.one_of(
+        hnp.arrays(np.int64, st.sampled_from([(2, 2), (1, 2), (2,)]), elements=st.integers(-2, 7)),
+        junk,
+    ),
+    out=st.one_of(
+        st.none(),
+        hnp.arrays(
+            st.sampled_from([np.float32, np.float64]),
+            st.sampled_from([(2, 1, 10, 10), (2, 10, 10)]),
+        ),
+        junk,
+    ),
+)
+def test_world_methods(seed, field, starts, out):
+    w = deepig.World(deepig.make_config(num_robots=2, **SMALL))
+    try:
+        w.reset(seed)
+    except CLEAN as e:
+        _clean(e)
+        w.reset(0)
+    try:
+        w.reset_to(field, starts)
+    except CLEAN as e:
+        _clean(e)
+    assert np.isfinite(w.field).all()
+    try:
+        obs = w.observations(out) if out is not None else w.observations()
+    except CLEAN as e:
+        _clean(e)
+        return
+    assert np.isfinite(obs).all() and obs.min() >= 0 and obs.max() <= 1
+
+
+@given(a=cells, b=cells, z=anything)
+def test_gp_methods(a, b, z):
+    g = gp.GP(4, 4, 1.5, 1.0, 0.1)
+    g.add(5, 0.3)
+    for call in (
+        lambda: g.covariance(a, b),
+        lambda: g.covariance_row(a),
+        lambda: g.mean_if_added(a, z),
+    ):
+        try:
+            r = call()
+        except CLEAN as e:
+            _clean(e)
+            continue
+        assert np.isfinite(r).all()
+    assert g.num_measurements == 1
+    assert math.isfinite(g.mutual_information()) and np.isfinite(g.cholesky()).all()
+
+
+@given(
+    data=st.one_of(
+        st.binary(max_size=64), st.just(b'{"format": "deepig-evaluation-1"}'), st.just(b"[]")
+    )
+)
+def test_evaluation_load_of_junk_files(data):
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "ev.json"
+        path.write_bytes(data)
+        try:
+            deepig.Evaluation.load(path)
+        except CLEAN as e:
+            _clean(e)

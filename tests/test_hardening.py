@@ -182,9 +182,15 @@ def test_policy_act_checks_its_inputs():
         (lambda: deepig.Policy.load("/"), ValueError, "is a directory"),
         (lambda: deepig._core.load_checkpoint("/"), ValueError, "it is a directory"),
         (lambda: deepig.World(None), TypeError, "config must be a deepig.Config"),
-        (lambda: deepig.render_rgb(None), TypeError, "world a deepig.World"),
-        (lambda: deepig.write_video(None, None), TypeError, "frames a list"),
-        (lambda: deepig.nn_param_specs("x"), TypeError, "ints in"),
+        (lambda: deepig.render_rgb(None), TypeError, "world must be a deepig.World"),
+        (lambda: deepig.write_video(None, None), TypeError, "path must be a str"),
+        (lambda: deepig.write_video("x.gif", None), TypeError, "frames must be a list"),
+        (lambda: deepig.nn_param_specs("x"), TypeError, "in_height must be an int"),
+        (
+            lambda: deepig.World(deepig.make_config()).reset_to(None, None),
+            TypeError,
+            "starts must be",
+        ),
         (lambda: deepig.Policy.load("/tmp", seed=-1), ValueError, r"seed must be in \[0"),
         (
             lambda: deepig.pretrained("boxes").act(np.zeros((1, 1, 42, 42), np.float32), None),

@@ -222,6 +222,49 @@ py::array BoolView(const std::vector<uint8_t>& v, const std::vector<py::ssize_t>
 
 }  // namespace
 
+int64_t IntArg(const py::handle& h, const char* name, int64_t lo, int64_t hi) {
+  const bool is_bool =
+      py::isinstance<py::bool_>(h) || py::isinstance(h, py::module_::import("numpy").attr("bool_"));
+  if (is_bool || !(py::isinstance<py::int_>(h) || py::hasattr(h, "__index__"))) {
+    throw py::type_error(std::string(name) + " must be an int in [" + std::to_string(lo) + ", " +
+                         std::to_string(hi) + "], got " +
+                         py::str(py::type::handle_of(h).attr("__name__")).cast<std::string>());
+  }
+  const py::int_ v(py::reinterpret_borrow<py::object>(h).attr("__index__")());
+  if (v < py::int_(lo) || v > py::int_(hi)) {
+    throw py::value_error(std::string(name) + " must be in [" + std::to_string(lo) + ", " +
+                          std::to_string(hi) + "], got " + py::str(v).cast<std::string>());
+  }
+  return v.cast<int64_t>();
+}
+
+double RealArg(const py::handle& h, const char* name, double lo, double hi) {
+  const bool is_bool =
+      py::isinstance<py::bool_>(h) || py::isinstance(h, py::module_::import("numpy").attr("bool_"));
+  const bool real = py::isinstance<py::int_>(h) || py::isinstance<py::float_>(h) ||
+                    py::isinstance(h, py::module_::import("numbers").attr("Real"));
+  if (is_bool || !real) {
+    throw py::type_error(std::string(name) + " must be a real number, got " +
+                         py::str(py::type::handle_of(h).attr("__name__")).cast<std::string>());
+  }
+  const double v = py::float_(py::reinterpret_borrow<py::object>(h)).cast<double>();
+  if (!std::isfinite(v) || v < lo || v > hi) {
+    std::ostringstream os;
+    os << name << " must be finite and in [" << lo << ", " << hi << "], got " << v;
+    throw py::value_error(os.str());
+  }
+  return v;
+}
+
+bool BoolArg(const py::handle& h, const char* name) {
+  if (!py::isinstance<py::bool_>(h) &&
+      !py::isinstance(h, py::module_::import("numpy").attr("bool_"))) {
+    throw py::type_error(std::string(name) + " must be a bool, got " +
+                         py::str(py::type::handle_of(h).attr("__name__")).cast<std::string>());
+  }
+  return py::reinterpret_borrow<py::object>(h).cast<bool>();
+}
+
 uint64_t SeedFrom(const py::handle& h) {
   if (!py::isinstance<py::int_>(h) || py::isinstance<py::bool_>(h)) {
     throw py::type_error("seed must be an int, got " +
@@ -289,11 +332,16 @@ void InitEnv(py::module_& mod) {
       .def("__deepcopy__", [](const Config& c, const py::dict&) { return Config(c); });
 
   py::class_<World>(mod, "World", "One environment: N robots on a grid measuring a field.")
-      .def(py::init<const Config&>(), py::arg("config"))
-      .def(py::init([](const py::args&, const py::kwargs&) -> World* {
-        throw py::type_error(
-            "World(config): config must be a deepig.Config (deepig.make_config(...))");
-      }))
+      .def(py::init([](const py::object& given) {
+             if (!py::isinstance<Config>(given)) {
+               throw py::type_error(
+                   "World(config): config must be a deepig.Config (deepig.make_config(...)), "
+                   "got " +
+                   py::str(py::type::handle_of(given).attr("__name__")).cast<std::string>());
+             }
+             return std::make_unique<World>(given.cast<const Config&>());
+           }),
+           py::arg("config"))
       .def(
           "reset",
           [](World& w, const py::object& seed) {
@@ -306,8 +354,18 @@ void InitEnv(py::module_& mod) {
           py::arg("seed") = py::none())
       .def(
           "reset_to",
-          [](World& w, const py::array_t<double, py::array::c_style | py::array::forcecast>& field,
-             const py::array_t<int64_t, py::array::c_style | py::array::forcecast>& starts) {
+          [](World& w, const py::object& field_in, const py::object& starts_in) {
+            using F64 = py::array_t<double, py::array::c_style | py::array::forcecast>;
+            using I64 = py::array_t<int64_t, py::array::c_style | py::array::forcecast>;
+            F64 field;
+            I64 starts;
+            try {
+              field = F64::ensure(field_in);
+              starts = I64::ensure(starts_in);
+            } catch (py::error_already_set&) {
+            }
+            if (!field) throw py::type_error("field must be a (rows, cols) array of numbers");
+            if (!starts) throw py::type_error("starts must be a (num_robots, 2) int array");
             if (field.ndim() != 2) throw py::value_error("field must be a 2-D array");
             if (starts.ndim() != 2 || starts.shape(1) != 2) {
               throw py::value_error("starts must have shape (num_robots, 2)");
@@ -324,8 +382,7 @@ void InitEnv(py::module_& mod) {
             w.ResetTo(g, cells);
           },
           py::arg("field"), py::arg("starts"))
-      .def("reset_to", BadArguments("reset_to(field, starts): field a (rows, cols) array of "
-                                    "finite numbers, starts a (num_robots, 2) int array"))
+
       .def(
           "step",
           [](World& w, const py::handle& actions) {

@@ -100,8 +100,9 @@ nn::ActorCriticConfig NetConfigFrom(py::ssize_t in_height, py::ssize_t in_width)
 void InitNn(py::module_& mod) {
   mod.def(
       "nn_param_specs",
-      [](py::ssize_t in_height, py::ssize_t in_width) {
-        const nn::ActorCriticLayout layout(NetConfigFrom(in_height, in_width));
+      [](const py::object& h, const py::object& w) {
+        const nn::ActorCriticLayout layout(
+            NetConfigFrom(IntArg(h, "in_height", 1, 4096), IntArg(w, "in_width", 1, 4096)));
         py::list out;
         for (const auto& p : layout.params()) {
           py::tuple shape(p.shape.size());
@@ -114,13 +115,12 @@ void InitNn(py::module_& mod) {
       "The network's parameter tensors in order, as (name, shape) pairs: the names, shapes "
       "and order of the PyTorch ActorCritic's named_parameters(). The flat parameter vector "
       "is their concatenation (each tensor row-major).");
-  mod.def("nn_param_specs",
-          BadArguments("nn_param_specs(in_height=42, in_width=42): ints in [1, 4096]"));
 
   mod.def(
       "nn_init",
-      [](const py::object& seed, py::ssize_t in_height, py::ssize_t in_width) {
-        const nn::ActorCritic<float> net(NetConfigFrom(in_height, in_width));
+      [](const py::object& seed, const py::object& h, const py::object& w) {
+        const nn::ActorCritic<float> net(
+            NetConfigFrom(IntArg(h, "in_height", 1, 4096), IntArg(w, "in_width", 1, 4096)));
         FloatArray out({static_cast<py::ssize_t>(net.num_params())});
         const uint64_t s = SeedFrom(seed);
         float* p = out.mutable_data();
@@ -133,8 +133,6 @@ void InitNn(py::module_& mod) {
       py::arg("seed"), py::arg("in_height") = 42, py::arg("in_width") = 42,
       "The reference initialisation (ikostrikov/pytorch-a3c) as flat float32 parameters, "
       "deterministic in seed.");
-  mod.def("nn_init", BadArguments("nn_init(seed, in_height=42, in_width=42): seed an int in "
-                                  "[0, 2**64), in_height and in_width ints in [1, 4096]"));
 
   mod.def(
       "nn_forward",

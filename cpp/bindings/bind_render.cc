@@ -21,8 +21,16 @@ py::array BgrToRgbArray(const cv::Mat& bgr) {
 void InitRender(py::module_& mod) {
   mod.def(
       "render_rgb",
-      [](const World& world, int cell_px, bool show_nrmse) {
-        if (cell_px < 4 || cell_px > 256) throw py::value_error("cell_px must be in [4, 256]");
+      [](const py::object& world_in, const py::object& cell_px_in,
+         const py::object& show_nrmse_in) {
+        if (!py::isinstance<World>(world_in)) {
+          throw py::type_error(
+              "render_rgb: world must be a deepig.World, got " +
+              py::str(py::type::handle_of(world_in).attr("__name__")).cast<std::string>());
+        }
+        const World& world = world_in.cast<const World&>();
+        const int cell_px = static_cast<int>(IntArg(cell_px_in, "cell_px", 4, 256));
+        const bool show_nrmse = BoolArg(show_nrmse_in, "show_nrmse");
         if (!world.started()) throw py::value_error("render called before reset()");
         HumanRenderOptions options;
         options.cell_px = cell_px;
@@ -32,13 +40,19 @@ void InitRender(py::module_& mod) {
       },
       py::arg("world"), py::arg("cell_px") = 32, py::arg("show_nrmse") = true,
       "Draws ground truth, estimate, robots with trails and the NRMSE curve: (H, W, 3) uint8 RGB.");
-  mod.def("render_rgb",
-          BadArguments("render_rgb(world, cell_px=32, show_nrmse=True): world a deepig.World "
-                       "after reset(), cell_px an int in [4, 256], show_nrmse a bool"));
   mod.def(
       "write_video",
-      [](const std::string& path, const py::list& frames, double fps) {
-        if (!(fps > 0 && fps <= 1000)) throw py::value_error("fps must be in (0, 1000]");
+      [](const py::object& path_in, const py::object& frames_in, const py::object& fps_in) {
+        if (!py::isinstance<py::str>(path_in) &&
+            !py::isinstance(path_in, py::module_::import("os").attr("PathLike"))) {
+          throw py::type_error("write_video: path must be a str or a path");
+        }
+        const std::string path = py::str(path_in).cast<std::string>();
+        if (!py::isinstance<py::list>(frames_in) && !py::isinstance<py::tuple>(frames_in)) {
+          throw py::type_error("write_video: frames must be a list of (H, W, 3) uint8 arrays");
+        }
+        const py::sequence frames = py::reinterpret_borrow<py::sequence>(frames_in);
+        const double fps = RealArg(fps_in, "fps", 1e-3, 1000.0);
         std::vector<cv::Mat> mats;
         for (size_t i = 0; i < frames.size(); ++i) {
           auto a =
@@ -58,9 +72,6 @@ void InitRender(py::module_& mod) {
       },
       py::arg("path"), py::arg("frames"), py::arg("fps") = 8.0,
       "Writes RGB frames as a video (.avi: MJPG, .mp4: mp4v) with OpenCV.");
-  mod.def("write_video",
-          BadArguments("write_video(path, frames, fps=8.0): path a str, frames a list of "
-                       "(H, W, 3) uint8 arrays, fps a number in (0, 1000]"));
 }
 
 }  // namespace deepig::bindings

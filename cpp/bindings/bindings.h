@@ -61,12 +61,14 @@ const gp::Hyper* HyperFrom(const py::object& obj, const char* name, gp::Hyper* s
 // coverage, cover_step (B,), and entropy (B, nt+1) when recorded.
 py::dict EpisodeBatchToDict(const EpisodeBatch& batch);
 
-// A last overload for a bound function or constructor: when no typed overload matched,
-// raises TypeError with `usage` (what the parameters must be) instead of pybind11's
-// generic "incompatible function arguments" (docs/semantics.md, "Valid ranges").
-inline auto BadArguments(std::string usage) {
-  return [usage](const py::args&, const py::kwargs&) -> py::object { throw py::type_error(usage); };
-}
+// Arguments taken as py::object and checked here, so that a wrong kind is a TypeError
+// and a bad value a ValueError naming the parameter and its range (pybind11's own
+// conversions say "incompatible function arguments"; docs/semantics.md, "Valid ranges").
+// IntArg accepts ints and objects with __index__ (numpy ints), not bools.
+int64_t IntArg(const py::handle& h, const char* name, int64_t lo, int64_t hi);
+// RealArg accepts ints and floats (numpy ones too), not bools; finite, in [lo, hi].
+double RealArg(const py::handle& h, const char* name, double lo, double hi);
+bool BoolArg(const py::handle& h, const char* name);
 
 }  // namespace deepig::bindings
 

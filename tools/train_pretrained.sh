@@ -20,7 +20,8 @@ declare -A ARGS=(
   [terrain-n1]="--task terrain --robots 1 --agent-steps 1000000 --preset paper"
 )
 # boxes-n1 is the tuned preset's agent (RESULTS.md, "Learning study": the run of
-# benchmarks/time_to_quality.py); the others were trained with the paper's Table I
+# benchmarks/time_to_quality.py, then 9.1M agent-steps more with --lr 3e-5 resumed from
+# that run's network, section 5; NAME.json lists both stages); the others were trained with the paper's Table I
 # (--preset paper) before the study and are kept until they are retrained.
 # Multi-robot agents start from the one-robot agent's network and optimiser (the same
 # parameter-shared network; 2M agent-steps from scratch at N = 2 gave a policy worse than

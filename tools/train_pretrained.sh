@@ -11,7 +11,7 @@ COMMON=(--threads 2 --units 8 --eval-interval 30 --eval-episodes 50 --checkpoint
 
 declare -A ARGS=(
   [boxes-n1]="--task boxes --robots 1 --minutes 60 --preset tuned"
-  [gaussian-n1]="--task gaussian --robots 1 --agent-steps 5000000 --preset paper"
+  [gaussian-n1]="--task gaussian --robots 1 --minutes 30 --preset tuned"
   [boxes-n2]="--task boxes --robots 2 --agent-steps 2000000 --preset paper"
   [boxes-n1-gp]="--task boxes --robots 1 --estimator gp --agent-steps 1000000 --preset paper"
   [gaussian-n1-gp]="--task gaussian --robots 1 --estimator gp --agent-steps 1000000 --preset paper"
@@ -21,7 +21,8 @@ declare -A ARGS=(
 )
 # boxes-n1 is the tuned preset's agent (RESULTS.md, "Learning study": the run of
 # benchmarks/time_to_quality.py, then 9.1M agent-steps more with --lr 3e-5 resumed from
-# that run's network, section 5; NAME.json lists both stages); the others were trained with the paper's Table I
+# that run's network, section 5; NAME.json lists both stages) and gaussian-n1 the tuned
+# preset's 30-minute run (2026-12-18); the others were trained with the paper's Table I
 # (--preset paper) before the study and are kept until they are retrained.
 # Multi-robot agents start from the one-robot agent's network and optimiser (the same
 # parameter-shared network; 2M agent-steps from scratch at N = 2 gave a policy worse than

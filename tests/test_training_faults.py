@@ -19,6 +19,12 @@ SMALL = dict(rows=5, cols=5, nt=20, obs_height=10, obs_width=10)
 ARGS = ["--rows", "5", "--preset", "paper", "--threads", "2", "--units", "2"]
 
 
+def _train_cmd(out: Path, minutes: float, *extra: str) -> list[str]:
+    """``deepig train`` on the small task into ``out`` for at most ``minutes``."""
+    cmd = [sys.executable, "-m", "deepig.cli", "train", "--out", str(out)]
+    return cmd + ["--minutes", str(minutes), "--eval-episodes", "2", *extra, *ARGS]
+
+
 def _steps(path: Path) -> int:
     return int(deepig._core.load_checkpoint(str(path))["env_steps"])
 
@@ -26,23 +32,7 @@ def _steps(path: Path) -> int:
 def test_sigkill_then_resume_loses_at_most_one_checkpoint_interval(tmp_path):
     out = tmp_path / "run"
     interval = 1.0  # seconds between checkpoints
-    cmd = [
-        sys.executable,
-        "-m",
-        "deepig.cli",
-        "train",
-        "--out",
-        str(out),
-        "--minutes",
-        "5",
-        "--checkpoint-minutes",
-        str(interval / 60),
-        "--eval-interval",
-        "0.5",
-        "--eval-episodes",
-        "2",
-        *ARGS,
-    ]
+    cmd = _train_cmd(out, 5, "--checkpoint-minutes", str(interval / 60), "--eval-interval", "0.5")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     ckpt = out / "checkpoint.ckpt"
     deadline = time.monotonic() + 120
@@ -101,21 +91,7 @@ def test_a_checkpoint_that_cannot_be_saved_is_reported_and_the_last_one_kept(tmp
 
 def test_two_trainers_on_one_output_directory_are_refused(tmp_path):
     out = tmp_path / "run"
-    cmd = [
-        sys.executable,
-        "-m",
-        "deepig.cli",
-        "train",
-        "--out",
-        str(out),
-        "--minutes",
-        "2",
-        "--eval-interval",
-        "100",
-        "--eval-episodes",
-        "2",
-        *ARGS,
-    ]
+    cmd = _train_cmd(out, 2, "--eval-interval", "100")
     first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         lock = out / ".deepig-train.lock"

@@ -21,6 +21,15 @@ void RequireInRange(const std::string& field, double v, double lo, double hi) {
   }
 }
 
+// One thread's rollout: its environments plus, per robot-step, the observation and the
+// network's stored activations (~24 floats per input pixel) and LSTM state.
+double RolloutBytes(const TrainerConfig& c) {
+  const double plane = static_cast<double>(c.env.obs_height) * c.env.obs_width;
+  const double per_step = plane * 4.0 * 24.0 + 16384.0;
+  return VecEnv::BytesNeeded(c.env, c.units_per_thread) +
+         static_cast<double>(c.units_per_thread) * c.env.num_robots * (c.tmax + 1) * per_step;
+}
+
 }  // namespace
 
 void TrainerConfig::ValidateRollout() const {
@@ -37,13 +46,7 @@ void TrainerConfig::ValidateRollout() const {
   RequireInRange("clip_ratio", clip_ratio, 1e-6, 10.0);
   if (units_per_thread < 1 || units_per_thread > 4096)
     Fail("units_per_thread", "must be in [1, 4096]");
-  // One thread's rollout: its environments plus, per robot-step, the observation and the
-  // network's stored activations (~24 floats per input pixel) and LSTM state.
-  const double plane = static_cast<double>(env.obs_height) * env.obs_width;
-  const double per_step = plane * 4.0 * 24.0 + 16384.0;
-  const double need =
-      VecEnv::BytesNeeded(env, units_per_thread) +
-      static_cast<double>(units_per_thread) * env.num_robots * (tmax + 1) * per_step;
+  const double need = RolloutBytes(*this);
   if (need > VecEnv::MemoryLimit()) {
     Fail("units_per_thread", "x tmax x robots: one thread's rollout needs about " +
                                  std::to_string(need / 1e9) + " GB, more than the limit of " +
@@ -63,10 +66,7 @@ void TrainerConfig::Validate() const {
   ValidateAdam(adam);
   if (threads < 1 || threads > 256) Fail("threads", "must be in [1, 256]");
   {
-    const double plane = static_cast<double>(env.obs_height) * env.obs_width;
-    const double per_thread = VecEnv::BytesNeeded(env, units_per_thread) +
-                              static_cast<double>(units_per_thread) * env.num_robots * (tmax + 1) *
-                                  (plane * 4.0 * 24.0 + 16384.0);
+    const double per_thread = RolloutBytes(*this);
     if (per_thread * threads > VecEnv::MemoryLimit()) {
       Fail("threads", "x units_per_thread: the rollouts need about " +
                           std::to_string(per_thread * threads / 1e9) +

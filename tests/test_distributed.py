@@ -193,7 +193,9 @@ def first_run(local_ray, tmp_path_factory):
         workers=2,
         robots=2,
         units=2,
-        minutes=0.6,  # a ceiling: the callback ends the run once the checks can be made
+        # A ceiling: the callback ends the run once the checks can be made (seconds on an
+        # idle machine; a loaded one may need a minute for Ray to restart the worker).
+        minutes=3.0,
         out=out,
         eval_interval=1.0,
         eval_episodes=3,
@@ -231,7 +233,7 @@ def test_a_killed_worker_is_restarted_and_training_goes_on(first_run):
     assert stats["updates_by_worker"][1] >= killer.at_kill[1] + 5
     assert stats["updates_by_worker"][0] > killer.at_kill[0]
     assert stats["updates"] > killer.total_at_kill
-    assert first_run["seconds"] < 36  # ended by the callback, not the 36 s ceiling
+    assert first_run["seconds"] < 170  # ended by the callback, not the 180 s ceiling
 
 
 def test_a_worker_that_cannot_be_restarted_is_replaced(local_ray):
@@ -242,7 +244,7 @@ def test_a_worker_that_cannot_be_restarted_is_replaced(local_ray):
         workers=2,
         robots=1,
         units=2,
-        minutes=0.5,  # a ceiling, as above
+        minutes=3.0,  # a ceiling, as above
         eval_interval=100.0,
         eval_episodes=0,
         max_restarts=0,
@@ -258,7 +260,7 @@ def test_a_worker_that_cannot_be_restarted_is_replaced(local_ray):
     assert stats["incarnations"] == {0: 1, 1: 2}
     assert stats["updates_by_worker"][1] >= killer.at_kill[1] + 5
     assert stats["updates_by_worker"][0] > killer.at_kill[0]
-    assert time.monotonic() - start < 30
+    assert time.monotonic() - start < 170  # ended by the callback, not the ceiling
 
 
 def test_an_error_in_the_callback_saves_and_frees_the_cluster(local_ray, tmp_path):

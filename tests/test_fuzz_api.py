@@ -31,6 +31,16 @@ GROUPS = [
     "test_world_methods",
     "test_gp_methods",
     "test_evaluation_load_of_junk_files",
+    "test_sb3_adapter",
+    "test_gym_adapter",
+    "test_rllib_and_torchrl_adapters",
+    "test_learning_curve_plots",
+    "test_evaluation_plots",
+    "test_episode_plot",
+    "test_video",
+    "test_tune_arguments",
+    "test_tune_command_line_values",
+    "test_distributed_trainer_constructor",
 ]
 
 

@@ -258,3 +258,107 @@ def test_whole_float_actions_of_every_width_are_accepted(dtype):
     np.testing.assert_array_equal(w.positions, ref.positions)
     with pytest.raises((ValueError, TypeError)):
         w.step(np.array([0.5, 1], dtype=np.float16))
+
+
+# --- Found by the fuzz groups of the adapters, plots, video, tune and the Ray trainer ----
+
+SMALL = dict(rows=5, cols=5, nt=12, obs_height=10, obs_width=10)
+
+
+def test_video_frames_are_checked_before_opencv(tmp_path):
+    # An empty (0 x 0) frame reached OpenCV's cvtColor: a RuntimeError from its assertion.
+    empty = [np.zeros((0, 0, 3), np.uint8)]
+    with pytest.raises(ValueError, match=r"frames\[0\] is 0 x 0; H and W must be in \[1, 16384\]"):
+        deepig._core.write_video(str(tmp_path / "a.avi"), empty, 8.0)
+    # Floats were cast to uint8 silently (0.5 -> 0): a garbage video.
+    with pytest.raises(ValueError, match=r"frames\[0\] must be an \(H, W, 3\) uint8 array"):
+        deepig._core.write_video(str(tmp_path / "a.avi"), [np.full((8, 8, 3), 0.5)], 8.0)
+    from deepig import video
+
+    with pytest.raises(ValueError, match="frames is empty"):
+        video.save_video([], tmp_path / "a.avi")
+    with pytest.raises(TypeError, match="frames must be a list"):
+        video.save_gif(5, tmp_path / "a.gif")
+    with pytest.raises(ValueError, match=r"fps must be finite and in \[0.001, 1000\]"):
+        video.save_gif([np.zeros((8, 8, 3), np.uint8)], tmp_path / "a.gif", fps=float("inf"))
+    with pytest.raises(ValueError, match=r"path must end in \.gif"):
+        video.save_gif([np.zeros((8, 8, 3), np.uint8)], tmp_path / "a.avi")
+
+
+def test_plots_name_the_bad_argument(tmp_path):
+    plots = pytest.importorskip("deepig.plots")
+    pytest.importorskip("matplotlib")
+    with pytest.raises(TypeError, match="curves must be a mapping"):
+        plots.plot_learning_curves(None, tmp_path / "o.png")  # was AttributeError
+    with pytest.raises(ValueError, match=r"curves\['a'\]: no learning-curve CSV at"):
+        plots.plot_learning_curves({"a": tmp_path / "nope.csv"}, tmp_path / "o.png")
+    (tmp_path / "junk.csv").write_text("garbage\n1,2\n")
+    with pytest.raises(ValueError, match="is not a learning-curve CSV"):
+        plots.plot_training_stats({"a": tmp_path / "junk.csv"}, tmp_path / "o.png")
+    with pytest.raises(ValueError, match="x must be one of 'wall_seconds', 'env_steps'"):
+        plots.plot_seed_spread({}, tmp_path / "o.png", x="steps")
+    with pytest.raises(TypeError, match="evaluation must be a deepig.Evaluation"):
+        plots.plot_nrmse("random", tmp_path / "o.png")
+    ev = deepig.evaluate(["random"], episodes=2, seed=0, **SMALL)
+    with pytest.raises(ValueError, match="methods: 'meander' is not a method"):
+        plots.plot_nrmse(ev, tmp_path / "o.png", methods=["meander"])  # was KeyError
+    with pytest.raises(ValueError, match="is a directory"):
+        plots.plot_auc_bars(ev, tmp_path)
+    with pytest.raises(ValueError, match="animation must end in"):
+        plots.plot_episode("random", tmp_path / "e.png", animation=tmp_path / "a.txt", **SMALL)
+
+
+def test_adapters_name_the_bad_argument():
+    sb3 = pytest.importorskip("deepig.adapters.sb3")
+    env = sb3.SB3VecEnv(num_envs=2, **SMALL)
+    with pytest.raises(ValueError, match=r"seed must be in \[0, 18446744073709551614\]"):
+        env.seed(2**64 - 1)  # environment 1 would get 2**64: was an OverflowError
+    with pytest.raises(ValueError, match=r"indices\[\] must be in \[0, 1\]"):
+        env.get_attr("config", [5])
+    with pytest.raises(TypeError, match="indices must be None, a slot index or an iterable"):
+        env.get_attr("config", 1.5)  # was "'float' object is not iterable"
+    gym = pytest.importorskip("deepig.adapters.gym")
+    with pytest.raises(ValueError, match=r"seed must be in \[0, 18446744073709551615\], got -1"):
+        gym.DeepIGEnv(**SMALL).reset(seed=-1)  # was gymnasium.error.Error
+    rllib = pytest.importorskip("deepig.adapters.rllib")
+    with pytest.raises(TypeError, match="env_config must be None or a mapping"):
+        rllib.make_env(5)  # was "'int' object is not iterable"
+    with pytest.raises(TypeError, match="num_env_runners must be an integer"):
+        rllib.ppo_config(num_env_runners="2")
+
+
+def test_the_ray_trainer_checks_what_the_local_one_checks():
+    from deepig.distributed import DistributedTrainer
+
+    for kw, exc, match in [
+        (dict(units=2**64), ValueError, r"units must be in \[1, 4096\]"),
+        (dict(eval_interval=None), TypeError, "eval_interval must be a real number"),
+        (dict(worker_cpus="x"), TypeError, "worker_cpus must be a real number"),
+        (dict(progress="x"), TypeError, "progress must be True, False or a callable"),
+        (dict(max_replacements=-1), ValueError, r"max_replacements must be in \[0,"),
+        (dict(address=5), TypeError, "address must be None"),
+        (dict(lr="x"), TypeError, "lr must be a real number"),
+    ]:
+        with pytest.raises(exc, match=match):
+            DistributedTrainer(**{"agent_steps": 100, "progress": False, **SMALL, **kw})
+    with pytest.raises(TypeError, match="progress must be True, False or a callable"):
+        deepig.Trainer(agent_steps=100, progress="x", **SMALL)
+
+
+def test_tune_checks_its_arguments_before_ray(tmp_path):
+    from deepig import tune
+
+    for kw, exc, match in [
+        (dict(agent_steps=None), TypeError, "agent_steps must be an integer"),
+        (dict(eval_episodes="x"), TypeError, "eval_episodes must be an integer"),
+        (dict(grace_agent_steps=1000), ValueError, r"grace_agent_steps must be in \[1, 100\]"),
+        (dict(seeds=5), TypeError, "seeds must be a list of ints"),
+        (dict(scheduler="hyperband"), ValueError, "scheduler must be 'asha', 'fifo'"),
+    ]:
+        args = {"agent_steps": 100, "out": tmp_path, **SMALL, **kw}
+        with pytest.raises(exc, match=match):
+            tune.tune_trainer({"lr": 1e-4}, **args)
+    with pytest.raises(TypeError, match="search_space must be a mapping"):
+        tune.tune_trainer(None, agent_steps=100, out=tmp_path)
+    with pytest.raises(TypeError, match="items: expected a 'KEY=VALUE' string"):
+        tune.parse_assignments([1], grid=True)  # was AttributeError

@@ -49,8 +49,12 @@ def publish(name: str, runs: Path, command: str = "") -> Path:
     warm = run / "warm_start.txt"
     if warm.is_file():
         # Started from another shipped agent's network and optimiser (its steps included).
+        # The source is a run beside this one or, failing that, a shipped agent.
         source = warm.read_text().strip()
-        base = deepig.Policy.load(runs / source / "checkpoint.ckpt").metadata
+        ckpt = runs / source / "checkpoint.ckpt"
+        if not ckpt.is_file():
+            ckpt = AGENTS_DIR / f"{source}.ckpt"
+        base = deepig.Policy.load(ckpt).metadata
         record["warm_start"] = {
             "from": source,
             "env_steps": int(base["env_steps"]),

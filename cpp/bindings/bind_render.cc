@@ -9,6 +9,10 @@ namespace deepig::bindings {
 
 namespace {
 
+// The largest frame side write_video accepts: OpenCV's codecs refuse larger frames, and
+// a side this large already means a frame of 768 MiB.
+constexpr py::ssize_t kMaxFrameSide = 16384;
+
 py::array BgrToRgbArray(const cv::Mat& bgr) {
   py::array_t<uint8_t> out({bgr.rows, bgr.cols, 3});
   cv::Mat rgb(bgr.rows, bgr.cols, CV_8UC3, out.mutable_data());
@@ -55,11 +59,25 @@ void InitRender(py::module_& mod) {
         const double fps = RealArg(fps_in, "fps", 1e-3, 1000.0);
         std::vector<cv::Mat> mats;
         for (size_t i = 0; i < frames.size(); ++i) {
-          auto a =
-              py::array_t<uint8_t, py::array::c_style | py::array::forcecast>::ensure(frames[i]);
+          const py::object frame = frames[i];
+          const std::string where = "frames[" + std::to_string(i) + "]";
+          if (!py::isinstance<py::array_t<uint8_t>>(frame)) {
+            throw py::value_error(
+                where + " must be an (H, W, 3) uint8 array, got " +
+                py::repr(frame.attr("__class__")).cast<std::string>() +
+                (py::isinstance<py::array>(frame)
+                     ? " of dtype " + py::str(frame.attr("dtype")).cast<std::string>()
+                     : std::string()));
+          }
+          auto a = py::array_t<uint8_t, py::array::c_style | py::array::forcecast>::ensure(frame);
           if (!a || a.ndim() != 3 || a.shape(2) != 3) {
-            throw py::value_error("frames[" + std::to_string(i) +
-                                  "] must be an (H, W, 3) uint8 array");
+            throw py::value_error(where + " must be an (H, W, 3) uint8 array");
+          }
+          if (a.shape(0) < 1 || a.shape(1) < 1 || a.shape(0) > kMaxFrameSide ||
+              a.shape(1) > kMaxFrameSide) {
+            throw py::value_error(where + " is " + std::to_string(a.shape(0)) + " x " +
+                                  std::to_string(a.shape(1)) + "; H and W must be in [1, " +
+                                  std::to_string(kMaxFrameSide) + "]");
           }
           cv::Mat rgb(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), CV_8UC3,
                       const_cast<uint8_t*>(a.data()));

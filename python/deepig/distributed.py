@@ -33,18 +33,24 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from deepig import _core
+from deepig._checks import check_float, check_int
 from deepig.config import config_dict, make_config
 from deepig.datasets import dataset_record
 from deepig.policy import Policy
 from deepig.train import (
     TABLE_I,
     ProgressPrinter,
+    check_option,
+    check_run_arguments,
     check_view,
     make_out_dir,
     out_lock,
     preset_options,
     resolve_preset,
 )
+
+#: The most Ray worker actors one trainer starts.
+MAX_WORKERS = 4096
 
 #: The learning-curve CSV header: :class:`deepig.Trainer`'s first six columns (the
 #: distributed trainer does not collect the training statistics).
@@ -380,32 +386,42 @@ class DistributedTrainer:
         **options: Any,
     ) -> None:
         """See the class docstring."""
-        if minutes is None and agent_steps is None:
-            raise ValueError("give a budget: minutes=... and/or agent_steps=...")
+        a = check_run_arguments(
+            minutes=minutes,
+            agent_steps=agent_steps,
+            robots=robots,
+            units=units,
+            seed=seed,
+            eval_interval=eval_interval,
+            eval_episodes=eval_episodes,
+            checkpoint_minutes=checkpoint_minutes,
+            task=task,
+            out=out,
+            resume=resume,
+            progress=progress,
+        )
+        minutes, agent_steps, robots, units = (
+            a["minutes"],
+            a["agent_steps"],
+            a["robots"],
+            a["units"],
+        )
+        seed, eval_interval, eval_episodes = a["seed"], a["eval_interval"], a["eval_episodes"]
+        checkpoint_minutes = a["checkpoint_minutes"]
+        workers = check_int("workers", workers, 1, MAX_WORKERS)
+        worker_cpus = check_float("worker_cpus", worker_cpus, 0.0, 1024.0)
+        max_restarts = check_int("max_restarts", max_restarts, -1, 2**31 - 1)
+        if max_replacements is not None:
+            max_replacements = check_int("max_replacements", max_replacements, 0, 2**31 - 1)
+        if address is not None and not isinstance(address, str):
+            raise TypeError(
+                f"address must be None, 'auto', 'local' or 'ray://HOST:PORT', got "
+                f"{type(address).__name__} ({address!r})"
+            )
         preset = resolve_preset(preset, resume, options)
         explicit = dict(options)
         options = {**preset_options(preset), **options}
         check_view(options, explicit, task, resume)
-        if minutes is not None and not (float(minutes) > 0):
-            raise ValueError(f"minutes must be > 0, got {minutes!r}")
-        if agent_steps is not None and int(agent_steps) <= 0:
-            raise ValueError(f"agent_steps must be > 0, got {agent_steps!r}")
-        if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
-            raise ValueError(f"workers must be an int >= 1, got {workers!r}")
-        if not isinstance(units, int) or isinstance(units, bool) or units < 1:
-            raise ValueError(f"units must be an int >= 1, got {units!r}")
-        if not (float(eval_interval) > 0):
-            raise ValueError(f"eval_interval must be > 0, got {eval_interval!r}")
-        if not isinstance(eval_episodes, int) or eval_episodes < 0:
-            raise ValueError(f"eval_episodes must be an int >= 0, got {eval_episodes!r}")
-        if not (float(checkpoint_minutes) > 0):
-            raise ValueError(f"checkpoint_minutes must be > 0, got {checkpoint_minutes!r}")
-        if not (float(worker_cpus) >= 0):
-            raise ValueError(f"worker_cpus must be >= 0, got {worker_cpus!r}")
-        if not isinstance(max_restarts, int) or max_restarts < -1:
-            raise ValueError(f"max_restarts must be an int >= -1, got {max_restarts!r}")
-        if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**64:
-            raise ValueError(f"seed must be an int in [0, 2**64), got {seed!r}")
         several = {k for k in ("epochs", "clip_ratio", "normalize_advantage") if k in options}
         if several and (options.get("epochs", 1) != 1 or options.get("normalize_advantage")):
             raise ValueError(
@@ -420,7 +436,7 @@ class DistributedTrainer:
                 f"{', '.join(sorted(unsupported))}: not options of the distributed trainer "
                 "(a worker is one process: use workers= and units=)"
             )
-        hyper = {k: options.pop(k) for k in list(options) if k in TABLE_I}
+        hyper = {k: check_option(k, options.pop(k)) for k in list(options) if k in TABLE_I}
         table = {**TABLE_I, **hyper}
         self.env_config = make_config(**{**_env_fields(task), **options}, num_robots=robots)
         # Fail here, in the driver, on options or a checkpoint that every actor would

@@ -2,12 +2,107 @@
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
+from deepig._checks import check_bool, check_int, check_seed
+
 PathLike = Union[str, Path]
+
+#: The x axes of the learning-curve plots.
+CURVE_AXES = ("wall_seconds", "env_steps")
+#: The most interpolation points plot_seed_spread draws per run.
+MAX_POINTS = 100_000
+#: Suffixes plot_episode writes an animation to.
+ANIMATION_SUFFIXES = (".gif", ".avi", ".mp4")
+
+
+def _check_out(out: Any, name: str = "out") -> Path:
+    """``out``: a str or Path that is not a directory (matplotlib picks the format from
+    its suffix and refuses unknown ones with a ValueError)."""
+    if not isinstance(out, (str, Path)):
+        raise TypeError(f"{name} must be a str or a pathlib.Path, got {type(out).__name__}")
+    path = Path(out)
+    if path.is_dir():
+        raise ValueError(f"{name} {str(path)!r} is a directory; give a file name such as x.png")
+    return path
+
+
+def _check_title(title: Any, name: str = "title") -> None:
+    if title is not None and not isinstance(title, str):
+        raise TypeError(f"{name} must be a str or None, got {type(title).__name__}")
+
+
+def _check_x(x: Any) -> str:
+    if not isinstance(x, str) or x not in CURVE_AXES:
+        raise ValueError(f"x must be one of {', '.join(map(repr, CURVE_AXES))}, got {x!r}")
+    return x
+
+
+def _check_mapping(value: Any, name: str, what: str) -> Mapping[Any, Any]:
+    if not isinstance(value, Mapping):
+        raise TypeError(f"{name} must be a mapping of {what}, got {type(value).__name__}")
+    for label in value:
+        if not isinstance(label, str):
+            raise TypeError(f"{name}: labels must be str, got {type(label).__name__} ({label!r})")
+    return value
+
+
+def _check_references(references: Any) -> Mapping[str, float]:
+    """None or label -> a finite AUC."""
+    if references is None:
+        return {}
+    _check_mapping(references, "references", "labels to AUC values")
+    for label, value in references.items():
+        if isinstance(value, (bool, str)) or not isinstance(value, (int, float, np.number)):
+            raise TypeError(f"references[{label!r}] must be a number, got {value!r}")
+        if not np.isfinite(float(value)):
+            raise ValueError(f"references[{label!r}] must be finite, got {value!r}")
+    return references
+
+
+def _read_curve(path: Any, name: str) -> dict[str, list[float]]:
+    """A trainer learning-curve CSV, with errors that name the entry and the file."""
+    from deepig.train import read_learning_curve
+
+    if not isinstance(path, (str, Path)):
+        raise TypeError(f"{name} must be a path to a learning-curve CSV, got {path!r}")
+    if not Path(path).is_file():
+        raise ValueError(f"{name}: no learning-curve CSV at {str(path)!r}")
+    try:
+        curve = read_learning_curve(path)
+    except (OSError, UnicodeDecodeError, ValueError, TypeError, csv.Error):
+        raise ValueError(
+            f"{name}: {str(path)!r} is not a learning-curve CSV (a header row, then rows of "
+            "numbers)"
+        ) from None
+    if curve and not {"env_steps", "wall_seconds", "mean_auc", "std_auc"} <= set(curve):
+        raise ValueError(
+            f"{name}: {str(path)!r} is not a learning-curve CSV (it lacks the columns "
+            "env_steps, wall_seconds, mean_auc, std_auc)"
+        )
+    return curve
+
+
+def _check_evaluation(evaluation: Any, methods: Any) -> list[str]:
+    """The method names to draw from a :class:`deepig.Evaluation`."""
+    from deepig.evaluate import Evaluation
+
+    if not isinstance(evaluation, Evaluation):
+        raise TypeError(f"evaluation must be a deepig.Evaluation, got {type(evaluation).__name__}")
+    if methods is None:
+        return list(evaluation.names)
+    if isinstance(methods, (str, bytes)) or not isinstance(methods, Sequence):
+        raise TypeError(f"methods must be a list of method names, got {methods!r}")
+    for m in methods:
+        if not isinstance(m, str) or m not in evaluation.names:
+            raise ValueError(
+                f"methods: {m!r} is not a method of this evaluation ({', '.join(evaluation.names)})"
+            )
+    return list(methods)
 
 
 def plot_learning_curves(
@@ -21,13 +116,14 @@ def plot_learning_curves(
 
     ``references`` draws horizontal lines (e.g. the meander's AUC on the same seeds).
     """
-    from deepig.train import read_learning_curve
-
+    _check_mapping(curves, "curves", "labels to learning-curve CSV paths")
+    x, out, references = _check_x(x), _check_out(out), _check_references(references)
+    _check_title(title)
+    read = {label: _read_curve(path, f"curves[{label!r}]") for label, path in curves.items()}
     plt = _pyplot()
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for label, path in curves.items():
-        c = read_learning_curve(path)
+    for label, c in read.items():
         if not c:
             continue
         xs = [v / 60 for v in c[x]] if x == "wall_seconds" else c[x]
@@ -36,7 +132,7 @@ def plot_learning_curves(
         ax.fill_between(
             xs, [m - s for m, s in zip(mean, std)], [m + s for m, s in zip(mean, std)], alpha=0.2
         )
-    for i, (label, value) in enumerate((references or {}).items()):
+    for i, (label, value) in enumerate(references.items()):
         ax.axhline(value, ls="--", color=f"C{i + 3}", label=label)
     ax.set_xlabel("wall time (min)" if x == "wall_seconds" else "agent-steps")
     ax.set_ylabel("AUC of NRMSE (held-out seeds)")
@@ -61,12 +157,18 @@ def plot_seed_spread(
     The runs' curves are interpolated onto a common grid of ``x`` (agent-steps, or
     ``x="wall_seconds"`` for wall time in minutes) up to the shortest run's end.
     """
-    from deepig.train import read_learning_curve
-
+    _check_mapping(runs, "runs", "labels to lists of learning-curve CSV paths")
+    x, out, references = _check_x(x), _check_out(out), _check_references(references)
+    points = check_int("points", points, 2, MAX_POINTS)
+    _check_title(title)
+    read: dict[str, list[dict[str, list[float]]]] = {}
+    for label, paths in runs.items():
+        if isinstance(paths, (str, bytes, Path)) or not isinstance(paths, Sequence):
+            raise TypeError(f"runs[{label!r}] must be a list of learning-curve CSV paths")
+        read[label] = [_read_curve(p, f"runs[{label!r}][{j}]") for j, p in enumerate(paths)]
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for i, (label, paths) in enumerate(runs.items()):
-        curves = [read_learning_curve(p) for p in paths]
+    for i, (label, curves) in enumerate(read.items()):
         curves = [c for c in curves if c and len(c[x]) > 1]
         if not curves:
             continue
@@ -79,7 +181,7 @@ def plot_seed_spread(
             ax.plot(grid, y, color=colour, lw=0.6, alpha=0.5)
         ax.plot(grid, ys.mean(0), color=colour, lw=2, label=f"{label} ({len(curves)} runs)")
         ax.fill_between(grid, ys.min(0), ys.max(0), color=colour, alpha=0.15)
-    for j, (label, value) in enumerate((references or {}).items()):
+    for j, (label, value) in enumerate(references.items()):
         ax.axhline(value, ls="--", color=f"C{len(runs) + j}", label=label)
     ax.set_xlabel("wall time (min)" if x == "wall_seconds" else "agent-steps")
     ax.set_ylabel("AUC of NRMSE (held-out seeds)")
@@ -108,12 +210,13 @@ def plot_training_stats(
 ) -> Path:
     """One panel per training statistic (held-out AUC, policy entropy, losses, value
     error, gradient norm, reward, agent-steps/s) against agent-steps, one line per run."""
-    from deepig.train import read_learning_curve
-
+    _check_mapping(curves, "curves", "labels to learning-curve CSV paths")
+    out = _check_out(out)
+    _check_title(title)
+    read = {label: _read_curve(path, f"curves[{label!r}]") for label, path in curves.items()}
     plt = _pyplot()
     fig, axes = plt.subplots(2, 4, figsize=(14, 6))
-    for label, path in curves.items():
-        c = read_learning_curve(path)
+    for label, c in read.items():
         if not c or "entropy" not in c:
             continue
         xs = np.array(c["env_steps"][1:])
@@ -155,9 +258,12 @@ def plot_nrmse(
 ) -> Path:
     """NRMSE against time, mean ± 1 standard deviation per method (paper Figs. 6c-d,
     7a-b, 8b, 9b), from a :class:`deepig.Evaluation`."""
+    names, out = _check_evaluation(evaluation, methods), _check_out(out)
+    _check_title(title)
+    band = check_bool("band", band)
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for i, name in enumerate(methods or evaluation.names):
+    for i, name in enumerate(names):
         m = evaluation[name]
         mean, std = m.nrmse_mean, m.nrmse_std
         t = np.arange(mean.shape[0])
@@ -184,7 +290,9 @@ def plot_entropy(
 
     ValueError when the evaluation recorded no entropy (``evaluate(..., entropy=True)``).
     """
-    names = [n for n in (methods or evaluation.names) if evaluation[n].entropy is not None]
+    out = _check_out(out)
+    _check_title(title)
+    names = [n for n in _check_evaluation(evaluation, methods) if evaluation[n].entropy is not None]
     if not names:
         raise ValueError("evaluation: no method has an entropy curve; use entropy=True")
     plt = _pyplot()
@@ -206,8 +314,9 @@ def plot_entropy(
 
 def plot_auc_bars(evaluation: Any, out: PathLike, title: Optional[str] = None) -> Path:
     """Mean AUC with 95% confidence intervals, one bar per method."""
+    names, out = _check_evaluation(evaluation, None), _check_out(out)
+    _check_title(title)
     plt = _pyplot()
-    names = evaluation.names
     means = [evaluation[n].auc_mean for n in names]
     lo = [evaluation[n].auc_mean - evaluation[n].auc_ci95[0] for n in names]
     fig, ax = plt.subplots(figsize=(max(4.0, 1.1 * len(names) + 1.5), 3.6))
@@ -239,11 +348,15 @@ def record_episode(
     from deepig.evaluate import _policy_config, _resolve
     from deepig.planners import Planner
 
+    seed = check_seed("seed", seed)
+    robots = check_int("robots", robots, 1, 64)
+    if not isinstance(task, str):
+        raise TypeError(f"task must be a task name (str), got {type(task).__name__}")
     _, agent = _resolve(method)
-    kwargs = {**task_fields(task), "num_robots": int(robots), **config}
+    kwargs = {**task_fields(task), "num_robots": robots, **config}
     cfg = make_config(**kwargs) if isinstance(agent, Planner) else _policy_config(agent, kwargs)
     world = _core.World(cfg)
-    world.reset(int(seed))
+    world.reset(seed)
     if isinstance(agent, Planner):
         state = agent.initial_state(world)
     else:
@@ -267,6 +380,13 @@ def plot_episode(
 ) -> Path:
     """One episode as a picture: ground truth, the final estimate, and the robots' paths
     over the truth; with ``animation`` (``.gif``, or a video suffix) also every step."""
+    out = _check_out(out)
+    if animation is not None:
+        anim = _check_out(animation, "animation")
+        if anim.suffix.lower() not in ANIMATION_SUFFIXES:
+            raise ValueError(
+                f"animation must end in {', '.join(ANIMATION_SUFFIXES)}, got {str(anim)!r}"
+            )
     world, frames = record_episode(method, seed, task, robots, **config)
     cfg = world.config
     truth = np.asarray(world.field)
@@ -291,7 +411,6 @@ def plot_episode(
     if animation is not None:
         from deepig.video import save_gif, save_video
 
-        anim = Path(animation)
         (save_gif if anim.suffix == ".gif" else save_video)(frames, anim, fps=10)
     return _save(fig, out)
 
@@ -308,23 +427,39 @@ def plot_auc_vs_time(
     optionally ``std_auc``, drawn as a band); ``references`` draws horizontal lines (e.g.
     the meander's AUC on the same seeds). Writes ``out`` (PNG) and returns its path.
     """
+    _check_mapping(curves, "curves", "learner names to columns")
     if not curves:
         raise ValueError("curves must name at least one learner")
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4.2))
+    out, references = _check_out(out), _check_references(references)
+    _check_title(title)
     for name, cols in curves.items():
+        if not isinstance(cols, Mapping):
+            raise TypeError(f"curves[{name!r}] must be a mapping of column names to values")
         for key in ("wall_seconds", "mean_auc"):
             if key not in cols:
                 raise ValueError(f"curves[{name!r}] has no {key!r} column")
+        lengths = set()
+        for key in ("wall_seconds", "mean_auc", "std_auc"):
+            if key in cols:
+                try:
+                    col = np.asarray(cols[key], float)
+                except (TypeError, ValueError):
+                    raise TypeError(f"curves[{name!r}][{key!r}] must be numbers") from None
+                if col.ndim != 1 or not np.isfinite(col).all():
+                    raise ValueError(f"curves[{name!r}][{key!r}] must be finite numbers, 1-D")
+                lengths.add(col.shape[0])
+        if len(lengths) > 1:
+            raise ValueError(f"curves[{name!r}]: the columns differ in length")
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for name, cols in curves.items():
         t = np.asarray(cols["wall_seconds"], float) / 60.0
         auc = np.asarray(cols["mean_auc"], float)
-        if t.shape != auc.shape:
-            raise ValueError(f"curves[{name!r}]: wall_seconds and mean_auc differ in length")
         (line,) = ax.plot(t, auc, marker="o", markersize=3, label=name)
         if "std_auc" in cols:
             std = np.asarray(cols["std_auc"], float)
             ax.fill_between(t, auc - std, auc + std, color=line.get_color(), alpha=0.15)
-    for i, (name, value) in enumerate((references or {}).items()):
+    for i, (name, value) in enumerate(references.items()):
         color = f"C{len(curves) + i}"
         label = f"{name} ({value:.1f})"
         ax.axhline(value, color=color, linestyle="--", linewidth=1, label=label)

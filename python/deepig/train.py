@@ -66,7 +66,7 @@ _OPTION_DEFAULTS: dict[str, Any] = {
 }
 
 
-def _check_option(key: str, value: Any) -> Any:
+def check_option(key: str, value: Any) -> Any:
     """A trainer option of the right kind (the C++ trainer checks the ranges): a TypeError
     or ValueError naming it instead of pybind11's "Unable to cast"."""
     default = _OPTION_DEFAULTS[key]
@@ -75,6 +75,63 @@ def _check_option(key: str, value: Any) -> Any:
     if isinstance(default, int):
         return check_int(key, value, -(2**31), 2**31 - 1)
     return check_float(key, value)
+
+
+#: Limits of the trainers' arguments (docs/semantics.md, "Valid ranges").
+MAX_THREADS = 256
+MAX_UNITS = 4096
+MAX_ROBOTS = 2**31 - 1
+MAX_EVAL_EPISODES = 100_000
+MAX_MINUTES = 1e7
+
+
+def check_run_arguments(
+    *,
+    minutes: Any,
+    agent_steps: Any,
+    robots: Any,
+    units: Any,
+    seed: Any,
+    eval_interval: Any,
+    eval_episodes: Any,
+    checkpoint_minutes: Any,
+    task: Any,
+    out: Any,
+    resume: Any,
+    progress: Any,
+) -> dict[str, Any]:
+    """The arguments :class:`Trainer` and :class:`deepig.distributed.DistributedTrainer`
+    share, checked once for both: a TypeError/ValueError naming the argument and its
+    range, before anything is built. Returns them normalised (ints, floats)."""
+    if minutes is None and agent_steps is None:
+        raise ValueError("give a budget: minutes=... and/or agent_steps=...")
+    if not (progress is True or progress is False or callable(progress)):
+        raise TypeError(
+            f"progress must be True, False or a callable taking the progress dict, got "
+            f"{type(progress).__name__} ({progress!r})"
+        )
+    if not isinstance(task, str):
+        raise TypeError(f"task must be a str, got {type(task).__name__}")
+    if out is not None and not isinstance(out, (str, Path)):
+        raise TypeError(f"out must be a str or Path, got {type(out).__name__}")
+    if resume is not None and not isinstance(resume, (str, Path)):
+        raise TypeError(f"resume must be a str or Path, got {type(resume).__name__}")
+    return dict(
+        minutes=None
+        if minutes is None
+        else check_float("minutes", minutes, 0.0, MAX_MINUTES, lo_open=True),
+        agent_steps=None
+        if agent_steps is None
+        else check_int("agent_steps", agent_steps, 1, 2**62),
+        robots=check_int("robots", robots, 1, MAX_ROBOTS),
+        units=check_int("units", units, 1, MAX_UNITS),
+        seed=check_seed("seed", seed),
+        eval_interval=check_float("eval_interval", eval_interval, 0.0, 1e9, lo_open=True),
+        eval_episodes=check_int("eval_episodes", eval_episodes, 0, MAX_EVAL_EPISODES),
+        checkpoint_minutes=check_float(
+            "checkpoint_minutes", checkpoint_minutes, 0.0, 1e9, lo_open=True
+        ),
+    )
 
 
 def make_out_dir(out: Path) -> None:
@@ -260,33 +317,37 @@ class Trainer:
         **options: Any,
     ) -> None:
         """See the class docstring."""
-        if minutes is None and agent_steps is None:
-            raise ValueError("give a budget: minutes=... and/or agent_steps=...")
-        if minutes is not None:
-            minutes = check_float("minutes", minutes, 0.0, 1e7, lo_open=True)
-        if agent_steps is not None:
-            agent_steps = check_int("agent_steps", agent_steps, 1, 2**62)
-        robots = check_int("robots", robots, 1, 2**31 - 1)
-        threads = check_int("threads", threads, 1, 256)
-        units = check_int("units", units, 1, 4096)
-        seed = check_seed("seed", seed)
-        eval_interval = check_float("eval_interval", eval_interval, 0.0, 1e9, lo_open=True)
-        eval_episodes = check_int("eval_episodes", eval_episodes, 0, 100_000)
-        checkpoint_minutes = check_float(
-            "checkpoint_minutes", checkpoint_minutes, 0.0, 1e9, lo_open=True
+        a = check_run_arguments(
+            minutes=minutes,
+            agent_steps=agent_steps,
+            robots=robots,
+            units=units,
+            seed=seed,
+            eval_interval=eval_interval,
+            eval_episodes=eval_episodes,
+            checkpoint_minutes=checkpoint_minutes,
+            task=task,
+            out=out,
+            resume=resume,
+            progress=progress,
         )
-        if not isinstance(task, str):
-            raise TypeError(f"task must be a str, got {type(task).__name__}")
-        if out is not None and not isinstance(out, (str, Path)):
-            raise TypeError(f"out must be a str or Path, got {type(out).__name__}")
-        if resume is not None and not isinstance(resume, (str, Path)):
-            raise TypeError(f"resume must be a str or Path, got {type(resume).__name__}")
+        minutes, agent_steps, robots, units = (
+            a["minutes"],
+            a["agent_steps"],
+            a["robots"],
+            a["units"],
+        )
+        seed, eval_interval, eval_episodes = a["seed"], a["eval_interval"], a["eval_episodes"]
+        checkpoint_minutes = a["checkpoint_minutes"]
+        threads = check_int("threads", threads, 1, MAX_THREADS)
+        if tensorboard is not None and not isinstance(tensorboard, (str, Path)):
+            raise TypeError(f"tensorboard must be a str or Path, got {type(tensorboard).__name__}")
         preset = resolve_preset(preset, resume, options)
         explicit = dict(options)
         options = {**preset_options(preset), **options}
         check_view(options, explicit, task, resume)
         env_kwargs = {k: v for k, v in options.items() if k not in _TRAINER_OPTIONS}
-        hyper = {k: _check_option(k, v) for k, v in options.items() if k in _TRAINER_OPTIONS}
+        hyper = {k: check_option(k, v) for k, v in options.items() if k in _TRAINER_OPTIONS}
         # The task's fields, overridden by the caller's (e.g. generator="dataset").
         self.env_config = make_config(**{**task_fields(task), **env_kwargs}, num_robots=robots)
         self.out = Path(out) if out is not None else None

@@ -29,8 +29,9 @@ from typing import Any, Mapping, Optional, Sequence, Union
 import numpy as np
 
 from deepig import datasets
+from deepig._checks import check_float, check_int, check_seed
 from deepig.config import CONFIG_FIELDS
-from deepig.train import _format_seconds
+from deepig.train import MAX_EVAL_EPISODES, _format_seconds
 
 PathLike = Union[str, Path]
 
@@ -595,15 +596,49 @@ def tune_trainer(
         trial failed; ValueError for an unknown key or an invalid value before any
         trial starts.
     """
-    if agent_steps <= 0:
-        raise ValueError(f"agent_steps must be > 0, got {agent_steps}")
+    if not isinstance(search_space, Mapping):
+        raise TypeError(
+            "search_space must be a mapping of Trainer options / config fields to values or "
+            f"Tune distributions, got {type(search_space).__name__}"
+        )
+    agent_steps = check_int("agent_steps", agent_steps, 1, 2**62)
+    if isinstance(seeds, (str, bytes)) or not isinstance(seeds, Sequence):
+        raise TypeError(f"seeds must be a list of ints, got {type(seeds).__name__} ({seeds!r})")
     if not seeds:
         raise ValueError("seeds must name at least one seed")
-    if eval_episodes < 1:
-        raise ValueError(f"eval_episodes must be >= 1, got {eval_episodes}")
-    grace = int(grace_agent_steps) if grace_agent_steps is not None else max(agent_steps // 4, 1)
-    if not 0 < grace <= agent_steps:
-        raise ValueError(f"grace_agent_steps must be in (0, agent_steps], got {grace}")
+    seeds = [check_seed("seeds[]", s) for s in seeds]
+    eval_episodes = check_int("eval_episodes", eval_episodes, 1, MAX_EVAL_EPISODES)
+    eval_interval = check_float("eval_interval", eval_interval, 0.0, 1e9, lo_open=True)
+    num_samples = check_int("num_samples", num_samples, 1, 2**31 - 1)
+    verbose = check_int("verbose", verbose, 0, 3)
+    reduction_factor = check_float("reduction_factor", reduction_factor, 1.0, 1e6, lo_open=True)
+    if max_concurrent is not None:
+        max_concurrent = check_int("max_concurrent", max_concurrent, 1, 2**31 - 1)
+    if address is not None and not isinstance(address, str):
+        raise TypeError(f"address must be None, 'auto' or 'ray://HOST:PORT', got {address!r}")
+    if not isinstance(out, (str, Path)):
+        raise TypeError(f"out must be a str or Path, got {type(out).__name__}")
+    if not isinstance(name, str) or not name or "/" in name or name in (".", ".."):
+        raise ValueError(
+            f"name must be a directory name (a non-empty str without '/'), got {name!r}"
+        )
+    if not (
+        scheduler is None or isinstance(scheduler, str) or hasattr(scheduler, "on_trial_result")
+    ):
+        raise TypeError(
+            f"scheduler must be 'asha', 'fifo', None or a Tune scheduler, got {scheduler!r}"
+        )
+    if isinstance(scheduler, str) and scheduler not in ("asha", "fifo", "none"):
+        raise ValueError(
+            f"scheduler must be 'asha', 'fifo', None or a Tune scheduler, got {scheduler!r}"
+        )
+    grace = (
+        check_int("grace_agent_steps", grace_agent_steps, 1, agent_steps)
+        if grace_agent_steps is not None
+        else max(agent_steps // 4, 1)
+    )
+    if compare_agent_steps is not None:
+        compare_agent_steps = check_int("compare_agent_steps", compare_agent_steps, 1, agent_steps)
     asha = scheduler == "asha"
     budget = int(compare_agent_steps or (grace if asha else agent_steps))
     search_space = dict(search_space)
@@ -733,8 +768,12 @@ def parse_value(key: str, text: str) -> Any:
 def parse_assignments(items: Sequence[str], grid: bool) -> dict[str, Any]:
     """``["gamma=0.7,0.95"]`` -> ``{"gamma": tune.grid_search([0.7, 0.95])}`` (``grid``),
     ``["view=egocentric"]`` -> ``{"view": "egocentric"}``."""
+    if isinstance(items, (str, bytes)) or not isinstance(items, Sequence):
+        raise TypeError(f"items must be a list of 'KEY=VALUE' strings, got {items!r}")
     result: dict[str, Any] = {}
     for item in items:
+        if not isinstance(item, str):
+            raise TypeError(f"items: expected a 'KEY=VALUE' string, got {item!r}")
         key, sep, text = item.partition("=")
         key = key.strip().replace("-", "_")
         if not sep or not key or not text:

@@ -54,6 +54,11 @@ RAW = (
     "unhashable type",
     "invalid literal",
     "expected int, got int",
+    "has no attribute",
+    "not supported between",
+    "unsupported operand",
+    "could not convert",
+    "argument must be",
 )
 
 
@@ -540,3 +545,406 @@ def test_evaluation_load_of_junk_files(data):
             deepig.Evaluation.load(path)
         except CLEAN as e:
             _clean(e)
+
+
+# --- RL-library adapters ----------------------------------------------------------------
+
+
+@given(
+    num_envs=st.one_of(st.integers(1, 3), anything),
+    num_threads=st.one_of(st.none(), anything),
+    observation=st.one_of(st.sampled_from(["uint8", "float32"]), junk),
+    seed=st.one_of(st.none(), anything),
+    acts=actions(),
+    indices=st.one_of(st.none(), anything, st.lists(ints, max_size=3)),
+)
+def test_sb3_adapter(num_envs, num_threads, observation, seed, acts, indices):
+    sb3 = pytest.importorskip("deepig.adapters.sb3")
+    assume(not (type(num_envs) is int and 3 < num_envs <= 2**31 - 1))
+    try:
+        env = sb3.SB3VecEnv(
+            num_envs=num_envs, num_threads=num_threads, observation=observation, **SMALL
+        )
+    except CLEAN as e:
+        _clean(e)
+        return
+    try:
+        env.seed(seed)
+    except CLEAN as e:
+        _clean(e)
+    obs = env.reset()
+    assert np.isfinite(obs).all()
+    try:
+        _, rewards, _, _ = env.step(acts)
+    except CLEAN as e:
+        _clean(e)
+    else:
+        assert np.isfinite(rewards).all() and (np.abs(rewards) <= 1).all()
+    try:
+        assert len(env.get_attr("config", indices)) >= 1
+    except CLEAN as e:
+        _clean(e)
+
+
+@given(
+    kw=config_kwargs(),
+    render_mode=st.one_of(st.sampled_from([None, "rgb_array"]), junk),
+    seed=st.one_of(st.none(), anything),
+    action=st.one_of(st.integers(-1, 4), anything),
+)
+def test_gym_adapter(kw, render_mode, seed, action):
+    gym = pytest.importorskip("deepig.adapters.gym")
+    kw.pop("num_robots", None)
+    try:
+        env = gym.DeepIGEnv(render_mode=render_mode, **kw)
+    except CLEAN as e:
+        _clean(e)
+        return
+    try:
+        env.reset(seed=seed)
+    except CLEAN as e:
+        _clean(e)
+        env.reset(seed=0)
+    try:
+        _, reward, _, _, _ = env.step(action)
+    except CLEAN as e:
+        _clean(e)
+        return
+    assert math.isfinite(reward) and abs(reward) <= 1
+
+
+@given(
+    env_config=st.one_of(st.none(), anything, st.just(dict(SMALL)), st.just({"nope": 1})),
+    robots=st.one_of(st.integers(1, 3), anything),
+    lr=anything,
+    runners=anything,
+    hiddens=st.one_of(st.just((16,)), anything, st.tuples(ints)),
+    filters=st.one_of(st.none(), anything, st.lists(st.lists(ints, max_size=4), max_size=2)),
+    seed=st.one_of(st.none(), anything),
+    categorical=anything,
+)
+def test_rllib_and_torchrl_adapters(
+    env_config, robots, lr, runners, hiddens, filters, seed, categorical
+):
+    rllib = pytest.importorskip("deepig.adapters.rllib")
+    torchrl = pytest.importorskip("deepig.adapters.torchrl")
+    try:
+        rllib.make_env(env_config)
+    except CLEAN as e:
+        _clean(e)
+    try:
+        rllib.ppo_config(
+            num_robots=robots,
+            lr=lr,
+            num_env_runners=runners,
+            hiddens=hiddens,
+            conv_filters=filters,
+            **SMALL,
+        )
+    except CLEAN as e:
+        _clean(e)
+    try:
+        env = torchrl.make_env(seed=seed, categorical_actions=categorical, **SMALL)
+    except CLEAN as e:
+        _clean(e)
+    else:
+        assert env is not None
+
+
+# --- deepig.plots and deepig.video ------------------------------------------------------
+
+_CURVE_HEADER = "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate\n"
+_CURVE_FILES = {
+    "good": _CURVE_HEADER + "0,0,0,100,5,0\n60,1000,10,90,4,0\n",
+    "empty": "",
+    "junk": "garbage\n1,2\n",
+    "text": _CURVE_HEADER + "a,b,c,d,e,f\n",
+    "binary": "\x00\xff\xfe",
+}
+curve_names = st.one_of(st.sampled_from([*_CURVE_FILES, "missing", "dir"]), junk)
+
+
+def _curve_path(d: Path, name):
+    if not isinstance(name, str):
+        return name
+    if name == "dir":
+        return d
+    return d / f"{name}.csv"
+
+
+def _write_curves(d: Path) -> None:
+    for name, text in _CURVE_FILES.items():
+        (d / f"{name}.csv").write_text(text, encoding="latin-1")
+
+
+outs = st.one_of(st.sampled_from(["o.png", "o.svg", "o.txt", "dir"]), junk)
+
+# matplotlib's first import (and its font cache) takes seconds: pay it here, not inside
+# the first example's deadline. Figures get a longer deadline than the rest (a loaded
+# 2-core machine draws one in about a second); it still catches a hang.
+_PLOT_DEADLINE = 20000
+try:
+    from deepig import plots as _plots
+
+    _plots._pyplot()
+except ImportError:  # matplotlib is an optional extra: those groups then skip
+    pass
+
+
+def _out(d: Path, out):
+    if out == "dir":
+        return d
+    return d / out if isinstance(out, str) else out
+
+
+@settings(max_examples=25, deadline=_PLOT_DEADLINE)
+@given(
+    curves=st.one_of(st.dictionaries(st.text(max_size=3), curve_names, max_size=2), junk),
+    runs=st.one_of(
+        st.dictionaries(st.text(max_size=3), st.lists(curve_names, max_size=2), max_size=2), junk
+    ),
+    x=st.one_of(st.sampled_from(["wall_seconds", "env_steps", "mean_auc"]), junk),
+    points=anything,
+    references=st.one_of(
+        st.none(), junk, st.dictionaries(st.text(max_size=2), anything, max_size=2)
+    ),
+    out=outs,
+    title=st.one_of(st.text(max_size=4), junk),
+)
+def test_learning_curve_plots(curves, runs, x, points, references, out, title):
+    plots = pytest.importorskip("deepig.plots")
+    pytest.importorskip("matplotlib")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        _write_curves(d)
+        if isinstance(curves, dict):
+            curves = {k: _curve_path(d, v) for k, v in curves.items()}
+        if isinstance(runs, dict):
+            runs = {k: [_curve_path(d, p) for p in v] for k, v in runs.items()}
+        target = _out(d, out)
+        calls = [
+            lambda: plots.plot_learning_curves(curves, target, references, title, x),
+            lambda: plots.plot_seed_spread(runs, target, references, title, x, points),
+            lambda: plots.plot_training_stats(curves, target, title),
+            lambda: plots.plot_auc_vs_time(
+                {"a": {"wall_seconds": [0, 1], "mean_auc": [2, points]}}, target, references
+            ),
+        ]
+        for call in calls:
+            try:
+                written = call()
+            except CLEAN as e:
+                _clean(e)
+                continue
+            assert Path(written).is_file()
+
+
+EVALUATION = deepig.evaluate(["random", "meander"], episodes=2, seed=0, entropy=True, **SMALL)
+
+
+@settings(max_examples=25, deadline=_PLOT_DEADLINE)
+@given(
+    evaluation=st.one_of(st.just(EVALUATION), junk),
+    methods=st.one_of(st.none(), junk, st.lists(st.sampled_from(["random", "meander", "x"]))),
+    band=anything,
+    out=outs,
+    title=st.one_of(st.none(), st.text(max_size=4), junk),
+)
+def test_evaluation_plots(evaluation, methods, band, out, title):
+    plots = pytest.importorskip("deepig.plots")
+    pytest.importorskip("matplotlib")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        target = _out(Path(tmp), out)
+        for call in (
+            lambda: plots.plot_nrmse(evaluation, target, methods, title, band),
+            lambda: plots.plot_entropy(evaluation, target, methods, title),
+            lambda: plots.plot_auc_bars(evaluation, target, title),
+        ):
+            try:
+                written = call()
+            except CLEAN as e:
+                _clean(e)
+                continue
+            assert Path(written).is_file()
+
+
+@settings(max_examples=20, deadline=_PLOT_DEADLINE)
+@given(
+    method=st.one_of(st.sampled_from(["random", "meander", "pretrained:nope"]), junk),
+    seed=anything,
+    robots=st.one_of(st.integers(1, 3), anything),
+    task=st.one_of(st.sampled_from(["boxes", "gaussian", "nope"]), junk),
+    animation=st.one_of(st.none(), st.sampled_from(["a.gif", "a.avi", "a.txt", "dir"]), junk),
+)
+def test_episode_plot(method, seed, robots, task, animation):
+    plots = pytest.importorskip("deepig.plots")
+    pytest.importorskip("matplotlib")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        anim = _out(d, animation) if animation is not None else None
+        try:
+            written = plots.plot_episode(
+                method, d / "e.png", seed=seed, task=task, robots=robots, animation=anim, **SMALL
+            )
+        except CLEAN as e:
+            _clean(e)
+            return
+        assert Path(written).is_file()
+
+
+frames = st.one_of(
+    junk,
+    st.lists(
+        st.one_of(
+            hnp.arrays(
+                st.sampled_from([np.uint8, np.float64, np.int16]),
+                st.sampled_from([(8, 8, 3), (8, 8), (0, 0, 3), (9, 8, 3), (8, 8, 4)]),
+            ),
+            junk,
+        ),
+        max_size=3,
+    ),
+)
+
+
+@given(
+    frames=frames,
+    fps=anything,
+    path=st.one_of(st.sampled_from(["a.gif", "a.avi", "a.mp4", "a.png", "dir"]), junk),
+)
+def test_video(frames, fps, path):
+    from deepig import _core, video
+
+    with tempfile.TemporaryDirectory() as tmp:
+        target = _out(Path(tmp), path)
+        for call in (
+            lambda: video.save_gif(frames, target, fps),
+            lambda: video.save_video(frames, target, fps),
+            lambda: _core.write_video(str(target), frames, fps),
+        ):
+            try:
+                written = call()
+            except CLEAN as e:
+                _clean(e)
+                continue
+            if written is not None:
+                assert Path(written).is_file()
+
+
+# --- deepig.tune and deepig.distributed (argument checks: nothing reaches Ray) ---------
+
+
+class _ReachedRay(Exception):
+    """Raised in place of starting Ray: every argument passed the checks."""
+
+
+@settings(max_examples=60)
+@given(
+    space=st.one_of(
+        st.just({"lr": 1e-4}),
+        junk,
+        ints,
+        st.dictionaries(
+            st.sampled_from(["lr", "gamma", "nope", "seed", "rows", "view"]), anything, max_size=2
+        ),
+    ),
+    which=st.sampled_from(
+        [
+            "agent_steps",
+            "seeds",
+            "threads",
+            "units",
+            "eval_interval",
+            "eval_episodes",
+            "scheduler",
+            "grace_agent_steps",
+            "reduction_factor",
+            "compare_agent_steps",
+            "num_samples",
+            "address",
+            "max_concurrent",
+            "out",
+            "name",
+            "verbose",
+            "task",
+            "robots",
+        ]
+    ),
+    value=anything,
+)
+def test_tune_arguments(space, which, value):
+    from deepig import tune
+
+    def no_ray():
+        raise _ReachedRay
+
+    real = tune._require_ray
+    tune._require_ray = no_ray
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            kw = dict(agent_steps=100, out=Path(tmp) / "t", **SMALL)
+            kw[which] = value
+            try:
+                tune.tune_trainer(space, **kw)
+            except _ReachedRay:
+                pass
+            except CLEAN as e:
+                _clean(e)
+    finally:
+        tune._require_ray = real
+
+
+@given(items=st.one_of(junk, st.lists(st.one_of(st.text(max_size=8), ints), max_size=3)))
+def test_tune_command_line_values(items):
+    from deepig import tune
+
+    for grid in (True, False):
+        try:
+            tune.parse_assignments(items, grid)
+        except CLEAN as e:
+            _clean(e)
+
+
+@settings(max_examples=60)
+@given(
+    which=st.sampled_from(
+        [
+            "address",
+            "workers",
+            "task",
+            "robots",
+            "units",
+            "minutes",
+            "agent_steps",
+            "out",
+            "resume",
+            "eval_interval",
+            "eval_episodes",
+            "checkpoint_minutes",
+            "seed",
+            "progress",
+            "worker_cpus",
+            "max_restarts",
+            "max_replacements",
+            "preset",
+            "lr",
+            "gamma",
+        ]
+    ),
+    value=anything,
+)
+def test_distributed_trainer_constructor(which, value):
+    from deepig import distributed
+
+    kw: dict = dict(agent_steps=100, progress=False, **SMALL)
+    kw[which] = value
+    assume(not (which == "units" and type(value) is int and 64 < value <= 2**31))
+    try:
+        trainer = distributed.DistributedTrainer(**kw)
+    except CLEAN as e:
+        _clean(e)
+        return
+    assert trainer.num_workers >= 1 and trainer.agent_steps >= 1

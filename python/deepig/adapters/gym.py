@@ -19,6 +19,7 @@ from typing import Any, Optional
 import gymnasium
 import numpy as np
 
+from deepig._checks import check_seed
 from deepig.envs.parallel import DeepIGParallelEnv
 
 #: The registered Gymnasium id.
@@ -54,6 +55,8 @@ class DeepIGEnv(gymnasium.Env):
         self, *, seed: Optional[int] = None, options: Optional[dict] = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Starts an episode; ``seed`` replays ``deepig.parallel_env().reset(seed=seed)``."""
+        if seed is not None:
+            check_seed("seed", seed)  # before gymnasium's own check, whose error says less
         super().reset(seed=seed)
         obs, infos = self._env.reset(seed=seed, options=options)
         return obs[self._agent], infos[self._agent]

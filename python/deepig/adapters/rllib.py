@@ -20,12 +20,13 @@ Importing this module imports Ray RLlib (``import deepig`` does not).
 
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
+from deepig._checks import check_float, check_int
 from deepig.adapters import require
 from deepig.envs.parallel import DeepIGParallelEnv
 
@@ -40,6 +41,10 @@ _default_model_config = require(
 ENV_NAME = "deepig_pz"
 #: The one policy (RLModule) every robot uses.
 SHARED_POLICY = "shared"
+#: Upper bounds of ppo_config's sizes: far above any use, low enough to refuse a typo
+#: before RLlib allocates for it.
+MAX_ENV_RUNNERS = 1024
+MAX_LAYER_WIDTH = 65536
 
 
 class ChannelLastParallelEnv(BaseParallelWrapper):
@@ -81,6 +86,11 @@ def make_env(env_config: Optional[dict[str, Any]] = None) -> Any:
 
     ``env_config`` holds :data:`deepig.CONFIG_FIELDS` (RLlib's ``EnvContext`` works too).
     """
+    if env_config is not None and not isinstance(env_config, Mapping):
+        raise TypeError(
+            "env_config must be None or a mapping of deepig.CONFIG_FIELDS names to values, "
+            f"got {type(env_config).__name__} ({env_config!r})"
+        )
     config = dict(env_config or {})
     return _pz.ParallelPettingZooEnv(ChannelLastParallelEnv(DeepIGParallelEnv(**config)))
 
@@ -130,8 +140,12 @@ def ppo_config(
     ):
         if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
             raise ValueError(f"{name} must be a positive int, got {value!r}")
-    if num_env_runners < 0:
-        raise ValueError(f"num_env_runners must be >= 0, got {num_env_runners}")
+    check_int("num_env_runners", num_env_runners, 0, MAX_ENV_RUNNERS)
+    check_float("lr", lr, 0.0, 1.0, lo_open=True)
+    if isinstance(hiddens, (str, bytes)) or not isinstance(hiddens, Sequence):
+        raise TypeError(f"hiddens must be a sequence of layer widths, got {hiddens!r}")
+    for width in hiddens:
+        check_int("hiddens[]", width, 1, MAX_LAYER_WIDTH)
     if minibatch_size > train_batch_size:
         raise ValueError(
             f"minibatch_size ({minibatch_size}) must not exceed train_batch_size "
@@ -139,6 +153,18 @@ def ppo_config(
         )
     if conv_filters is None:
         conv_filters = [[32, 3, 2]] * 4
+    if isinstance(conv_filters, (str, bytes)) or not isinstance(conv_filters, Sequence):
+        raise TypeError(
+            f"conv_filters must be a list of [channels, kernel, stride], got {conv_filters!r}"
+        )
+    for layer in conv_filters:
+        if isinstance(layer, (str, bytes)) or not isinstance(layer, Sequence) or len(layer) != 3:
+            raise TypeError(
+                f"conv_filters: every layer must be [channels, kernel, stride], got {layer!r}"
+            )
+        check_int("conv_filters[][0] (channels)", layer[0], 1, MAX_LAYER_WIDTH)
+        check_int("conv_filters[][1] (kernel)", layer[1], 1, 64)
+        check_int("conv_filters[][2] (stride)", layer[2], 1, 64)
     name = register_env()
     return (
         _ppo.PPOConfig()

@@ -22,11 +22,12 @@ from __future__ import annotations
 
 import time
 from itertools import repeat
-from typing import Any, Optional, Sequence, Union
+from typing import Any, Iterable, Optional, Sequence, Union
 
 import numpy as np
 from gymnasium import spaces
 
+from deepig._checks import UINT64_MAX, check_int
 from deepig.adapters import require
 from deepig.vector import VecEnv as DeepIGVecEnv
 
@@ -169,8 +170,9 @@ class SB3VecEnv(_sb3_vec_env.VecEnv):
 
     def seed(self, seed: Optional[int] = None) -> Sequence[Union[None, int]]:
         """The next :meth:`reset` seeds environment b with ``seed + b`` (all its robots)."""
-        if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0):
-            raise ValueError(f"seed must be a non-negative int or None, got {seed!r}")
+        if seed is not None:
+            # Environment b takes seed + b: the last one must still fit in 64 bits.
+            check_int("seed", seed, 0, UINT64_MAX - (self._b - 1))
         self._seed = None if seed is None else int(seed)
         if seed is None:
             return [None] * self.num_envs
@@ -244,11 +246,18 @@ class SB3VecEnv(_sb3_vec_env.VecEnv):
         """Nothing to release: the C++ batch is freed with this object."""
 
     def _indices(self, indices: Any) -> list[int]:
+        """SB3's ``indices``: None (every slot), one slot, or an iterable of slots."""
         if indices is None:
             return list(range(self.num_envs))
-        if isinstance(indices, (int, np.integer)):
-            return [int(indices)]
-        return [int(i) for i in indices]
+        last = self.num_envs - 1
+        if isinstance(indices, (int, np.integer)) and not isinstance(indices, (bool, np.bool_)):
+            return [check_int("indices", indices, 0, last)]
+        if isinstance(indices, (str, bytes)) or not isinstance(indices, Iterable):
+            raise TypeError(
+                f"indices must be None, a slot index or an iterable of slot indices in "
+                f"[0, {last}], got {type(indices).__name__} ({indices!r})"
+            )
+        return [check_int("indices[]", i, 0, last) for i in indices]
 
     def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
         """An attribute of the shared batch (``render_mode``, ``config``, ...) per slot."""

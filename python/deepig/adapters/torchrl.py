@@ -22,6 +22,7 @@ from typing import Any, Optional
 
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
+from deepig._checks import check_bool, check_seed
 from deepig.adapters import require
 from deepig.envs.parallel import DeepIGParallelEnv, parallel_env
 
@@ -82,8 +83,11 @@ def make_env(
     ``categorical_actions=False`` gives one-hot actions. ``config`` takes any
     :data:`deepig.CONFIG_FIELDS` name.
     """
-    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool) or seed < 0):
-        raise ValueError(f"seed must be a non-negative int or None, got {seed!r}")
+    if seed is not None:
+        check_seed("seed", seed)
+    check_bool("categorical_actions", categorical_actions)
+    if not isinstance(device, str):
+        raise TypeError(f"device must be a torch device name such as 'cpu', got {device!r}")
     env = parallel_env(**config)
     return _pettingzoo.PettingZooWrapper(
         env=FixedInfoParallelEnv(env),

@@ -1,0 +1,111 @@
+"""Compares a candidate agent with the one it would replace, on fresh episodes.
+
+    python tools/compare_agents.py runs/s3/terrain-n1/checkpoint.ckpt pretrained:terrain-n1 \
+        --task terrain --episodes 1000 [--estimator gp] [--robots 1] [--baselines meander]
+
+Every method runs the same episodes (seeds from ``--seed``, by default a block no
+evaluation in RESULTS.md uses). Prints each method's AUC (mean, 95% CI), collision rate
+and, for the candidate against the incumbent, the paired difference of AUC per episode
+(mean and 95% interval): the rule for shipping an agent is a negative interval
+(docs/training.md, "Shipped agents").
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import deepig
+import numpy as np
+
+#: The first seed of the comparison episodes: disjoint from the trainers' held-out
+#: seeds (1e9 + 7 + i) and RESULTS.md's (3 000 000 019 + i).
+FRESH_SEED = 7_000_000_000
+
+
+def compare(
+    candidate: str,
+    incumbent: str,
+    task: str,
+    robots: int,
+    episodes: int,
+    seed: int,
+    baselines: list[str],
+    greedy: bool,
+    **config: object,
+) -> dict[str, object]:
+    """Evaluates the methods on one set of episodes; returns the summary printed."""
+    methods = {"candidate": candidate, "incumbent": incumbent}
+    methods.update({b: b for b in baselines})
+    ev = deepig.evaluate(
+        methods, task=task, robots=robots, episodes=episodes, seed=seed, greedy=greedy, **config
+    )
+    summary: dict[str, object] = {
+        "task": task,
+        "robots": robots,
+        "episodes": episodes,
+        "seed": seed,
+        "greedy": greedy,
+        "config": config,
+    }
+    for name in ev.names:
+        m = ev[name]
+        summary[name] = {
+            "auc_mean": m.auc_mean,
+            "auc_ci95": list(m.auc_ci95),
+            "collision_rate": float(m.collision_rate),
+        }
+    diff = ev["candidate"].auc - ev["incumbent"].auc
+    half = 1.96 * float(np.std(diff, ddof=1)) / np.sqrt(len(diff))
+    summary["paired_difference"] = {"mean": float(diff.mean()), "ci95_half": half}
+    return summary
+
+
+def main() -> None:
+    """Command-line entry point."""
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("candidate", help="a checkpoint path or pretrained:NAME")
+    p.add_argument("incumbent", help="a checkpoint path or pretrained:NAME")
+    p.add_argument("--task", default="boxes")
+    p.add_argument("--robots", type=int, default=1)
+    p.add_argument("--episodes", type=int, default=1000)
+    p.add_argument("--seed", type=int, default=FRESH_SEED)
+    p.add_argument("--estimator", choices=["mean", "gp"], default=None)
+    p.add_argument("--sampled", action="store_true", help="sampled actions (default greedy)")
+    p.add_argument("--baselines", nargs="*", default=["meander"])
+    p.add_argument("--json", type=Path, help="also write the summary here")
+    args = p.parse_args()
+    config = {"estimator": args.estimator} if args.estimator else {}
+    s = compare(
+        args.candidate,
+        args.incumbent,
+        args.task,
+        args.robots,
+        args.episodes,
+        args.seed,
+        args.baselines,
+        not args.sampled,
+        **config,
+    )
+    print(
+        f"{args.task}, N={args.robots}, {args.episodes} episodes from seed {args.seed}"
+        f"{', estimator ' + args.estimator if args.estimator else ''}"
+        f"{', sampled' if args.sampled else ', greedy'}"
+    )
+    for name in ["candidate", "incumbent", *args.baselines]:
+        m = s[name]
+        lo, hi = m["auc_ci95"]
+        print(
+            f"  {name:>10}: AUC {m['auc_mean']:7.2f} [{lo:.2f}, {hi:.2f}]  "
+            f"collisions in {100 * m['collision_rate']:.1f}% of episodes"
+        )
+    d = s["paired_difference"]
+    print(f"  candidate - incumbent, paired: {d['mean']:+.2f} ± {d['ci95_half']:.2f} (95%)")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(s, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -22,12 +22,17 @@ ANIMATION_SUFFIXES = (".gif", ".avi", ".mp4")
 
 def _check_out(out: Any, name: str = "out") -> Path:
     """``out``: a str or Path that is not a directory (matplotlib picks the format from
-    its suffix and refuses unknown ones with a ValueError)."""
+    its suffix and refuses unknown ones with a ValueError; without a suffix it writes a
+    PNG, so ``.png`` is added here and the path returned is the file written)."""
     if not isinstance(out, (str, Path)):
         raise TypeError(f"{name} must be a str or a pathlib.Path, got {type(out).__name__}")
     path = Path(out)
     if path.is_dir():
         raise ValueError(f"{name} {str(path)!r} is a directory; give a file name such as x.png")
+    if not path.suffix and name == "out":
+        path = path.with_name(path.name + ".png")
+        if path.is_dir():
+            raise ValueError(f"{name} {str(path)!r} is a directory")
     return path
 
 

@@ -19,12 +19,16 @@ import deepig
 import numpy as np
 import pytest
 from deepig import datasets, gp
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
+# No "explain" phase: on a failure it re-runs the example for minutes (matplotlib's
+# figures made one take 5 minutes), and the shrunk example is what a reader needs.
+PHASES = [Phase.explicit, Phase.reuse, Phase.generate, Phase.target, Phase.shrink]
 settings.register_profile(
     "ci",
+    phases=PHASES,
     max_examples=40,
     deadline=5000,
     derandomize=True,
@@ -32,6 +36,7 @@ settings.register_profile(
 )
 settings.register_profile(
     "deep",
+    phases=PHASES,
     max_examples=1500,
     deadline=10000,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],

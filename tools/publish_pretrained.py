@@ -48,18 +48,27 @@ def publish(name: str, runs: Path, command: str = "") -> Path:
     }
     warm = run / "warm_start.txt"
     if warm.is_file():
-        # Started from another shipped agent's network and optimiser (its steps included).
-        # The source is a run beside this one or, failing that, a shipped agent.
+        # The source is a run beside this one (a full checkpoint: the trainer's counters
+        # go on, so its steps are part of this run's) or, failing that, a shipped agent
+        # (policy only: the counters start at 0, and its steps come on top of this run's).
         source = warm.read_text().strip()
         ckpt = runs / source / "checkpoint.ckpt"
-        if not ckpt.is_file():
-            ckpt = AGENTS_DIR / f"{source}.ckpt"
-        base = deepig.Policy.load(ckpt).metadata
-        record["warm_start"] = {
-            "from": source,
-            "env_steps": int(base["env_steps"]),
-            "wall_seconds": float(base["wall_seconds"]),
-        }
+        if ckpt.is_file():
+            base = deepig.Policy.load(ckpt).metadata
+            record["warm_start"] = {
+                "from": source,
+                "env_steps": int(base["env_steps"]),
+                "wall_seconds": float(base["wall_seconds"]),
+                "included": True,
+            }
+        else:
+            shipped = json.loads((AGENTS_DIR / f"{source}.json").read_text())
+            record["warm_start"] = {
+                "from": source,
+                "env_steps": int(shipped["env_steps"]),
+                "wall_seconds": float(shipped["wall_seconds"]),
+                "included": False,
+            }
     policy.metadata = {**meta, **record}
     AGENTS_DIR.mkdir(parents=True, exist_ok=True)
     out = policy.save(AGENTS_DIR / f"{name}.ckpt")

@@ -12,27 +12,30 @@ COMMON=(--threads 2 --units 8 --eval-interval 30 --eval-episodes 50 --checkpoint
 declare -A ARGS=(
   [boxes-n1]="--task boxes --robots 1 --minutes 60 --preset tuned"
   [gaussian-n1]="--task gaussian --robots 1 --minutes 30 --preset tuned"
-  [boxes-n2]="--task boxes --robots 2 --agent-steps 2000000 --preset paper"
-  [boxes-n1-gp]="--task boxes --robots 1 --estimator gp --agent-steps 1000000 --preset paper"
-  [gaussian-n1-gp]="--task gaussian --robots 1 --estimator gp --agent-steps 1000000 --preset paper"
-  [boxes-n3]="--task boxes --robots 3 --agent-steps 1000000 --preset paper"
-  [boxes-n4]="--task boxes --robots 4 --agent-steps 1000000 --preset paper"
-  [terrain-n1]="--task terrain --robots 1 --agent-steps 1000000 --preset paper"
+  [boxes-n2]="--task boxes --robots 2 --agent-steps 10000000 --preset tuned"
+  [boxes-n1-gp]="--task boxes --robots 1 --estimator gp --agent-steps 1500000 --preset tuned"
+  [gaussian-n1-gp]="--task gaussian --robots 1 --estimator gp --agent-steps 1500000 --preset tuned"
+  [boxes-n3]="--task boxes --robots 3 --agent-steps 4000000 --preset tuned"
+  [boxes-n4]="--task boxes --robots 4 --agent-steps 4000000 --preset tuned"
+  [terrain-n1]="--task terrain --robots 1 --agent-steps 6000000 --preset tuned"
 )
 # boxes-n1 is the tuned preset's agent (RESULTS.md, "Learning study": the run of
 # benchmarks/time_to_quality.py, then 9.1M agent-steps more with --lr 3e-5 resumed from
 # that run's network, section 5; NAME.json lists both stages) and gaussian-n1 the tuned
-# preset's 30-minute run (2026-12-18); the others were trained with the paper's Table I
-# (--preset paper) before the study and are kept until they are retrained.
-# Multi-robot agents start from the one-robot agent's network and optimiser (the same
-# parameter-shared network; 2M agent-steps from scratch at N = 2 gave a policy worse than
-# a random walk, see RESULTS.md): budget = agent-steps added on top of the warm start.
-# The shipped N = 2..4 agents started from boxes-n1 at 4.0M agent-steps; boxes-n1 and
-# gaussian-n1 were then trained on (8M, 5M): to redo exactly that, first run boxes-n1
-# with a 4M budget, then boxes-n2..n4, then boxes-n1 again (that boxes-n1 with
-# --preset paper: its global-view network is what the N = 2..4 agents continue).
-declare -A WARM=([boxes-n2]=boxes-n1 [boxes-n3]=boxes-n1 [boxes-n4]=boxes-n1)
-ORDER=(boxes-n1 gaussian-n1 boxes-n1-gp gaussian-n1-gp boxes-n2 terrain-n1 boxes-n3 boxes-n4)
+# preset's 30-minute run (2026-12-18). Every other agent (2026-12-18, third session)
+# starts from one of those two shipped networks (SHIPPED_WARM below), and boxes-n3 / n4
+# from the boxes-n2 run (WARM: its network and optimiser, its steps included). From
+# scratch at N = 2, 2M agent-steps had given a policy worse than a random walk (paper
+# preset, RESULTS.md). The runs' exact commands are in each agent's NAME.json (they used
+# --eval-interval 60).
+declare -A WARM=([boxes-n3]=boxes-n2 [boxes-n4]=boxes-n2)
+# Agents that start from a *shipped* agent's network (python/deepig/agents/NAME.ckpt,
+# policy only: Adam restarts from zero moments and the counters from 0, so the budget is
+# this run's alone). terrain-n1 (2026-12-18): the tuned boxes-n1, then 6M agent-steps on
+# terrain windows.
+declare -A SHIPPED_WARM=([terrain-n1]=boxes-n1 [boxes-n2]=boxes-n1 [boxes-n1-gp]=boxes-n1
+  [gaussian-n1-gp]=gaussian-n1)
+ORDER=(boxes-n1 gaussian-n1 terrain-n1 boxes-n1-gp gaussian-n1-gp boxes-n2 boxes-n3 boxes-n4)
 [ $# -gt 0 ] && ORDER=("$@")
 
 # One training at a time: wait for any run already going (e.g. an earlier queue's).
@@ -57,8 +60,13 @@ for name in "${ORDER[@]}"; do
     resume=(--resume "$dir/checkpoint.ckpt")
   elif [ -n "$warm" ]; then
     resume=(--resume "$OUT/$warm/checkpoint.ckpt")
+  elif [ -n "${SHIPPED_WARM[$name]:-}" ]; then
+    resume=(--resume "python/deepig/agents/${SHIPPED_WARM[$name]}.ckpt")
   fi
   if [ -n "$warm" ]; then mkdir -p "$dir" && echo "$warm" >"$dir/warm_start.txt"; fi
+  if [ -n "${SHIPPED_WARM[$name]:-}" ]; then
+    mkdir -p "$dir" && echo "${SHIPPED_WARM[$name]}" >"$dir/warm_start.txt"
+  fi
   echo "$(date -u +%FT%TZ) $name: training ($args)"
   # shellcheck disable=SC2086
   if nice -n 19 python -m deepig.cli train $args "${COMMON[@]}" --out "$dir" \

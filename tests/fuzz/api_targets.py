@@ -41,7 +41,15 @@ settings.register_profile(
     deadline=10000,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
-settings.load_profile(os.environ.get("DEEPIG_FUZZ_PROFILE", "ci"))
+PROFILE = os.environ.get("DEEPIG_FUZZ_PROFILE", "ci")
+settings.load_profile(PROFILE)
+
+
+def _examples(ci: int) -> int:
+    """A group's own example budget under the ci profile (slow groups: fewer, fast
+    argument checks: more); the deep profile's 1500 for every group."""
+    return ci if PROFILE == "ci" else 1500
+
 
 CLEAN = (TypeError, ValueError)
 
@@ -702,7 +710,7 @@ def _out(d: Path, out):
     return d / out if isinstance(out, str) else out
 
 
-@settings(max_examples=25, deadline=_PLOT_DEADLINE)
+@settings(max_examples=_examples(25), deadline=_PLOT_DEADLINE)
 @given(
     curves=st.one_of(st.dictionaries(st.text(max_size=3), curve_names, max_size=2), junk),
     runs=st.one_of(
@@ -748,7 +756,7 @@ def test_learning_curve_plots(curves, runs, x, points, references, out, title):
 EVALUATION = deepig.evaluate(["random", "meander"], episodes=2, seed=0, entropy=True, **SMALL)
 
 
-@settings(max_examples=25, deadline=_PLOT_DEADLINE)
+@settings(max_examples=_examples(25), deadline=_PLOT_DEADLINE)
 @given(
     evaluation=st.one_of(st.just(EVALUATION), junk),
     methods=st.one_of(st.none(), junk, st.lists(st.sampled_from(["random", "meander", "x"]))),
@@ -775,7 +783,7 @@ def test_evaluation_plots(evaluation, methods, band, out, title):
             assert Path(written).is_file()
 
 
-@settings(max_examples=20, deadline=_PLOT_DEADLINE)
+@settings(max_examples=_examples(20), deadline=_PLOT_DEADLINE)
 @given(
     method=st.one_of(st.sampled_from(["random", "meander", "pretrained:nope"]), junk),
     seed=anything,
@@ -846,7 +854,7 @@ class _ReachedRay(Exception):
     """Raised in place of starting Ray: every argument passed the checks."""
 
 
-@settings(max_examples=60)
+@settings(max_examples=_examples(60))
 @given(
     space=st.one_of(
         st.just({"lr": 1e-4}),
@@ -913,7 +921,7 @@ def test_tune_command_line_values(items):
             _clean(e)
 
 
-@settings(max_examples=60)
+@settings(max_examples=_examples(60))
 @given(
     which=st.sampled_from(
         [

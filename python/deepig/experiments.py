@@ -39,12 +39,17 @@ def _trained(names: Sequence[Optional[str]]) -> str:
             continue
         i = info(name)
         warm = i.get("warm_start")
-        extra = (
-            f"; warm-started from `{warm['from']}`, whose {warm['env_steps']:,} agent-steps "
-            f"({warm['wall_seconds'] / 60:.0f} min) are included"
-            if warm
-            else ""
-        )
+        extra = ""
+        if warm and warm.get("included", True):
+            extra = (
+                f"; warm-started from `{warm['from']}`, whose {warm['env_steps']:,} agent-steps "
+                f"({warm['wall_seconds'] / 60:.0f} min) are included"
+            )
+        elif warm:
+            extra = (
+                f", on top of the shipped `{warm['from']}` it started from "
+                f"({warm['env_steps']:,} agent-steps, {warm['wall_seconds'] / 60:.0f} min)"
+            )
         lines.append(
             f"- `{name}`: {i['env_steps']:,} agent-steps, {i['wall_seconds'] / 60:.0f} min of "
             f"MR-A3C on {i['trained_on']}{extra} (paper: 12-48 h on 36 cores)"

@@ -133,7 +133,12 @@ std::vector<CurveRow> Trainer::Train(const std::function<bool(const Progress&)>&
     });
   }
 
-  auto last_eval = start, last_checkpoint = start;
+  // The interval counts from the end of the last evaluation (the start row's included,
+  // which on a loaded machine can take longer than the interval), and a periodic row is
+  // only made once the network has changed since the last one: otherwise two rows of the
+  // same network would repeat the same held-out AUC (docs/training.md, "Training logs").
+  auto last_eval = Clock::now(), last_checkpoint = start;
+  int64_t updates_at_eval = global_->updates().load();
   bool user_stop = false;
   std::exception_ptr main_error;
   try {
@@ -149,7 +154,9 @@ std::vector<CurveRow> Trainer::Train(const std::function<bool(const Progress&)>&
             fraction, static_cast<double>(steps) / static_cast<double>(config_.max_agent_steps));
       }
       if (fraction >= 1.0) break;
-      if (Seconds(last_eval, now) >= config_.eval_interval_seconds) {
+      if (Seconds(last_eval, now) >= config_.eval_interval_seconds &&
+          global_->updates().load() != updates_at_eval) {
+        updates_at_eval = global_->updates().load();
         rows.push_back(EvaluateNow(wall_offset_ + elapsed));
         last_eval = Clock::now();
       }

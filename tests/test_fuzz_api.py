@@ -41,6 +41,7 @@ GROUPS = [
     "test_tune_arguments",
     "test_tune_command_line_values",
     "test_distributed_trainer_constructor",
+    "test_remaining_public_functions",
 ]
 
 

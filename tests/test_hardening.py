@@ -362,3 +362,45 @@ def test_tune_checks_its_arguments_before_ray(tmp_path):
         tune.tune_trainer(None, agent_steps=100, out=tmp_path)
     with pytest.raises(TypeError, match="items: expected a 'KEY=VALUE' string"):
         tune.parse_assignments([1], grid=True)  # was AttributeError
+
+
+def test_the_rest_of_the_public_api_names_the_bad_argument(tmp_path):
+    from deepig import planners, shipped
+
+    for call, exc, match in [
+        (
+            lambda: planners.run_episodes(planners.make("meander"), None),
+            TypeError,
+            "env must be a deepig.VecEnv",
+        ),  # was AttributeError
+        (
+            lambda: planners.run_episodes("x", deepig.VecEnv(num_envs=1, **SMALL)),
+            TypeError,
+            "agent must be a planner",
+        ),
+        (lambda: deepig.pretrained("boxes", "x"), TypeError, "robots must be an integer"),
+        (lambda: shipped.load_named(None), TypeError, "name must be a shipped agent's name"),
+        (lambda: deepig.policy_to_torch("x"), TypeError, "policy must be a deepig.Policy"),
+        (lambda: deepig.MethodResult.from_dict([]), TypeError, "d must be a mapping"),
+        (lambda: deepig.MethodResult.from_dict({"auc": [1]}), ValueError, "not a MethodResult"),
+        (
+            lambda: deepig.parallel_env(**SMALL).action_space("robot_7"),
+            ValueError,
+            "agent must be one of robot_0",
+        ),  # was KeyError
+        (
+            lambda: deepig.gp.grid_log_marginal_likelihood(np.ones((2, 4, 4)), None, 1.0, 0.1),
+            TypeError,
+            "lengthscale must be a real number",
+        ),
+        (
+            lambda: deepig.read_learning_curve(tmp_path / "none.csv"),
+            ValueError,
+            "no learning-curve CSV at",
+        ),  # was FileNotFoundError
+    ]:
+        with pytest.raises(exc, match=match):
+            call()
+    (tmp_path / "junk.csv").write_text("garbage\n1,2\n")
+    with pytest.raises(ValueError, match="is not a learning-curve CSV"):
+        deepig.read_learning_curve(tmp_path / "junk.csv")

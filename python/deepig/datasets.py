@@ -103,8 +103,8 @@ def _as_stack(fields: Any, what: str = "fields") -> list[np.ndarray]:
     if isinstance(fields, np.ndarray) or not isinstance(fields, (list, tuple)):
         try:
             arr = np.asarray(fields, dtype=np.float64)
-        except (TypeError, ValueError) as e:
-            raise TypeError(f"{what}: not an array of numbers ({e})") from None
+        except (TypeError, ValueError):
+            raise TypeError(f"{what}: not an array of numbers (a 2-D raster or a stack)") from None
         if arr.ndim == 2:
             out = [arr]
         elif arr.ndim == 3:
@@ -119,8 +119,8 @@ def _as_stack(fields: Any, what: str = "fields") -> list[np.ndarray]:
         for i, item in enumerate(fields):
             try:
                 a = np.asarray(item, dtype=np.float64)
-            except (TypeError, ValueError) as e:
-                raise TypeError(f"{what}[{i}]: not an array of numbers ({e})") from None
+            except (TypeError, ValueError):
+                raise TypeError(f"{what}[{i}]: not an array of numbers (a 2-D raster)") from None
             if a.ndim != 2:
                 raise ValueError(f"{what}[{i}]: expected a 2-D raster, got shape {a.shape}")
             out.append(a)

@@ -161,7 +161,14 @@ class MethodResult:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> MethodResult:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`; ValueError naming what is missing or malformed."""
+        if not isinstance(d, Mapping):
+            raise TypeError(f"d must be a mapping (MethodResult.to_dict()), got {type(d).__name__}")
+        missing = [k for k in ("name", "kind", "auc", "nrmse") if k not in d]
+        if missing:
+            raise ValueError(f"not a MethodResult: no {', '.join(missing)}")
+        if not isinstance(d["name"], str) or not isinstance(d["kind"], str):
+            raise ValueError("not a MethodResult: name and kind must be str")
         dtypes = {"collisions": np.int32, "cover_step": np.int32}
         arrays = {
             k: (None if d.get(k) is None else np.asarray(d[k], dtype=dtypes.get(k, np.float64)))

@@ -238,7 +238,14 @@ def log_marginal_likelihood(
 def grid_log_marginal_likelihood(
     fields: Any, lengthscale: float, sigma_f: float, sigma_n: float
 ) -> tuple[float, np.ndarray]:
-    """LML summed over fully observed fields and its gradient (Kronecker fast path)."""
+    """LML summed over fully observed fields and its gradient (Kronecker fast path).
+
+    Hyperparameters in the ranges of :class:`GP` (lengthscale in [1e-3, 1e6], sigma_f and
+    sigma_n in [1e-9, 1e9]); the fields as for :func:`fit`.
+    """
+    lengthscale = check_float("lengthscale", lengthscale, 1e-3, 1e6)
+    sigma_f = check_float("sigma_f", sigma_f, 1e-9, 1e9)
+    sigma_n = check_float("sigma_n", sigma_n, 1e-9, 1e9)
     return _core.gp_grid_log_marginal_likelihood(fields, lengthscale, sigma_f, sigma_n)
 
 

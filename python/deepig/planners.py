@@ -71,6 +71,7 @@ from deepig import gp as _gp
 from deepig._checks import check_bool, check_float, check_int, check_seed
 from deepig.config import config_dict, make_config
 from deepig.datasets import fingerprint
+from deepig.vector import VecEnv
 
 #: Every planner name, in the paper's order.
 NAMES: tuple[str, ...] = tuple(_core.PLANNER_NAMES)
@@ -309,6 +310,16 @@ def run_episodes(
     greedy)`` and ``env.step(actions)`` for ``nt`` steps, actions of shape (B, N).
     Returns ``nrmse`` (B, nt + 1), ``auc`` (B,) and ``collisions`` (B,).
     """
+    if not isinstance(env, VecEnv):
+        raise TypeError(f"env must be a deepig.VecEnv, got {type(env).__name__}")
+    if not (callable(getattr(agent, "act", None)) and hasattr(agent, "initial_state")):
+        raise TypeError(
+            "agent must be a planner (deepig.planners.make(name)) or a deepig.Policy, got "
+            f"{type(agent).__name__}"
+        )
+    greedy = check_bool("greedy", greedy)
+    if seed is not None:
+        seed = check_int("seed", seed, 0, 2**64 - env.num_envs)
     obs, info = env.reset(seed=seed)
     state = initial_state(agent, env)
     nt = env.config.nt

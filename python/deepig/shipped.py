@@ -14,6 +14,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from deepig._checks import check_int
 from deepig.policy import Policy
 
 #: Where the shipped agents live.
@@ -22,9 +23,12 @@ AGENTS_DIR = Path(__file__).resolve().parent / "agents"
 
 def agent_name(task: str, robots: int = 1, estimator: str = "mean") -> str:
     """The shipped agent's name for a task, robot count and estimator."""
-    if estimator not in ("mean", "gp"):
+    if not isinstance(task, str):
+        raise TypeError(f"task must be a task name (str), got {type(task).__name__}")
+    robots = check_int("robots", robots, 1, 2**31 - 1)
+    if not isinstance(estimator, str) or estimator not in ("mean", "gp"):
         raise ValueError(f"estimator must be 'mean' or 'gp', got {estimator!r}")
-    return f"{task}-n{int(robots)}" + ("-gp" if estimator == "gp" else "")
+    return f"{task}-n{robots}" + ("-gp" if estimator == "gp" else "")
 
 
 def available() -> list[str]:
@@ -62,6 +66,8 @@ def pretrained(task: str = "boxes", robots: int = 1, estimator: str = "mean") ->
 
 
 def _check(name: str) -> None:
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a shipped agent's name (str), got {type(name).__name__}")
     if not (AGENTS_DIR / f"{name}.ckpt").is_file():
         have = ", ".join(available()) or "none"
         raise ValueError(f"no shipped agent {name!r}; shipped agents: {have}")

@@ -48,6 +48,11 @@ def policy_to_torch(policy: Any) -> Any:
     """A ``torch.nn.Module`` holding ``policy``'s trained weights (float32, eval mode)."""
     import torch
 
+    from deepig.policy import Policy
+
+    if not isinstance(policy, Policy):
+        raise TypeError(f"policy must be a deepig.Policy, got {type(policy).__name__}")
+
     module = actor_critic_module(policy.in_height, policy.in_width)
     named = policy.named_params()
     state = module.state_dict()

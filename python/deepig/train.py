@@ -474,7 +474,20 @@ def train(**kwargs: Any) -> Policy:
 
 
 def read_learning_curve(path: Union[str, Path]) -> dict[str, list[float]]:
-    """The trainer's CSV as columns."""
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    return {k: [float(r[k]) for r in rows] for k in (rows[0] if rows else {})}
+    """The trainer's CSV as columns (an empty file: no columns).
+
+    TypeError for a path of the wrong kind; ValueError naming the file when it is missing,
+    a directory, or not a learning-curve CSV (a header row, then rows of numbers).
+    """
+    if not isinstance(path, (str, Path)):
+        raise TypeError(f"path must be a str or Path, got {type(path).__name__}")
+    if not Path(path).is_file():
+        raise ValueError(f"no learning-curve CSV at {str(path)!r}")
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        return {k: [float(r[k]) for r in rows] for k in (rows[0] if rows else {})}
+    except (OSError, UnicodeDecodeError, ValueError, TypeError, csv.Error):
+        raise ValueError(
+            f"{str(path)!r} is not a learning-curve CSV (a header row, then rows of numbers)"
+        ) from None

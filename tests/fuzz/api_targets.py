@@ -961,3 +961,52 @@ def test_distributed_trainer_constructor(which, value):
         _clean(e)
         return
     assert trainer.num_workers >= 1 and trainer.agent_steps >= 1
+
+
+# --- The rest of the public API: shipped agents, curves, helpers ------------------------
+
+ENV = deepig.parallel_env(**SMALL)
+
+
+@given(
+    obs=st.one_of(junk, hnp.arrays(np.float32, st.sampled_from([(1, 1, 42, 42), (1, 42, 42)]))),
+    cells=st.one_of(junk, st.lists(cells, max_size=3)),
+    values=st.one_of(junk, st.lists(anything, max_size=3)),
+    hyper=st.tuples(anything, anything, anything),
+    name=st.one_of(junk, st.sampled_from(["boxes-n1", "nope"])),
+    task=st.one_of(junk, st.sampled_from(["boxes", "gaussian", "nope"])),
+    robots=st.one_of(st.integers(1, 5), anything),
+    estimator=st.one_of(junk, st.sampled_from(["mean", "gp", "x"])),
+    agent=st.one_of(junk, st.sampled_from(["robot_0", "robot_9"])),
+    record=st.one_of(junk, st.dictionaries(st.sampled_from(["name", "kind", "auc"]), anything)),
+    path=st.one_of(junk, st.sampled_from(["junk.csv", "missing.csv", "dir"])),
+)
+def test_remaining_public_functions(
+    obs, cells, values, hyper, name, task, robots, estimator, agent, record, path
+):
+    g = gp.GP(4, 4, 1.5, 1.0, 0.1)
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        (d / "junk.csv").write_text("garbage\n1,2\n")
+        target = d if path == "dir" else (d / path if isinstance(path, str) else path)
+        calls = [
+            lambda: POLICY.evaluate_outputs(obs, POLICY.initial_state(1)),
+            lambda: g.add_many(cells, values),
+            lambda: gp.grid_log_marginal_likelihood(
+                np.random.default_rng(0).random((2, 4, 4)), *hyper
+            ),
+            lambda: deepig.pretrained(task, robots, estimator),
+            lambda: deepig.shipped.load_named(name),
+            lambda: ENV.observation_space(agent),
+            lambda: ENV.action_space(agent),
+            lambda: deepig.MethodResult.from_dict(record),
+            lambda: deepig.read_learning_curve(target),
+            lambda: datasets.fingerprint(values),
+            lambda: deepig.planners.run_episodes(name, deepig.VecEnv(num_envs=1, **SMALL)),
+        ]
+        for call in calls:
+            try:
+                call()
+            except CLEAN as e:
+                _clean(e)
+    assert np.isfinite(g.mean).all()

@@ -76,11 +76,18 @@ class DeepIGParallelEnv(ParallelEnv):
 
     def observation_space(self, agent: str) -> spaces.Box:
         """The (1, H, W) float32 Box of ``agent``."""
-        return self.observation_spaces[agent]
+        return self.observation_spaces[self._known_agent(agent)]
 
     def action_space(self, agent: str) -> spaces.Discrete:
         """``Discrete(4)``."""
-        return self.action_spaces[agent]
+        return self.action_spaces[self._known_agent(agent)]
+
+    def _known_agent(self, agent: Any) -> str:
+        if not isinstance(agent, str) or agent not in self.possible_agents:
+            raise ValueError(
+                f"agent must be one of {', '.join(self.possible_agents)}, got {agent!r}"
+            )
+        return agent
 
     @property
     def world(self) -> _core.World:

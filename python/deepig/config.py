@@ -95,4 +95,8 @@ def _check_int_width(key: str, value: Any) -> None:
 
 def config_dict(config: _core.Config) -> dict[str, Any]:
     """The config's fields as a plain dict (the dataset rasters excluded)."""
+    if not isinstance(config, _core.Config):
+        raise TypeError(
+            f"config must be a deepig.Config (deepig.make_config(...)), got {type(config).__name__}"
+        )
     return {k: getattr(config, k) for k in CONFIG_FIELDS if k != "dataset"}

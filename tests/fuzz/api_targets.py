@@ -1002,6 +1002,7 @@ def test_remaining_public_functions(
             lambda: deepig.MethodResult.from_dict(record),
             lambda: deepig.read_learning_curve(target),
             lambda: datasets.fingerprint(values),
+            lambda: deepig.config_dict(record),
             lambda: deepig.planners.run_episodes(name, deepig.VecEnv(num_envs=1, **SMALL)),
         ]
         for call in calls:

@@ -83,6 +83,18 @@ def _cell(cell: Any) -> Any:
     )
 
 
+def _check_hyperparameters(
+    lengthscale: Any, sigma_f: Any, sigma_n: Any
+) -> tuple[float, float, float]:
+    """The SE kernel's hyperparameters in their valid ranges (docs/semantics.md):
+    lengthscale in [1e-3, 1e6] cells, sigma_f and sigma_n in [1e-9, 1e9]."""
+    return (
+        check_float("lengthscale", lengthscale, 1e-3, 1e6),
+        check_float("sigma_f", sigma_f, 1e-9, 1e9),
+        check_float("sigma_n", sigma_n, 1e-9, 1e9),
+    )
+
+
 class GP:
     """A zero-mean SE-kernel GP over one ``rows x cols`` grid with fixed hyperparameters.
 
@@ -107,9 +119,7 @@ class GP:
         cols = check_int("cols", cols, 1, MAX_CELLS)
         if rows * cols > MAX_CELLS:
             raise ValueError(f"rows * cols must be <= {MAX_CELLS} cells, got {rows * cols}")
-        lengthscale = check_float("lengthscale", lengthscale, 1e-3, 1e6)
-        sigma_f = check_float("sigma_f", sigma_f, 1e-9, 1e9)
-        sigma_n = check_float("sigma_n", sigma_n, 1e-9, 1e9)
+        lengthscale, sigma_f, sigma_n = _check_hyperparameters(lengthscale, sigma_f, sigma_n)
         capacity = check_int("capacity", capacity, 0, 16384)
         self._gp = _core.GridGp(rows, cols, lengthscale, sigma_f, sigma_n, capacity)
 
@@ -243,9 +253,7 @@ def grid_log_marginal_likelihood(
     Hyperparameters in the ranges of :class:`GP` (lengthscale in [1e-3, 1e6], sigma_f and
     sigma_n in [1e-9, 1e9]); the fields as for :func:`fit`.
     """
-    lengthscale = check_float("lengthscale", lengthscale, 1e-3, 1e6)
-    sigma_f = check_float("sigma_f", sigma_f, 1e-9, 1e9)
-    sigma_n = check_float("sigma_n", sigma_n, 1e-9, 1e9)
+    lengthscale, sigma_f, sigma_n = _check_hyperparameters(lengthscale, sigma_f, sigma_n)
     return _core.gp_grid_log_marginal_likelihood(fields, lengthscale, sigma_f, sigma_n)
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence, Union
 
@@ -20,16 +19,16 @@ MAX_POINTS = 100_000
 ANIMATION_SUFFIXES = (".gif", ".avi", ".mp4")
 
 
-def _check_out(out: Any, name: str = "out") -> Path:
-    """``out``: a str or Path that is not a directory (matplotlib picks the format from
-    its suffix and refuses unknown ones with a ValueError; without a suffix it writes a
-    PNG, so ``.png`` is added here and the path returned is the file written)."""
+def _check_out(out: Any, name: str = "out", figure: bool = True) -> Path:
+    """``out``: a str or Path that is not a directory. For a ``figure``, matplotlib picks
+    the format from the suffix (refusing unknown ones with a ValueError) and writes a PNG
+    without one, so ``.png`` is added here and the path returned is the file written."""
     if not isinstance(out, (str, Path)):
         raise TypeError(f"{name} must be a str or a pathlib.Path, got {type(out).__name__}")
     path = Path(out)
     if path.is_dir():
         raise ValueError(f"{name} {str(path)!r} is a directory; give a file name such as x.png")
-    if not path.suffix and name == "out":
+    if not path.suffix and figure:
         path = path.with_name(path.name + ".png")
         if path.is_dir():
             raise ValueError(f"{name} {str(path)!r} is a directory")
@@ -73,17 +72,10 @@ def _read_curve(path: Any, name: str) -> dict[str, list[float]]:
     """A trainer learning-curve CSV, with errors that name the entry and the file."""
     from deepig.train import read_learning_curve
 
-    if not isinstance(path, (str, Path)):
-        raise TypeError(f"{name} must be a path to a learning-curve CSV, got {path!r}")
-    if not Path(path).is_file():
-        raise ValueError(f"{name}: no learning-curve CSV at {str(path)!r}")
     try:
         curve = read_learning_curve(path)
-    except (OSError, UnicodeDecodeError, ValueError, TypeError, csv.Error):
-        raise ValueError(
-            f"{name}: {str(path)!r} is not a learning-curve CSV (a header row, then rows of "
-            "numbers)"
-        ) from None
+    except (TypeError, ValueError) as e:
+        raise type(e)(f"{name}: {e}") from None
     if curve and not {"env_steps", "wall_seconds", "mean_auc", "std_auc"} <= set(curve):
         raise ValueError(
             f"{name}: {str(path)!r} is not a learning-curve CSV (it lacks the columns "
@@ -387,7 +379,7 @@ def plot_episode(
     over the truth; with ``animation`` (``.gif``, or a video suffix) also every step."""
     out = _check_out(out)
     if animation is not None:
-        anim = _check_out(animation, "animation")
+        anim = _check_out(animation, "animation", figure=False)
         if anim.suffix.lower() not in ANIMATION_SUFFIXES:
             raise ValueError(
                 f"animation must end in {', '.join(ANIMATION_SUFFIXES)}, got {str(anim)!r}"

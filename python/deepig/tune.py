@@ -264,9 +264,7 @@ def _make_scheduler(scheduler: Any, agent_steps: int, grace: int, reduction_fact
             grace_period=grace,
             reduction_factor=reduction_factor,
         )
-    if isinstance(scheduler, str):
-        raise ValueError(f"scheduler must be 'asha', 'fifo' or a Tune scheduler, not {scheduler!r}")
-    return scheduler
+    return scheduler  # a Tune scheduler instance (tune_trainer checked the argument)
 
 
 @dataclass
@@ -622,14 +620,14 @@ def tune_trainer(
         raise ValueError(
             f"name must be a directory name (a non-empty str without '/'), got {name!r}"
         )
+    if isinstance(scheduler, str) and scheduler not in ("asha", "fifo", "none"):
+        raise ValueError(
+            f"scheduler must be 'asha', 'fifo', None or a Tune scheduler, got {scheduler!r}"
+        )
     if not (
         scheduler is None or isinstance(scheduler, str) or hasattr(scheduler, "on_trial_result")
     ):
         raise TypeError(
-            f"scheduler must be 'asha', 'fifo', None or a Tune scheduler, got {scheduler!r}"
-        )
-    if isinstance(scheduler, str) and scheduler not in ("asha", "fifo", "none"):
-        raise ValueError(
             f"scheduler must be 'asha', 'fifo', None or a Tune scheduler, got {scheduler!r}"
         )
     grace = (

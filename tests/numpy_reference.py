@@ -110,6 +110,9 @@ class ReferenceEnv:
         view: ``"global"`` (the paper's picture) or ``"egocentric"`` (a
             (2 rows - 1) x (2 cols - 1) cell canvas centred on the observer, cells beyond
             the grid black).
+        others: ``"alike"`` (every other robot a centred vertical bar) or
+            ``"ranked"`` (a robot with a higher index than the observer has its bar at
+            the right edge of its cell).
     """
 
     def __init__(
@@ -126,6 +129,7 @@ class ReferenceEnv:
         obs_width: int = 42,
         render: str = "measurements",
         view: str = "global",
+        others: str = "alike",
     ) -> None:
         if rows < 1 or cols < 1:
             raise ValueError("rows and cols must be >= 1")
@@ -141,6 +145,8 @@ class ReferenceEnv:
             raise ValueError("obs_height/obs_width must be >= rows/cols")
         if view not in ("global", "egocentric"):
             raise ValueError(f"unknown view {view!r}")
+        if others not in ("alike", "ranked"):
+            raise ValueError(f"unknown others {others!r}")
 
         self.rows = int(rows)
         self.cols = int(cols)
@@ -154,6 +160,7 @@ class ReferenceEnv:
         self.obs_width = int(obs_width)
         self.render = render
         self.view = view
+        self.others = others
 
         self._lut = viridis_gray_lut()
         # Pixel extent of every cell row / column, and the cell index of every
@@ -276,7 +283,7 @@ class ReferenceEnv:
             for n in range(self.num_robots):
                 if n != m:
                     cell = (r0 + int(self._positions[n, 0]), c0 + int(self._positions[n, 1]))
-                    self._draw_bar(image, cell, observer=False)
+                    self._draw_bar(image, cell, observer=False, right=self._right(n, m))
             self._draw_bar(image, (self.rows - 1, self.cols - 1), observer=True)
             obs[m, 0] = image
         return obs
@@ -292,17 +299,25 @@ class ReferenceEnv:
             image = base.copy()
             for n in range(self.num_robots):
                 if n != m:
-                    self._draw_robot(image, n, observer=False)
+                    self._draw_robot(image, n, observer=False, right=self._right(n, m))
             self._draw_robot(image, m, observer=True)
             obs[m, 0] = image
         return obs
 
-    def _draw_robot(self, image: np.ndarray, n: int, observer: bool) -> None:
-        """Draw robot n in black: horizontal bar if observer, else vertical bar."""
-        self._draw_bar(image, (int(self._positions[n, 0]), int(self._positions[n, 1])), observer)
+    def _right(self, n: int, m: int) -> bool:
+        """Whether robot n's bar in robot m's image sits at the right of its cell."""
+        return self.others == "ranked" and n > m
 
-    def _draw_bar(self, image: np.ndarray, cell: tuple[int, int], observer: bool) -> None:
-        """A black bar in image cell ``cell`` (horizontal for the observer)."""
+    def _draw_robot(self, image: np.ndarray, n: int, observer: bool, right: bool = False) -> None:
+        """Draw robot n in black: horizontal bar if observer, else vertical bar."""
+        cell = (int(self._positions[n, 0]), int(self._positions[n, 1]))
+        self._draw_bar(image, cell, observer, right)
+
+    def _draw_bar(
+        self, image: np.ndarray, cell: tuple[int, int], observer: bool, right: bool = False
+    ) -> None:
+        """A black bar in image cell ``cell`` (horizontal for the observer; a vertical
+        bar at the cell's right edge instead of its centre with ``right``)."""
         r, c = cell
         y0, y1 = int(self._row_edges[r]), int(self._row_edges[r + 1])
         x0, x1 = int(self._col_edges[c]), int(self._col_edges[c + 1])
@@ -313,7 +328,7 @@ class ReferenceEnv:
             image[top : top + bh, x0:x1] = 0.0
         else:
             bw = (cw + 1) // 2  # ceil(cw / 2)
-            left = x0 + (cw - bw) // 2
+            left = x1 - bw if right else x0 + (cw - bw) // 2
             image[y0:y1, left : left + bw] = 0.0
 
     # -------------------------------------------------------------------- API

@@ -19,6 +19,9 @@ CASES = [
     dict(num_robots=3, rows=7, cols=13, obs_height=30, obs_width=50, nt=60, view="egocentric"),
     dict(num_robots=2, rows=3, cols=3, obs_height=5, obs_width=7, nt=30, view="egocentric"),
     dict(num_robots=3, render="estimate", generator="gp", view="egocentric"),
+    dict(num_robots=4, others="ranked"),
+    dict(num_robots=3, view="egocentric", others="ranked", eta=1.5),
+    dict(num_robots=2, rows=3, cols=3, obs_height=5, obs_width=7, nt=30, others="ranked"),
 ]
 
 
@@ -36,6 +39,7 @@ def _reference_for(config: deepig.Config) -> ReferenceEnv:
         obs_width=config.obs_width,
         render=config.render,
         view=config.view,
+        others=config.others,
     )
 
 

@@ -314,6 +314,7 @@ void InitEnv(py::module_& mod) {
       .def_readwrite("coverage_bonus", &Config::coverage_bonus)
       .def_readwrite("render", &Config::render)
       .def_readwrite("view", &Config::view)
+      .def_readwrite("others", &Config::others)
       .def_readwrite("obs_height", &Config::obs_height)
       .def_readwrite("obs_width", &Config::obs_width)
       .def_readwrite("seed", &Config::seed)

@@ -48,6 +48,7 @@ class Config:
     coverage_bonus: float
     render: str
     view: str
+    others: str
     obs_height: int
     obs_width: int
     seed: int

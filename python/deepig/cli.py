@@ -135,6 +135,8 @@ def _train(args: argparse.Namespace) -> int:
         options["render"] = args.render
     if args.view:
         options["view"] = args.view
+    if args.others:
+        options["others"] = args.others
     if args.noise_std is not None:
         options["noise_std"] = args.noise_std
     if args.rows:
@@ -312,6 +314,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         choices=["global", "egocentric"],
         default=None,
         help="global: the paper's picture; egocentric: centred on the robot (docs/semantics.md)",
+    )
+    t.add_argument(
+        "--others",
+        choices=["alike", "ranked"],
+        default=None,
+        help="alike: every other robot the same bar (the paper); ranked: a robot with a "
+        "higher index drawn at the right of its cell (docs/semantics.md)",
     )
     t.add_argument(
         "--tensorboard", type=Path, default=None, help="write TensorBoard logs to this directory"

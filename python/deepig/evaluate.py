@@ -379,6 +379,7 @@ def _policy_config(policy: Any, task_kwargs: dict[str, Any]) -> _core.Config:
         )
     kwargs["render"] = render
     kwargs["view"] = env.get("view", "global")
+    kwargs["others"] = env.get("others", "alike")
     return make_config(**kwargs)
 
 

@@ -207,7 +207,7 @@ class Policy:
         if task is not None:
             fields.update(task_fields(task))
         # The policy's own observation settings unless the caller overrides them.
-        for key in ("view", "obs_height", "obs_width", "render"):
+        for key in ("view", "others", "obs_height", "obs_width", "render"):
             if key in env:
                 fields[key] = env[key]
         cfg = make_config(**{**fields, **config})

@@ -104,6 +104,7 @@ STR_FIELDS = {
     "reward_mode": ["individual", "team", "selfish"],
     "render": ["measurements", "estimate", "ascii"],
     "view": ["global", "egocentric", "third"],
+    "others": ["alike", "ranked", "first"],
     "dataset_order": ["random", "sequential", "shuffled"],
 }
 # A small valid base so that accepted configs are cheap to run.

@@ -96,6 +96,12 @@ ViewKind Config::view_kind() const {
   Fail("view", "unknown view '" + view + "' (expected global or egocentric)");
 }
 
+OthersKind Config::others_kind() const {
+  if (others == "alike") return OthersKind::kAlike;
+  if (others == "ranked") return OthersKind::kRanked;
+  Fail("others", "unknown others mode '" + others + "' (expected alike or ranked)");
+}
+
 DatasetOrder Config::dataset_order_kind() const {
   if (dataset_order == "random") return DatasetOrder::kRandom;
   if (dataset_order == "sequential") return DatasetOrder::kSequential;
@@ -192,6 +198,7 @@ void Config::Validate() const {
     }
   }
   render_kind();
+  others_kind();
   if (!std::isfinite(coverage_bonus) || coverage_bonus < 0 || coverage_bonus > 1) {
     Fail("coverage_bonus", "must be in [0, 1], got " + Str(coverage_bonus));
   }

@@ -19,6 +19,7 @@ enum class RewardMode { kIndividual, kTeam };
 enum class EstimatorKind { kMean, kGp };
 enum class RenderKind { kMeasurements, kEstimate };
 enum class ViewKind { kGlobal, kEgocentric };
+enum class OthersKind { kAlike, kRanked };
 enum class DatasetOrder { kRandom, kSequential };
 
 // Limits of Config::Validate besides the per-field ranges (docs/semantics.md).
@@ -86,6 +87,11 @@ struct Config {
   // (2 rows - 1) x (2 cols - 1) canvas centred on the observing robot, cells beyond the
   // grid black (docs/semantics.md, "Observation"). Needs obs_height >= 2 rows - 1 (and width).
   std::string view = "global";
+  // How the other robots are drawn (docs/semantics.md, "Observation"). alike: every other
+  // robot a vertical bar (the paper); ranked: a robot with a lower index than the observer
+  // as before, one with a higher index with its bar at the right of its cell, so that two
+  // robots on one cell see different pictures and a shared policy can give way by index.
+  std::string others = "alike";
   int obs_height = 42;
   int obs_width = 42;
 
@@ -99,6 +105,7 @@ struct Config {
   EstimatorKind estimator_kind() const;
   RenderKind render_kind() const;
   ViewKind view_kind() const;
+  OthersKind others_kind() const;
   DatasetOrder dataset_order_kind() const;
   int num_cells() const { return rows * cols; }
 };

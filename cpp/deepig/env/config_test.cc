@@ -35,6 +35,7 @@ TEST(ConfigTest, DefaultsAreValidAndMatchSpec) {
   EXPECT_EQ(c.obs_height, 42);
   EXPECT_EQ(c.obs_width, 42);
   EXPECT_EQ(c.reward_mode, "individual");
+  EXPECT_EQ(c.others, "alike");
 }
 
 TEST(ConfigTest, RejectsBadFieldsByName) {
@@ -53,6 +54,8 @@ TEST(ConfigTest, RejectsBadFieldsByName) {
   ExpectRejected([](Config& c) { c.generator = "plasma"; }, "generator");
   ExpectRejected([](Config& c) { c.reward_mode = "selfish"; }, "reward_mode");
   ExpectRejected([](Config& c) { c.render = "ascii"; }, "render");
+  ExpectRejected([](Config& c) { c.view = "third"; }, "view");
+  ExpectRejected([](Config& c) { c.others = "first"; }, "others");
   ExpectRejected([](Config& c) { c.estimator = "oracle"; }, "estimator");
   ExpectRejected([](Config& c) { c.amplitude = 0; }, "amplitude");
   ExpectRejected([](Config& c) { c.boxes_min = 6; }, "boxes_min");

@@ -25,7 +25,8 @@ World::World(const Config& config)
       render_kind_(config.render_kind()),
       generator_(config),
       renderer_(config.rows, config.cols, config.obs_height, config.obs_width,
-                config.view_kind() == ViewKind::kEgocentric),
+                config.view_kind() == ViewKind::kEgocentric,
+                config.others_kind() == OthersKind::kRanked),
       rng_(config.seed) {
   const size_t n = static_cast<size_t>(config.num_robots);
   positions_.resize(n);

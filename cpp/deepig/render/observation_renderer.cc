@@ -7,12 +7,14 @@
 
 namespace deepig {
 
-ObservationRenderer::ObservationRenderer(int rows, int cols, int height, int width, bool egocentric)
+ObservationRenderer::ObservationRenderer(int rows, int cols, int height, int width, bool egocentric,
+                                         bool ranked_others)
     : rows_(rows),
       cols_(cols),
       height_(height),
       width_(width),
       egocentric_(egocentric),
+      ranked_others_(ranked_others),
       vrows_(egocentric ? 2 * rows - 1 : rows),
       vcols_(egocentric ? 2 * cols - 1 : cols) {
   row_start_.resize(static_cast<size_t>(vrows_) + 1);
@@ -23,18 +25,18 @@ ObservationRenderer::ObservationRenderer(int rows, int cols, int height, int wid
     col_start_[c] = static_cast<int>(static_cast<long>(c) * width / vcols_);
 }
 
-void ObservationRenderer::DrawBar(float* img, int vrow, int vcol, bool self) const {
+void ObservationRenderer::DrawBar(float* img, int vrow, int vcol, Mark mark) const {
   const int y0 = row_start_[vrow], y1 = row_start_[vrow + 1];
   const int x0 = col_start_[vcol], x1 = col_start_[vcol + 1];
   const int ch = y1 - y0, cw = x1 - x0;
   int top = y0, bottom = y1, left = x0, right = x1;
-  if (self) {
+  if (mark == Mark::kSelf) {
     const int bh = (ch + 1) / 2;
     top = y0 + (ch - bh) / 2;
     bottom = top + bh;
   } else {
     const int bw = (cw + 1) / 2;
-    left = x0 + (cw - bw) / 2;
+    left = mark == Mark::kOtherRight ? x1 - bw : x0 + (cw - bw) / 2;
     right = left + bw;
   }
   for (int y = top; y < bottom; ++y)
@@ -61,9 +63,9 @@ void ObservationRenderer::RenderEgocentric(const float* cell_gray, const Cell* p
       }
     }
     for (int k = 0; k < n; ++k) {
-      if (k != m) DrawBar(img, positions[k].row - dr, positions[k].col - dc, /*self=*/false);
+      if (k != m) DrawBar(img, positions[k].row - dr, positions[k].col - dc, OtherMark(k, m));
     }
-    DrawBar(img, rows_ - 1, cols_ - 1, /*self=*/true);
+    DrawBar(img, rows_ - 1, cols_ - 1, Mark::kSelf);
   }
 }
 
@@ -118,9 +120,9 @@ void ObservationRenderer::Render(const float* cell_gray, const Cell* positions, 
     float* img = out + m * plane;
     // Others first (in robot order), then the observer itself.
     for (int k = 0; k < n; ++k) {
-      if (k != m) DrawBar(img, positions[k].row, positions[k].col, /*self=*/false);
+      if (k != m) DrawBar(img, positions[k].row, positions[k].col, OtherMark(k, m));
     }
-    DrawBar(img, positions[m].row, positions[m].col, /*self=*/true);
+    DrawBar(img, positions[m].row, positions[m].col, Mark::kSelf);
   }
 }
 

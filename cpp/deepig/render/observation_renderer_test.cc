@@ -55,6 +55,27 @@ TEST(ObservationRendererTest, UnevenCellsAndObserverDrawnLast) {
   ExpectPicture(out.data() + 25, both, gray);
 }
 
+TEST(ObservationRendererTest, RankedOthersTellCoLocatedRobotsApart) {
+  // As above, with others = "ranked": robot 0 sees robot 1 (a higher index) with its bar
+  // at the right edge of the cell, cols 3..4; robot 1 sees robot 0 as before (cols 2..3).
+  ObservationRenderer r(2, 2, 5, 5, /*egocentric=*/false, /*ranked_others=*/true);
+  EXPECT_TRUE(r.ranked_others());
+  std::vector<float> gray = {0.1f, 0.2f, 0.3f, 0.4f};
+  std::vector<Cell> robots = {{1, 1}, {1, 1}};
+  std::vector<float> out(2 * 25);
+  r.Render(gray.data(), robots.data(), 2, out.data());
+  ExpectPicture(out.data(), {"00111", "00111", "22###", "22###", "223##"}, gray);
+  ExpectPicture(out.data() + 25, {"00111", "00111", "22###", "22###", "22##3"}, gray);
+  // Egocentric, 2 pixels a cell: the higher-index robot's 1-pixel bar in the right column.
+  ObservationRenderer e(2, 2, 6, 6, /*egocentric=*/true, /*ranked_others=*/true);
+  std::vector<Cell> apart = {{0, 0}, {1, 1}};
+  std::vector<float> ego(2 * 36, -1.0f);
+  e.Render(gray.data(), apart.data(), 2, ego.data());
+  ExpectPicture(ego.data(), {"######", "######", "####11", "##0011", "##223#", "##223#"}, gray);
+  ExpectPicture(ego.data() + 36, {"#011##", "#011##", "22####", "2233##", "######", "######"},
+                gray);
+}
+
 TEST(ObservationRendererTest, EgocentricCanvasCentredOnEachRobot) {
   // 2x2 grid, egocentric: a 3x3 canvas of cells on a 6x6 image (2x2 pixels a cell);
   // canvas cell (1, 1) is the observer's, cells beyond the grid are black ('#').

@@ -136,7 +136,7 @@ def main() -> None:
     hypers = {}
     for side in (10, 32):
         t0 = time.perf_counter()
-        hypers[side] = gp.fit_task(16, rows=side, cols=side)
+        hypers[side] = deepig.config.fit_task(16, rows=side, cols=side)
         print(
             f"{side}x{side}: hyperparameters fitted on 16 boxes fields in "
             f"{time.perf_counter() - t0:.2f} s: lengthscale={hypers[side].lengthscale:.3f} "

@@ -16,7 +16,7 @@ import deepig
 import numpy as np
 import pytest
 from deepig import _core
-from deepig.train import read_learning_curve
+from deepig.curves import read_learning_curve
 
 # A small task keeps rollouts and evaluations fast (8 x 8 observations, 12-step episodes).
 SMALL = dict(rows=6, cols=6, nt=12, obs_height=8, obs_width=8)

@@ -1,5 +1,6 @@
 """deepig.gp against scikit-learn, finite differences, and known hyperparameters."""
 
+import deepig.config
 import numpy as np
 import pytest
 from deepig import gp
@@ -219,10 +220,10 @@ def test_bad_gp_input():
 
 
 def test_fit_task_on_generated_fields():
-    fields = gp.sample_fields(6, seed=123, generator="gaussian")
+    fields = deepig.config.sample_fields(6, seed=123, generator="gaussian")
     assert fields.shape == (6, 10, 10)
-    again = gp.sample_fields(6, seed=123, generator="gaussian")
+    again = deepig.config.sample_fields(6, seed=123, generator="gaussian")
     np.testing.assert_array_equal(fields, again)
-    hyper = gp.fit_task(6, seed=123, generator="gaussian")
+    hyper = deepig.config.fit_task(6, seed=123, generator="gaussian")
     assert hyper == pytest.approx(gp.fit(fields))
     assert 0.1 <= hyper.lengthscale <= 40 and hyper.sigma_f > 0 and hyper.sigma_n > 0

@@ -21,7 +21,7 @@ from pathlib import Path
 import deepig
 import numpy as np
 import pytest
-from deepig.train import read_learning_curve
+from deepig.curves import read_learning_curve
 
 ray = pytest.importorskip("ray")
 tune = pytest.importorskip("ray.tune")

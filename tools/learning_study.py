@@ -96,7 +96,7 @@ def spread(values: list[float]) -> str:
 
 def summarize(out: Path, budgets: list[int]) -> str:
     """The Markdown table of every trial name in ``OUT/results.jsonl``."""
-    from deepig.train import read_learning_curve
+    from deepig.curves import read_learning_curve
 
     by_name: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for line in (out / "results.jsonl").read_text().splitlines():

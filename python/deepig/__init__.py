@@ -16,13 +16,14 @@ from deepig._core import (
 )
 from deepig.adapters.gym import register_envs as _register_gym_envs
 from deepig.config import CONFIG_FIELDS, config_dict, make_config
+from deepig.curves import read_learning_curve
 from deepig.envs import DeepIGParallelEnv, parallel_env
 from deepig.evaluate import Evaluation, MethodResult, evaluate
 from deepig.policy import Policy
 from deepig.shipped import available as pretrained_agents
 from deepig.shipped import pretrained
 from deepig.torch_compat import policy_to_torch
-from deepig.train import DEFAULT_PRESET, PRESETS, TABLE_I, Trainer, read_learning_curve, train
+from deepig.train import DEFAULT_PRESET, PRESETS, TABLE_I, Trainer, train
 from deepig.vector import VecEnv
 
 # gymnasium.make("deepig/DeepIG-v0") (single robot); the RL-library adapters live in

@@ -15,6 +15,8 @@ import numpy as np
 
 INT32_MAX = 2**31 - 1
 UINT64_MAX = 2**64 - 1
+#: The most episodes one evaluation runs (deepig.evaluate, Policy.evaluate).
+MAX_EPISODES = 10**7
 
 
 def check_int(name: str, value: Any, lo: int, hi: int) -> int:

@@ -5,9 +5,29 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+from deepig import planners, plots
+from deepig.datasets import (
+    BUILTIN_TASKS,
+    TASKS,
+    cut_fields,
+    load_raster,
+    register_task,
+    task_fields,
+)
+from deepig.demo import run as run_demo
+from deepig.distributed import DistributedTrainer
+from deepig.evaluate import DEFAULT_SEED, evaluate
+from deepig.experiments import EXPERIMENTS, reproduce
+from deepig.planners import NAMES as PLANNER_NAMES
+from deepig.train import Trainer
+from deepig.tune import add_tune_parser, cli_tune
 
 
 def trainer_kwargs(args: argparse.Namespace) -> dict:
@@ -58,10 +78,6 @@ def add_dataset_arguments(p: argparse.ArgumentParser, fields: str, order: str) -
 
 def register_dataset(args: argparse.Namespace) -> None:
     """Registers ``--dataset`` as a task and points ``args.task`` at it."""
-    import numpy as np
-
-    from deepig.datasets import BUILTIN_TASKS, TASKS, cut_fields, load_raster, register_task
-
     if args.dataset is None:
         if args.task is None:
             args.task = "boxes"
@@ -106,8 +122,6 @@ def register_dataset(args: argparse.Namespace) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from deepig.train import Trainer
-
     register_dataset(args)
 
     options = {}
@@ -142,13 +156,11 @@ def _train(args: argparse.Namespace) -> int:
     if args.rows:
         options["rows"] = options["cols"] = args.rows
     if args.ray is not None:  # distributed MR-A3C (docs/distributed.md)
-        from deepig.distributed import cli_train
-
         if args.tensorboard is not None:
             print("--tensorboard is not supported with --ray (yet)", file=sys.stderr)
             return 2
 
-        return cli_train(args, options)
+        return _train_ray(args, options)
     trainer = Trainer(
         threads=args.threads, tensorboard=args.tensorboard, **trainer_kwargs(args), **options
     )
@@ -166,12 +178,30 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train_ray(args: argparse.Namespace, options: dict[str, Any]) -> int:
+    """``deepig train --ray ADDRESS --workers W ...`` (``--ray local``: a local instance)."""
+    address = None if args.ray == "local" else args.ray
+    trainer = DistributedTrainer(
+        address=address, workers=args.workers, **trainer_kwargs(args), **options
+    )
+    try:
+        trainer.train()
+    except KeyboardInterrupt:
+        print(f"interrupted: saved {trainer.checkpoint_path}", file=sys.stderr)
+        return 130
+    last = trainer.rows[-1]
+    by_worker = ", ".join(
+        f"{k}: {v:,}" for k, v in sorted(trainer.stats["updates_by_worker"].items())
+    )
+    print(
+        f"done: {trainer.agent_steps_done:,} agent-steps, {trainer.updates:,} updates "
+        f"(by worker {by_worker}); held-out AUC {last['mean_auc']:.2f} ± {last['std_auc']:.2f}; "
+        f"wrote {args.out}/checkpoint.ckpt, learning_curve.csv, learning_curve.png"
+    )
+    return 0
+
+
 def _plot_curve(args: argparse.Namespace) -> int:
-    import json
-
-    from deepig import planners
-    from deepig.plots import plot_learning_curves
-
     meta = json.loads((args.run / "config.json").read_text())
     env = {k: v for k, v in meta["env"].items() if k != "seed"}
     episodes = int(meta["trainer"]["eval_episodes"])
@@ -181,7 +211,7 @@ def _plot_curve(args: argparse.Namespace) -> int:
         result = planners.make(name, seed=0).evaluate(seeds, **env)
         references[f"{name} (same seeds)"] = float(result["auc"].mean())
         print(f"{name}: mean AUC {references[f'{name} (same seeds)']:.2f} on {episodes} seeds")
-    out = plot_learning_curves(
+    out = plots.plot_learning_curves(
         {f"DeepIG (MR-A3C), N={meta['robots']}": args.run / "learning_curve.csv"},
         args.out or args.run / "learning_curve.png",
         references=references,
@@ -192,10 +222,6 @@ def _plot_curve(args: argparse.Namespace) -> int:
 
 
 def _baselines(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from deepig import planners
-
     seeds = list(range(args.seed, args.seed + args.episodes))
     print(f"| planner | {' | '.join(args.task)} |")
     print("|---|" + "---:|" * len(args.task))
@@ -210,10 +236,6 @@ def _baselines(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from deepig import plots
-    from deepig.datasets import task_fields
-    from deepig.evaluate import evaluate
-
     register_dataset(args)
     if args.episodes is None:  # a cut dataset: every field once; else the paper's 1000
         fields = task_fields(args.task).get("dataset")
@@ -260,8 +282,6 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from deepig.experiments import reproduce
-
     text = reproduce(
         args.out, only=args.only, episodes=args.episodes, seed=args.seed, num_threads=args.threads
     )
@@ -272,9 +292,6 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Entry point of the ``deepig`` command."""
-    from deepig.datasets import TASKS
-    from deepig.planners import NAMES as PLANNER_NAMES
-
     p = argparse.ArgumentParser(prog="deepig", description="DeepIG command line")
     sub = p.add_subparsers(dest="command", required=True)
     t = sub.add_parser("train", help="train an MR-A3C agent")
@@ -361,8 +378,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     b.add_argument("--episodes", type=int, default=1000)
     b.add_argument("--robots", type=int, default=1)
     b.add_argument("--seed", type=int, default=1_000_000_007)
-    from deepig.evaluate import DEFAULT_SEED
-    from deepig.experiments import EXPERIMENTS
 
     e = sub.add_parser("evaluate", help="Monte Carlo comparison of policies and planners")
     e.add_argument(
@@ -403,7 +418,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     d = sub.add_parser("demo", help="the headline comparison with the shipped agents")
     d.add_argument("--out", type=Path, default=Path("results/demo"))
     d.add_argument("--episodes", type=int, default=200)
-    from deepig.tune import add_tune_parser, cli_tune
 
     add_tune_parser(sub)
     args = p.parse_args(argv)
@@ -421,9 +435,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return _evaluate(args)
     if args.command == "reproduce":
         return _reproduce(args)
-    from deepig.demo import run
 
-    run(args.out, episodes=args.episodes)
+    run_demo(args.out, episodes=args.episodes)
     return 0
 
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from deepig import _core
 from deepig._checks import INT32_MAX, UINT64_MAX
+from deepig.gp import DEFAULT_FIT_SEED, Hyperparameters, fit, sample_config_fields
 
 #: Every configurable field, with its default (the behaviour spec's defaults).
 CONFIG_FIELDS: dict[str, Any] = {
@@ -52,8 +53,6 @@ def make_config(**kwargs: Any) -> _core.Config:
         probe.validate()
         # MB-DeepIG: learn the GP hyperparameters before the task, on fresh sample
         # fields of that task (never the evaluation seeds).
-        from deepig.gp import fit_task
-
         task = {k: v for k, v in kwargs.items() if not k.startswith("est") and k != "estimator"}
         hyper = fit_task(**task)
         for name, value in zip(("est_lengthscale", "est_sigma_f", "est_sigma_n"), hyper):
@@ -100,3 +99,17 @@ def config_dict(config: _core.Config) -> dict[str, Any]:
             f"config must be a deepig.Config (deepig.make_config(...)), got {type(config).__name__}"
         )
     return {k: getattr(config, k) for k in CONFIG_FIELDS if k != "dataset"}
+
+
+def sample_fields(num_fields: int, seed: int = DEFAULT_FIT_SEED, **config: Any) -> np.ndarray:
+    """``num_fields`` fields from the task's own generator, ``(F, rows, cols)``.
+
+    Field i is the one an episode reset with ``seed + i`` would map; ``config`` takes any
+    :data:`deepig.CONFIG_FIELDS` name.
+    """
+    return sample_config_fields(make_config(**config), num_fields, seed)
+
+
+def fit_task(num_fields: int = 32, seed: int = DEFAULT_FIT_SEED, **config: Any) -> Hyperparameters:
+    """Fits the hyperparameters of a task on ``num_fields`` fresh sample fields."""
+    return fit(sample_fields(num_fields, seed, **config))

@@ -36,6 +36,7 @@ from typing import Any, Optional, Sequence, Union
 import numpy as np
 
 from deepig._checks import check_int
+from deepig.config import make_config
 
 #: Block size of the ``terrain`` task: grid cells are means of 8 x 8 DEM cells.
 TERRAIN_BLOCK = 8
@@ -421,8 +422,6 @@ def register_task(
         ValueError: a bad name or rasters the environment would refuse (the message
             names the problem: NaN cells, a raster smaller than the grid needs, ...).
     """
-    from deepig.config import make_config
-
     if not isinstance(name, str):
         raise TypeError(f"name must be a str, got {type(name).__name__}")
     if not name.strip() or name != name.strip():

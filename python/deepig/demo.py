@@ -17,27 +17,29 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 from deepig import plots
+from deepig.evaluate import DEFAULT_SEED
 from deepig.experiments import headline
 from deepig.shipped import agent_name, available
 
 
 def run(out: Path, episodes: int = 200, seed: Optional[int] = None) -> str:
     """Runs the headline comparison into ``out``; returns the Markdown it wrote."""
-    from deepig.evaluate import DEFAULT_SEED
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     text = headline(out, episodes=episodes, seed=DEFAULT_SEED if seed is None else seed)
     agent = agent_name("boxes", 1)
     method = f"pretrained:{agent}" if agent in available() else "meander"
-    pic = plots.plot_episode(method, out / "episode.png", seed=0, task="boxes",
-                             animation=out / "episode.gif")
+    pic = plots.plot_episode(
+        method, out / "episode.png", seed=0, task="boxes", animation=out / "episode.gif"
+    )
     text += f"\n### One episode ({method}, boxes, seed 0)\n\n![episode]({pic.name})\n"
     (out / "RESULTS.md").write_text(text)
     print(text)
-    print(f"wrote {out}/RESULTS.md, figures, JSON/CSV and episode.gif "
-          f"in {time.perf_counter() - start:.0f} s")
+    print(
+        f"wrote {out}/RESULTS.md, figures, JSON/CSV and episode.gif "
+        f"in {time.perf_counter() - start:.0f} s"
+    )
     return text
 
 

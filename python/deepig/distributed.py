@@ -35,7 +35,8 @@ import numpy as np
 from deepig import _core
 from deepig._checks import check_float, check_int
 from deepig.config import config_dict, make_config
-from deepig.datasets import dataset_record
+from deepig.curves import plot_run_curve
+from deepig.datasets import dataset_record, task_fields
 from deepig.policy import Policy
 from deepig.train import (
     TABLE_I,
@@ -91,21 +92,12 @@ def _mix_seed(*parts: int) -> int:
     return h
 
 
-def _env_fields(task: str) -> dict[str, Any]:
-    """The config fields a task sets (``deepig.datasets`` when present)."""
-    try:
-        from deepig.datasets import task_fields
-    except ImportError:
-        return {"generator": task}
-    return task_fields(task)
-
-
 def _rebuild_config(env: dict[str, Any], task: str, dataset: Any = None) -> _core.Config:
     """The driver's config in another process: plain fields plus the rasters (sent with
     the spec: a task registered in the driver is unknown in the workers' processes)."""
     fields = dict(env)
     if dataset is None and env.get("generator") == "dataset":
-        dataset = _env_fields(task).get("dataset")
+        dataset = task_fields(task).get("dataset")
     if dataset is not None:
         fields["dataset"] = dataset
     return make_config(**fields)
@@ -438,7 +430,7 @@ class DistributedTrainer:
             )
         hyper = {k: check_option(k, options.pop(k)) for k in list(options) if k in TABLE_I}
         table = {**TABLE_I, **hyper}
-        self.env_config = make_config(**{**_env_fields(task), **options}, num_robots=robots)
+        self.env_config = make_config(**{**task_fields(task), **options}, num_robots=robots)
         # Fail here, in the driver, on options or a checkpoint that every actor would
         # fail on (the server runs on the driver's node, so it reads the same path).
         _core.GradientWorker(
@@ -634,13 +626,10 @@ class DistributedTrainer:
         if self.out is not None:
             (self.out / "config.json").write_text(json.dumps(self.metadata, indent=2))
             if self.curve_path.exists():
-                from deepig.plots import plot_learning_curves
-
-                label = f"DeepIG N={self.metadata['robots']}, {self.num_workers} Ray workers"
-                plot_learning_curves(
-                    {label: self.curve_path},
-                    self.out / "learning_curve.png",
-                    title=f"MR-A3C on Ray, {self.metadata['task']}",
+                plot_run_curve(
+                    self.curve_path,
+                    f"DeepIG N={self.metadata['robots']}, {self.num_workers} Ray workers",
+                    f"MR-A3C on Ray, {self.metadata['task']}",
                 )
         if error is not None:
             raise error
@@ -712,28 +701,3 @@ class DistributedTrainer:
 def train(**kwargs: Any) -> Policy:
     """``DistributedTrainer(**kwargs).train()``: MR-A3C on a Ray cluster."""
     return DistributedTrainer(**kwargs).train()
-
-
-def cli_train(args: Any, options: dict[str, Any]) -> int:
-    """``deepig train --ray ADDRESS --workers W ...`` (``--ray local``: a local instance)."""
-    address = None if args.ray == "local" else args.ray
-    from deepig.cli import trainer_kwargs
-
-    trainer = DistributedTrainer(
-        address=address, workers=args.workers, **trainer_kwargs(args), **options
-    )
-    try:
-        trainer.train()
-    except KeyboardInterrupt:
-        print(f"interrupted: saved {trainer.checkpoint_path}", file=sys.stderr)
-        return 130
-    last = trainer.rows[-1]
-    by_worker = ", ".join(
-        f"{k}: {v:,}" for k, v in sorted(trainer.stats["updates_by_worker"].items())
-    )
-    print(
-        f"done: {trainer.agent_steps_done:,} agent-steps, {trainer.updates:,} updates "
-        f"(by worker {by_worker}); held-out AUC {last['mean_auc']:.2f} ± {last['std_auc']:.2f}; "
-        f"wrote {args.out}/checkpoint.ckpt, learning_curve.csv, learning_curve.png"
-    )
-    return 0

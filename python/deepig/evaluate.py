@@ -36,16 +36,26 @@ import numpy as np
 
 from deepig import _core
 from deepig import gp as _gp
-from deepig._checks import INT32_MAX, UINT64_MAX, check_bool, check_int, check_seed
+from deepig._checks import (
+    INT32_MAX,
+    MAX_EPISODES,
+    UINT64_MAX,
+    check_bool,
+    check_int,
+    check_seed,
+)
 from deepig.config import config_dict, make_config
 from deepig.datasets import dataset_record, task_fields
+from deepig.planners import NAMES, Planner, make
+from deepig.policy import Policy
+from deepig.shipped import load_named
 
 #: Seeds of the final evaluations: episode i uses DEFAULT_SEED + i. Far from the
 #: trainer's learning-curve seeds (1_000_000_007 + i) and from training streams.
 DEFAULT_SEED = 3_000_000_019
 
-#: Limits of :func:`evaluate` (docs/semantics.md, "Valid ranges").
-MAX_EPISODES = 10**7
+#: Limits of :func:`evaluate` (docs/semantics.md, "Valid ranges"); MAX_EPISODES is
+#: shared with Policy.evaluate.
 MAX_RESULT_BYTES = 4 * 10**9
 
 #: The z value of a two-sided 95% normal confidence interval.
@@ -336,9 +346,6 @@ def _percent(share: float) -> str:
 
 def _resolve(method: Any) -> tuple[str, Any]:
     """(default label, Planner or Policy) for one entry of ``methods``."""
-    from deepig.planners import NAMES, Planner, make
-    from deepig.policy import Policy
-
     if isinstance(method, Planner):
         return method.name, method
     if isinstance(method, Policy):
@@ -348,8 +355,6 @@ def _resolve(method: Any) -> tuple[str, Any]:
         if text in NAMES:
             return text, make(text, seed=0)
         if text.startswith("pretrained:"):
-            from deepig.shipped import load_named
-
             policy = load_named(text.split(":", 1)[1])
             return str(policy.metadata.get("name", text)), policy
         if text.endswith(".ckpt") or Path(text).is_file():
@@ -465,8 +470,6 @@ def evaluate(
     if base.estimator == "gp":
         for name in ("est_lengthscale", "est_sigma_f", "est_sigma_n"):
             task_kwargs[name] = getattr(base, name)
-    from deepig.planners import Planner
-
     if entropy is None:
         entropy = base.estimator == "gp" or any(
             isinstance(m, Planner) and m.name in ("gp_entropy", "gp_mi") for _, m in resolved
@@ -537,3 +540,32 @@ def evaluate(
 
 #: Policy metadata carried into the results (how the agent was trained).
 _POLICY_INFO = ("name", "task", "robots", "env_steps", "updates", "wall_seconds", "trained_on")
+
+
+def record_episode(
+    method: Any, seed: int = 0, task: str = "boxes", robots: int = 1, **config: Any
+) -> tuple[Any, list[np.ndarray]]:
+    """Runs one episode with ``method`` (as in :func:`deepig.evaluate`) on a World.
+
+    Returns ``(world, frames)``: the finished :class:`deepig.World` (field, estimate,
+    position history, NRMSE history) and the rendered RGB frames, one per step.
+    """
+    seed = check_seed("seed", seed)
+    robots = check_int("robots", robots, 1, 64)
+    if not isinstance(task, str):
+        raise TypeError(f"task must be a task name (str), got {type(task).__name__}")
+    _, agent = _resolve(method)
+    kwargs = {**task_fields(task), "num_robots": robots, **config}
+    cfg = make_config(**kwargs) if isinstance(agent, Planner) else _policy_config(agent, kwargs)
+    world = _core.World(cfg)
+    world.reset(seed)
+    if isinstance(agent, Planner):
+        state = agent.initial_state(world)
+    else:
+        state = agent.initial_state(world.num_robots)
+    frames = [_core.render_rgb(world, 32, True)]
+    while not world.truncated:
+        actions, state = agent.act(world.observations(), state, greedy=True)
+        world.step(np.asarray(actions, dtype=np.int32))
+        frames.append(_core.render_rgb(world, 32, True))
+    return world, frames

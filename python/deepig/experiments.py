@@ -18,7 +18,7 @@ from typing import Any, Callable, Optional, Sequence
 
 from deepig import plots
 from deepig.evaluate import DEFAULT_SEED, Evaluation, evaluate
-from deepig.shipped import agent_name, available, info, load_named
+from deepig.shipped import agent_name, available, curve_path, info, load_named
 
 #: The paper's DeepIG / meander AUC ratios (Sec. V-B) and our targets (issue 5).
 PAPER_RATIO = {"boxes": 0.78, "gaussian": 0.85}
@@ -79,8 +79,10 @@ def headline(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: An
     """Experiment 1 (Sec. V-B): one robot on boxes and Gaussian fields, DeepIG against
     random, smart random, meander and the oracle; the AUC ratio to the meander."""
     parts = ["## 1. One robot: DeepIG against the baselines (paper Sec. V-B)\n"]
-    summary = ["| task | DeepIG / meander | paper | target | oracle / meander (ceiling) |",
-               "|---|---:|---:|---:|---:|"]
+    summary = [
+        "| task | DeepIG / meander | paper | target | oracle / meander (ceiling) |",
+        "|---|---:|---:|---:|---:|",
+    ]
     names = []
     for task in ("boxes", "gaussian"):
         agent = _agent(task)
@@ -103,22 +105,28 @@ def headline(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: An
                 f"<= {TARGET_RATIO[task]:.2f} | {oracle:.2f} |"
             )
         else:
-            summary.append(f"| {task} | no agent | {PAPER_RATIO[task]:.2f} | "
-                           f"<= {TARGET_RATIO[task]:.2f} | {oracle:.2f} |")
+            summary.append(
+                f"| {task} | no agent | {PAPER_RATIO[task]:.2f} | "
+                f"<= {TARGET_RATIO[task]:.2f} | {oracle:.2f} |"
+            )
     trained = _trained(names) or ""
     missing = "\n".join(_missing(t) for t, a in zip(("boxes", "gaussian"), names) if a is None)
     parts += ["### Ratios\n", "\n".join(summary), "", trained, missing, ""]
-    parts.append("The oracle knows the field and plans 4 moves ahead (not deployable): its "
-                 "ratio shows how far below the meander an informed planner gets.\n")
+    parts.append(
+        "The oracle knows the field and plans 4 moves ahead (not deployable): its "
+        "ratio shows how far below the meander an informed planner gets.\n"
+    )
     return "\n".join(p for p in parts if p is not None)
 
 
 def model_based(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: Any) -> str:
     """Experiment 2 (Sec. V-C): DeepIG, MB-DeepIG, gp_entropy, gp_mi, scored with the
     GP estimate, plus the posterior entropy."""
-    parts = ["## 2. Model-based: MB-DeepIG against the GP planners (paper Sec. V-C)\n",
-             "Every method is scored with the GP posterior mean as the estimate "
-             "(`estimator=\"gp\"`, hyperparameters fitted on fresh fields of the task).\n"]
+    parts = [
+        "## 2. Model-based: MB-DeepIG against the GP planners (paper Sec. V-C)\n",
+        "Every method is scored with the GP posterior mean as the estimate "
+        '(`estimator="gp"`, hyperparameters fitted on fresh fields of the task).\n',
+    ]
     names: list[Optional[str]] = []
     for task in ("boxes", "gaussian"):
         parts.append(_model_based_task(task, out, episodes, seed, names, **kw))
@@ -127,7 +135,12 @@ def model_based(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
 
 
 def _model_based_task(
-    task: str, out: Path, episodes: int, seed: int, names: list, stem: str = "model_based",
+    task: str,
+    out: Path,
+    episodes: int,
+    seed: int,
+    names: list,
+    stem: str = "model_based",
     **kw: Any,
 ) -> str:
     deep, mb = _agent(task), _agent(task, 1, "gp")
@@ -140,16 +153,19 @@ def _model_based_task(
     methods["gp_entropy"] = "gp_entropy"
     methods["gp_mi"] = "gp_mi"
     methods["meander"] = "meander"
-    ev = evaluate(methods, task=task, episodes=episodes, seed=seed, estimator="gp", entropy=True,
-                  **kw)
+    ev = evaluate(
+        methods, task=task, episodes=episodes, seed=seed, estimator="gp", entropy=True, **kw
+    )
     ev.save(out / f"{stem}_{task}.json")
     figs = _figures(ev, out, f"{stem}_{task}", entropy=True)
     lines = [f"### {task}\n", ev.table("meander"), ""]
     if mb:
         best_gp = min(ev["gp_entropy"].auc_mean, ev["gp_mi"].auc_mean)
         met = "met" if ev["MB-DeepIG"].auc_mean < best_gp else "**missed**"
-        lines.append(f"Target MB-DeepIG below both GP planners: {met} "
-                     f"({ev['MB-DeepIG'].auc_mean:.1f} vs {best_gp:.1f}).\n")
+        lines.append(
+            f"Target MB-DeepIG below both GP planners: {met} "
+            f"({ev['MB-DeepIG'].auc_mean:.1f} vs {best_gp:.1f}).\n"
+        )
     else:
         lines.append(_missing(task, 1, "gp") + "\n")
     if not deep:
@@ -162,18 +178,27 @@ def real_data(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: A
     """Experiment 3: a real measured field (the terrain task), the methods of 2."""
     names: list[Optional[str]] = []
     body = _model_based_task("terrain", out, episodes, seed, names, stem="real_data", **kw)
-    return "\n".join([
-        "## 3. Real data: the Jacksboro fault elevation model (paper Sec. V-E analogue)\n",
-        "The `terrain` task (`deepig.datasets`): random 80 x 80 windows of the USGS "
-        "elevation raster that matplotlib ships, block-averaged onto the 10 x 10 grid.\n",
-        body, _trained(names),
-    ]) + "\n"
+    return (
+        "\n".join(
+            [
+                "## 3. Real data: the Jacksboro fault elevation model (paper Sec. V-E analogue)\n",
+                "The `terrain` task (`deepig.datasets`): random 80 x 80 windows of the USGS "
+                "elevation raster that matplotlib ships, block-averaged onto the 10 x 10 grid.\n",
+                body,
+                _trained(names),
+            ]
+        )
+        + "\n"
+    )
 
 
 def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: Any) -> str:
     """Experiment 4 (Sec. V-D): N = 1..4 robots on boxes; AUC and collision rate per N."""
-    rows = ["| N | DeepIG actions | DeepIG AUC | collision rate | collisions/episode | "
-            "meander AUC | smart_random AUC |", "|---:|---|---:|---:|---:|---:|---:|"]
+    rows = [
+        "| N | DeepIG actions | DeepIG AUC | collision rate | collisions/episode | "
+        "meander AUC | smart_random AUC |",
+        "|---:|---|---:|---:|---:|---:|---:|",
+    ]
     names: list[Optional[str]] = []
     curves: dict[str, Path] = {}
     aucs: dict[str, list[tuple[int, float, float]]] = {}
@@ -183,7 +208,6 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
         methods: dict[str, Any] = {"meander": "meander", "smart_random": "smart_random"}
         if agent:
             methods = {"DeepIG": load_named(agent), **methods}
-            from deepig.shipped import curve_path
 
             curves[f"N={n}"] = curve_path(agent)
         ev = evaluate(methods, task="boxes", robots=n, episodes=episodes, seed=seed, **kw)
@@ -191,18 +215,29 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
         if agent:
             # Greedy robots with identical observations (two on one cell) act identically
             # forever; sampled actions break that symmetry, so both are reported.
-            sampled = evaluate({"DeepIG": methods["DeepIG"]}, task="boxes", robots=n,
-                               episodes=episodes, seed=seed, greedy=False, **kw)
+            sampled = evaluate(
+                {"DeepIG": methods["DeepIG"]},
+                task="boxes",
+                robots=n,
+                episodes=episodes,
+                seed=seed,
+                greedy=False,
+                **kw,
+            )
             sampled.save(out / f"scalability_n{n}_sampled.json")
             for mode, d in (("greedy", ev["DeepIG"]), ("sampled", sampled["DeepIG"])):
                 aucs.setdefault(mode, []).append((n, d.auc_mean, d.collision_rate))
-                rows.append(f"| {n} | {mode} | {d.auc_mean:.1f} ± {d.auc_std:.1f} | "
-                            f"{100 * d.collision_rate:.1f}% | {d.collisions_per_episode:.3f} | "
-                            f"{ev['meander'].auc_mean:.1f} | "
-                            f"{ev['smart_random'].auc_mean:.1f} |")
+                rows.append(
+                    f"| {n} | {mode} | {d.auc_mean:.1f} ± {d.auc_std:.1f} | "
+                    f"{100 * d.collision_rate:.1f}% | {d.collisions_per_episode:.3f} | "
+                    f"{ev['meander'].auc_mean:.1f} | "
+                    f"{ev['smart_random'].auc_mean:.1f} |"
+                )
         else:
-            rows.append(f"| {n} | | no agent | | | {ev['meander'].auc_mean:.1f} | "
-                        f"{ev['smart_random'].auc_mean:.1f} |")
+            rows.append(
+                f"| {n} | | no agent | | | {ev['meander'].auc_mean:.1f} | "
+                f"{ev['smart_random'].auc_mean:.1f} |"
+            )
     parts = ["## 4. Scalability: N = 1-4 robots on boxes (paper Sec. V-D)\n", "\n".join(rows), ""]
     for mode, got in aucs.items():
         line = f"- {mode} actions: "
@@ -212,15 +247,16 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
         four = [c for n, _, c in got if n == 4]
         if four:
             ok = "met" if four[0] <= 0.04 else "**missed**"
-            line += (
-                f"; collision rate at N = 4: {100 * four[0]:.1f}% (target <= 4%, aim 2%: {ok})"
-            )
+            line += f"; collision rate at N = 4: {100 * four[0]:.1f}% (target <= 4%, aim 2%: {ok})"
         parts.append(line + ".")
     parts.append("")
     if curves:
-        fig = plots.plot_learning_curves(curves, out / "scalability_learning_curves.png",
-                                         title="MR-A3C learning curves, boxes",
-                                         x="env_steps")
+        fig = plots.plot_learning_curves(
+            curves,
+            out / "scalability_learning_curves.png",
+            title="MR-A3C learning curves, boxes",
+            x="env_steps",
+        )
         parts.append(_links([fig], out))
     parts.append(_trained(names))
     parts += [_missing("boxes", n) for n, a in zip((1, 2, 3, 4), names) if a is None]
@@ -229,8 +265,10 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
 
 def noise(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: Any) -> str:
     """Experiment 5 (Sec. VI): noise-free agents evaluated with noise 0.05 A and 0.1 A."""
-    rows = ["| task | noise_std | DeepIG AUC | meander AUC | DeepIG / meander |",
-            "|---|---:|---:|---:|---:|"]
+    rows = [
+        "| task | noise_std | DeepIG AUC | meander AUC | DeepIG / meander |",
+        "|---|---:|---:|---:|---:|",
+    ]
     names = []
     for task in ("boxes", "gaussian"):
         agent = _agent(task)
@@ -240,21 +278,33 @@ def noise(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: Any) 
             if agent:
                 methods["DeepIG"] = load_named(agent)
             amplitude = 4.0
-            ev = evaluate(methods, task=task, episodes=episodes, seed=seed,
-                          noise_std=frac * amplitude, **kw)
+            ev = evaluate(
+                methods, task=task, episodes=episodes, seed=seed, noise_std=frac * amplitude, **kw
+            )
             ev.save(out / f"noise_{task}_{frac:g}.json")
             d = f"{ev['DeepIG'].auc_mean:.1f}" if agent else "no agent"
             ratio = f"{ev.ratio('DeepIG', 'meander'):.2f}" if agent else ""
             rows.append(f"| {task} | {frac:g} A | {d} | {ev['meander'].auc_mean:.1f} | {ratio} |")
-    return "\n".join(["## 5. Robustness to measurement noise (paper Sec. VI)\n",
-                      "Agents trained without noise; A = 4.\n", "\n".join(rows), "",
-                      _trained(names)]) + "\n"
+    return (
+        "\n".join(
+            [
+                "## 5. Robustness to measurement noise (paper Sec. VI)\n",
+                "Agents trained without noise; A = 4.\n",
+                "\n".join(rows),
+                "",
+                _trained(names),
+            ]
+        )
+        + "\n"
+    )
 
 
 def time_to_map(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw: Any) -> str:
     """Experiment 6 (Sec. V-E lab run): steps until every cell is measured, N = 1, 2, 3."""
-    rows = ["| N | DeepIG steps to map all (covered) | meander | paper (lab) |",
-            "|---:|---:|---:|---:|"]
+    rows = [
+        "| N | DeepIG steps to map all (covered) | meander | paper (lab) |",
+        "|---:|---:|---:|---:|",
+    ]
     names = []
     for n in (1, 2, 3):
         agent = _agent("boxes", n)
@@ -271,10 +321,19 @@ def time_to_map(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
 
         d = cell(ev["DeepIG"]) if agent else "no agent"
         rows.append(f"| {n} | {d} | {cell(ev['meander'])} | {PAPER_TIME_TO_MAP[n]} |")
-    return "\n".join(["## 6. Time to map every cell (paper's lab run)\n",
-                      "Steps until every cell of the 10 x 10 grid was measured (mean over the "
-                      "episodes that got there within nt = 140 steps; share of those).\n",
-                      "\n".join(rows), "", _trained(names)]) + "\n"
+    return (
+        "\n".join(
+            [
+                "## 6. Time to map every cell (paper's lab run)\n",
+                "Steps until every cell of the 10 x 10 grid was measured (mean over the "
+                "episodes that got there within nt = 140 steps; share of those).\n",
+                "\n".join(rows),
+                "",
+                _trained(names),
+            ]
+        )
+        + "\n"
+    )
 
 
 EXPERIMENTS: dict[str, Callable[..., str]] = {
@@ -313,4 +372,3 @@ def reproduce(
     )
     (out / "RESULTS.md").write_text(text)
     return text
-

@@ -11,8 +11,8 @@ twice counts twice (its noise variance halves).
   noise) are available after every :meth:`GP.add`.
 - :func:`fit` learns ``(lengthscale, sigma_f, sigma_n)`` by maximising the log marginal
   likelihood summed over fully observed fields (the spec: "on fully observed sample
-  fields of that task, fresh seeds, never the evaluation seeds"; :func:`fit_task` does
-  exactly that from the task's own generator).
+  fields of that task, fresh seeds, never the evaluation seeds"; :func:`deepig.config.fit_task`
+  does exactly that from the task's own generator).
 - :func:`log_marginal_likelihood` and :func:`grid_log_marginal_likelihood` return the
   LML and its analytic gradient with respect to ``(log lengthscale, log sigma_f,
   log sigma_n)``.
@@ -42,8 +42,9 @@ import numpy.typing as npt
 from deepig import _core
 from deepig._checks import check_bool, check_float, check_int, check_seed
 
-#: First seed of the sample fields :func:`fit_task` draws by default: far from the small
-#: seeds evaluations use, so hyperparameters are never learned on evaluation episodes.
+#: First seed of the sample fields :func:`deepig.config.fit_task` draws by default: far
+#: from the small seeds evaluations use, so hyperparameters are never learned on
+#: evaluation episodes.
 DEFAULT_FIT_SEED = 2**62
 
 Bounds = Optional[tuple[float, float]]
@@ -330,19 +331,9 @@ def _scaled(bounds: Bounds, scale: float) -> Bounds:
     return None if bounds is None else (bounds[0] / scale, bounds[1] / scale)
 
 
-def sample_fields(num_fields: int, seed: int = DEFAULT_FIT_SEED, **config: Any) -> np.ndarray:
-    """``num_fields`` fields from the task's own generator, ``(F, rows, cols)``.
-
-    Field i is the one an episode reset with ``seed + i`` would map; ``config`` takes any
-    :data:`deepig.CONFIG_FIELDS` name.
-    """
-    from deepig.config import make_config
-
-    return sample_config_fields(make_config(**config), num_fields, seed)
-
-
 def sample_config_fields(config: _core.Config, num_fields: int, seed: int) -> np.ndarray:
-    """:func:`sample_fields` for a ready :class:`deepig.Config` (datasets included)."""
+    """``num_fields`` fields from ``config``'s own generator, ``(F, rows, cols)``: field i
+    is the one an episode reset with ``seed + i`` would map (datasets included)."""
     num_fields = check_int("num_fields", num_fields, 1, 100_000)
     seed = check_seed("seed", seed)
     if seed + num_fields - 1 > 2**64 - 1:
@@ -353,8 +344,3 @@ def sample_config_fields(config: _core.Config, num_fields: int, seed: int) -> np
         world.reset(seed + i)
         out.append(world.field)
     return np.stack(out)
-
-
-def fit_task(num_fields: int = 32, seed: int = DEFAULT_FIT_SEED, **config: Any) -> Hyperparameters:
-    """Fits the hyperparameters of a task on ``num_fields`` fresh sample fields."""
-    return fit(sample_fields(num_fields, seed, **config))

@@ -3,91 +3,48 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Mapping, Optional, Sequence, Union
+from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 
-from deepig._checks import check_bool, check_int, check_seed
+from deepig._checks import check_bool, check_int
+from deepig.curves import (
+    CURVE_AXES,
+    PathLike,
+    _check_mapping,
+    _check_out,
+    _check_references,
+    _check_title,
+    _check_x,
+    _pyplot,
+    _read_curve,
+    _save,
+    plot_learning_curves,
+)
+from deepig.evaluate import Evaluation, record_episode
+from deepig.video import save_gif, save_video
 
-PathLike = Union[str, Path]
+__all__ = [
+    "CURVE_AXES",
+    "plot_auc_bars",
+    "plot_auc_vs_time",
+    "plot_entropy",
+    "plot_episode",
+    "plot_learning_curves",
+    "plot_nrmse",
+    "plot_seed_spread",
+    "plot_training_stats",
+    "record_episode",
+]
 
-#: The x axes of the learning-curve plots.
-CURVE_AXES = ("wall_seconds", "env_steps")
 #: The most interpolation points plot_seed_spread draws per run.
 MAX_POINTS = 100_000
 #: Suffixes plot_episode writes an animation to.
 ANIMATION_SUFFIXES = (".gif", ".avi", ".mp4")
 
 
-def _check_out(out: Any, name: str = "out", figure: bool = True) -> Path:
-    """``out``: a str or Path that is not a directory. For a ``figure``, matplotlib picks
-    the format from the suffix (refusing unknown ones with a ValueError) and writes a PNG
-    without one, so ``.png`` is added here and the path returned is the file written."""
-    if not isinstance(out, (str, Path)):
-        raise TypeError(f"{name} must be a str or a pathlib.Path, got {type(out).__name__}")
-    path = Path(out)
-    if path.is_dir():
-        raise ValueError(f"{name} {str(path)!r} is a directory; give a file name such as x.png")
-    if not path.suffix and figure:
-        path = path.with_name(path.name + ".png")
-        if path.is_dir():
-            raise ValueError(f"{name} {str(path)!r} is a directory")
-    return path
-
-
-def _check_title(title: Any, name: str = "title") -> None:
-    if title is not None and not isinstance(title, str):
-        raise TypeError(f"{name} must be a str or None, got {type(title).__name__}")
-
-
-def _check_x(x: Any) -> str:
-    if not isinstance(x, str) or x not in CURVE_AXES:
-        raise ValueError(f"x must be one of {', '.join(map(repr, CURVE_AXES))}, got {x!r}")
-    return x
-
-
-def _check_mapping(value: Any, name: str, what: str) -> Mapping[Any, Any]:
-    if not isinstance(value, Mapping):
-        raise TypeError(f"{name} must be a mapping of {what}, got {type(value).__name__}")
-    for label in value:
-        if not isinstance(label, str):
-            raise TypeError(f"{name}: labels must be str, got {type(label).__name__} ({label!r})")
-    return value
-
-
-def _check_references(references: Any) -> Mapping[str, float]:
-    """None or label -> a finite AUC."""
-    if references is None:
-        return {}
-    _check_mapping(references, "references", "labels to AUC values")
-    for label, value in references.items():
-        if isinstance(value, (bool, str)) or not isinstance(value, (int, float, np.number)):
-            raise TypeError(f"references[{label!r}] must be a number, got {value!r}")
-        if not np.isfinite(float(value)):
-            raise ValueError(f"references[{label!r}] must be finite, got {value!r}")
-    return references
-
-
-def _read_curve(path: Any, name: str) -> dict[str, list[float]]:
-    """A trainer learning-curve CSV, with errors that name the entry and the file."""
-    from deepig.train import read_learning_curve
-
-    try:
-        curve = read_learning_curve(path)
-    except (TypeError, ValueError) as e:
-        raise type(e)(f"{name}: {e}") from None
-    if curve and not {"env_steps", "wall_seconds", "mean_auc", "std_auc"} <= set(curve):
-        raise ValueError(
-            f"{name}: {str(path)!r} is not a learning-curve CSV (it lacks the columns "
-            "env_steps, wall_seconds, mean_auc, std_auc)"
-        )
-    return curve
-
-
 def _check_evaluation(evaluation: Any, methods: Any) -> list[str]:
     """The method names to draw from a :class:`deepig.Evaluation`."""
-    from deepig.evaluate import Evaluation
-
     if not isinstance(evaluation, Evaluation):
         raise TypeError(f"evaluation must be a deepig.Evaluation, got {type(evaluation).__name__}")
     if methods is None:
@@ -100,44 +57,6 @@ def _check_evaluation(evaluation: Any, methods: Any) -> list[str]:
                 f"methods: {m!r} is not a method of this evaluation ({', '.join(evaluation.names)})"
             )
     return list(methods)
-
-
-def plot_learning_curves(
-    curves: Mapping[str, PathLike],
-    out: PathLike,
-    references: Optional[Mapping[str, float]] = None,
-    title: str = "Learning curve",
-    x: str = "wall_seconds",
-) -> Path:
-    """Mean evaluation AUC against wall time (or ``x="env_steps"``), one line per CSV.
-
-    ``references`` draws horizontal lines (e.g. the meander's AUC on the same seeds).
-    """
-    _check_mapping(curves, "curves", "labels to learning-curve CSV paths")
-    x, out, references = _check_x(x), _check_out(out), _check_references(references)
-    _check_title(title)
-    read = {label: _read_curve(path, f"curves[{label!r}]") for label, path in curves.items()}
-    plt = _pyplot()
-
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    for label, c in read.items():
-        if not c:
-            continue
-        xs = [v / 60 for v in c[x]] if x == "wall_seconds" else c[x]
-        mean, std = c["mean_auc"], c["std_auc"]
-        ax.plot(xs, mean, label=label)
-        ax.fill_between(
-            xs, [m - s for m, s in zip(mean, std)], [m + s for m, s in zip(mean, std)], alpha=0.2
-        )
-    for i, (label, value) in enumerate(references.items()):
-        ax.axhline(value, ls="--", color=f"C{i + 3}", label=label)
-    ax.set_xlabel("wall time (min)" if x == "wall_seconds" else "agent-steps")
-    ax.set_ylabel("AUC of NRMSE (held-out seeds)")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    return _save(fig, out)
 
 
 def plot_seed_spread(
@@ -229,23 +148,6 @@ def plot_training_stats(
     return _save(fig, out)
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig: Any, out: PathLike) -> Path:
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    _pyplot().close(fig)
-    return out
-
-
 def plot_nrmse(
     evaluation: Any,
     out: PathLike,
@@ -331,41 +233,6 @@ def _title(evaluation: Any, what: str = "NRMSE") -> str:
     return f"{what}: {evaluation.task}, N={evaluation.robots}, {evaluation.episodes} episodes"
 
 
-def record_episode(
-    method: Any, seed: int = 0, task: str = "boxes", robots: int = 1, **config: Any
-) -> tuple[Any, list[np.ndarray]]:
-    """Runs one episode with ``method`` (as in :func:`deepig.evaluate`) on a World.
-
-    Returns ``(world, frames)``: the finished :class:`deepig.World` (field, estimate,
-    position history, NRMSE history) and the rendered RGB frames, one per step.
-    """
-    from deepig import _core
-    from deepig.config import make_config
-    from deepig.datasets import task_fields
-    from deepig.evaluate import _policy_config, _resolve
-    from deepig.planners import Planner
-
-    seed = check_seed("seed", seed)
-    robots = check_int("robots", robots, 1, 64)
-    if not isinstance(task, str):
-        raise TypeError(f"task must be a task name (str), got {type(task).__name__}")
-    _, agent = _resolve(method)
-    kwargs = {**task_fields(task), "num_robots": robots, **config}
-    cfg = make_config(**kwargs) if isinstance(agent, Planner) else _policy_config(agent, kwargs)
-    world = _core.World(cfg)
-    world.reset(seed)
-    if isinstance(agent, Planner):
-        state = agent.initial_state(world)
-    else:
-        state = agent.initial_state(world.num_robots)
-    frames = [_core.render_rgb(world, 32, True)]
-    while not world.truncated:
-        actions, state = agent.act(world.observations(), state, greedy=True)
-        world.step(np.asarray(actions, dtype=np.int32))
-        frames.append(_core.render_rgb(world, 32, True))
-    return world, frames
-
-
 def plot_episode(
     method: Any,
     out: PathLike,
@@ -406,8 +273,6 @@ def plot_episode(
     axes[2].set_title(f"paths (o start, s end), AUC {world.auc:.1f}", fontsize=10)
     fig.colorbar(im, ax=axes, shrink=0.8)
     if animation is not None:
-        from deepig.video import save_gif, save_video
-
         (save_gif if anim.suffix == ".gif" else save_video)(frames, anim, fps=10)
     return _save(fig, out)
 

@@ -9,7 +9,9 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from deepig import _core
-from deepig._checks import check_bool, check_int, check_seed
+from deepig._checks import MAX_EPISODES, check_bool, check_int, check_seed
+from deepig.config import CONFIG_FIELDS, make_config
+from deepig.datasets import TASKS, task_fields
 
 State = tuple[np.ndarray, np.ndarray]
 
@@ -182,10 +184,6 @@ class Policy:
         ``seed`` defaults to the trainer's held-out seeds (1_000_000_007 + i), or to 0 on
         a sequential dataset task (episode i on field i, as :func:`deepig.evaluate`).
         """
-        from deepig.config import CONFIG_FIELDS, make_config
-        from deepig.datasets import TASKS, task_fields
-        from deepig.evaluate import MAX_EPISODES
-
         episodes = check_int("episodes", episodes, 1, MAX_EPISODES)
         seed = None if seed is None else check_seed("seed", seed)
         if seed is not None and seed + episodes - 1 > 2**64 - 1:

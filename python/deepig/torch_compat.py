@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from deepig import _core
+from deepig.policy import Policy
 
 
 def actor_critic_module(in_height: int = 42, in_width: int = 42) -> Any:
@@ -47,8 +48,6 @@ def actor_critic_module(in_height: int = 42, in_width: int = 42) -> Any:
 def policy_to_torch(policy: Any) -> Any:
     """A ``torch.nn.Module`` holding ``policy``'s trained weights (float32, eval mode)."""
     import torch
-
-    from deepig.policy import Policy
 
     if not isinstance(policy, Policy):
         raise TypeError(f"policy must be a deepig.Policy, got {type(policy).__name__}")

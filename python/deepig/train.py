@@ -3,21 +3,21 @@
 from __future__ import annotations
 
 import contextlib
-import csv
 import fcntl
 import json
 import os
 import sys
 import time
-import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterator, Optional, Union
 
 from deepig import _core
 from deepig._checks import check_bool, check_float, check_int, check_seed
 from deepig.config import config_dict, make_config
+from deepig.curves import plot_run_curve
 from deepig.datasets import dataset_record, task_fields
 from deepig.policy import Policy
+from deepig.tensorboard import TensorBoardLogger
 
 #: Table I of the paper (and the spec's MR-A3C section).
 TABLE_I = dict(
@@ -390,8 +390,6 @@ class Trainer:
         self.rows: list[dict[str, Any]] = []
         self.tensorboard = None
         if tensorboard is not None:
-            from deepig.tensorboard import TensorBoardLogger
-
             self.tensorboard = TensorBoardLogger(tensorboard)
 
     @property
@@ -431,26 +429,12 @@ class Trainer:
             if self.out is not None:
                 (self.out / "config.json").write_text(json.dumps(self.metadata, indent=2))
                 if self.curve_path.exists():
-                    self._plot_curve()
+                    plot_run_curve(
+                        self.curve_path,
+                        f"DeepIG N={self.metadata['robots']}",
+                        f"MR-A3C on {self.metadata['task']}",
+                    )
         return self.policy()
-
-    def _plot_curve(self) -> None:
-        """learning_curve.png beside the CSV: optional (matplotlib is the ``plot``
-        extra), so a failure here warns and never replaces training's own outcome."""
-        try:
-            from deepig.plots import plot_learning_curves
-
-            plot_learning_curves(
-                {f"DeepIG N={self.metadata['robots']}": self.curve_path},
-                self.out / "learning_curve.png",
-                title=f"MR-A3C on {self.metadata['task']}",
-            )
-        except Exception as e:  # noqa: BLE001 - ImportError, a backend error, a full disk
-            warnings.warn(
-                f"learning_curve.png not written ({type(e).__name__}: {e}); the curve is in "
-                f"{self.curve_path}",
-                stacklevel=3,
-            )
 
     def policy(self) -> Policy:
         """The current global network as a :class:`Policy`."""
@@ -471,23 +455,3 @@ class Trainer:
 def train(**kwargs: Any) -> Policy:
     """``Trainer(**kwargs).train()``."""
     return Trainer(**kwargs).train()
-
-
-def read_learning_curve(path: Union[str, Path]) -> dict[str, list[float]]:
-    """The trainer's CSV as columns (an empty file: no columns).
-
-    TypeError for a path of the wrong kind; ValueError naming the file when it is missing,
-    a directory, or not a learning-curve CSV (a header row, then rows of numbers).
-    """
-    if not isinstance(path, (str, Path)):
-        raise TypeError(f"path must be a str or Path, got {type(path).__name__}")
-    if not Path(path).is_file():
-        raise ValueError(f"no learning-curve CSV at {str(path)!r}")
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-        return {k: [float(r[k]) for r in rows] for k in (rows[0] if rows else {})}
-    except (OSError, UnicodeDecodeError, ValueError, TypeError, csv.Error):
-        raise ValueError(
-            f"{str(path)!r} is not a learning-curve CSV (a header row, then rows of numbers)"
-        ) from None

@@ -31,7 +31,9 @@ import numpy as np
 from deepig import datasets
 from deepig._checks import check_float, check_int, check_seed
 from deepig.config import CONFIG_FIELDS
-from deepig.train import MAX_EVAL_EPISODES, _format_seconds
+from deepig.curves import _pyplot, _save
+from deepig.datasets import TASKS
+from deepig.train import MAX_EVAL_EPISODES, Trainer, _format_seconds
 
 PathLike = Union[str, Path]
 
@@ -73,8 +75,6 @@ def _trainer_option_types() -> dict[str, type]:
 def _trainer_argument_types() -> dict[str, type]:
     """Named ``Trainer`` arguments a study may fix or sweep (those it has)."""
     import inspect
-
-    from deepig.train import Trainer
 
     params = inspect.signature(Trainer.__init__).parameters
     wanted = {"checkpoint_minutes": float, "preset": str}
@@ -131,7 +131,6 @@ def _validate(
     base: Mapping[str, Any],
 ) -> None:
     """Checks every key and, by building a Trainer (milliseconds), every swept value."""
-    from deepig.train import Trainer
 
     for key in list(search_space) + list(fixed):
         _key_type(key)
@@ -188,8 +187,6 @@ def _trial_name(trial: Any) -> str:
 def _run_trial(config: dict[str, Any], settings: dict[str, Any]) -> None:
     """The Tune trainable: one configuration, one seed, one ``deepig.Trainer``."""
     from ray import tune
-
-    from deepig.train import Trainer
 
     for t, (fields, source) in settings.get("user_tasks", {}).items():
         fields = dict(fields)
@@ -476,7 +473,6 @@ def plot_study(
     line is the mean over the seeds where all of them have data, with their min-max
     spread as a band; the dashed line is the comparison budget.
     """
-    from deepig.plots import _pyplot, _save
 
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2))
@@ -786,7 +782,6 @@ def parse_assignments(items: Sequence[str], grid: bool) -> dict[str, Any]:
 
 def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Adds the ``tune`` command to the ``deepig`` command's subparsers; returns it."""
-    from deepig.datasets import TASKS
 
     t = subparsers.add_parser(
         "tune",

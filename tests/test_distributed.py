@@ -23,6 +23,7 @@ SMALL = dict(rows=6, cols=6, nt=12, obs_height=8, obs_width=8)
 # The trainers get the paper preset: these tests are about the distributed machinery, and
 # the tuned preset's egocentric view needs observations of at least 11 x 11 here.
 TRAIN = dict(SMALL, preset="paper")
+# The Ray trainer's curve: the local trainer's first six columns (docs/distributed.md).
 CURVE_HEADER = "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate"
 
 

@@ -105,28 +105,6 @@ void ApplyOptions(TrainerConfig* c, const py::dict& options) {
   }
 }
 
-py::dict RowToDict(const a3c::CurveRow& r) {
-  py::dict d;
-  d["wall_seconds"] = r.wall_seconds;
-  d["env_steps"] = r.env_steps;
-  d["updates"] = r.updates;
-  d["mean_auc"] = r.mean_auc;
-  d["std_auc"] = r.std_auc;
-  d["collision_rate"] = r.collision_rate;
-  d["steps_per_second"] = r.steps_per_second;
-  const a3c::StatsSummary& t = r.train;
-  d["train_updates"] = t.updates;
-  d["train_robot_steps"] = t.robot_steps;
-  d["entropy"] = t.entropy;
-  d["policy_loss"] = t.policy_loss;
-  d["value_loss"] = t.value_loss;
-  d["value_error"] = t.value_error;
-  d["grad_norm"] = t.grad_norm;
-  d["mean_reward"] = t.mean_reward;
-  d["train_collision_rate"] = t.collision_rate;
-  return d;
-}
-
 py::dict CheckpointToDict(const a3c::Checkpoint& ck) {
   py::dict d;
   d["in_height"] = ck.net.in_height;
@@ -243,6 +221,28 @@ class PyPolicy {
 };
 
 }  // namespace
+
+py::dict CurveRowToDict(const a3c::CurveRow& r) {
+  py::dict d;
+  d["wall_seconds"] = r.wall_seconds;
+  d["env_steps"] = r.env_steps;
+  d["updates"] = r.updates;
+  d["mean_auc"] = r.mean_auc;
+  d["std_auc"] = r.std_auc;
+  d["collision_rate"] = r.collision_rate;
+  d["steps_per_second"] = r.steps_per_second;
+  const a3c::StatsSummary& t = r.train;
+  d["train_updates"] = t.updates;
+  d["train_robot_steps"] = t.robot_steps;
+  d["entropy"] = t.entropy;
+  d["policy_loss"] = t.policy_loss;
+  d["value_loss"] = t.value_loss;
+  d["value_error"] = t.value_error;
+  d["grad_norm"] = t.grad_norm;
+  d["mean_reward"] = t.mean_reward;
+  d["train_collision_rate"] = t.collision_rate;
+  return d;
+}
 
 void InitA3c(py::module_& mod) {
   py::class_<PyPolicy>(mod, "Policy", "A trained actor-critic for batched acting.")
@@ -364,7 +364,7 @@ void InitA3c(py::module_& mod) {
                 d["updates"] = p.updates;
                 d["episodes"] = p.episodes;
                 d["steps_per_second"] = p.steps_per_second;
-                d["last_eval"] = RowToDict(p.last_eval);
+                d["last_eval"] = CurveRowToDict(p.last_eval);
                 try {
                   const py::object keep = progress(d);
                   if (!keep.is_none() && !keep.cast<bool>()) return false;
@@ -386,7 +386,7 @@ void InitA3c(py::module_& mod) {
               throw py::error_already_set();
             }
             py::list out;
-            for (const auto& r : rows) out.append(RowToDict(r));
+            for (const auto& r : rows) out.append(CurveRowToDict(r));
             return out;
           },
           py::arg("progress") = py::none(),

@@ -143,6 +143,55 @@ void InitDistributed(py::module_& mod) {
       .def_property_readonly("last_grad_norm", &PyGradientWorker::last_grad_norm,
                              "The last rollout's gradient norm before clipping.");
 
+  py::class_<a3c::LearningCurve>(
+      mod, "LearningCurve",
+      "The trainers' learning curve: held-out evaluations appended to a CSV (one definition "
+      "of the seeds and columns for the local and the Ray trainer).")
+      .def(py::init([](const Config& env, const py::handle& eval_episodes, const std::string& path,
+                       const py::handle& training_stats, const py::handle& eval_greedy) {
+             env.Validate();
+             a3c::CurveOptions o;
+             o.eval_episodes = static_cast<int>(IntArg(eval_episodes, "eval_episodes", 0, 100000));
+             o.path = path;
+             o.training_stats = BoolArg(training_stats, "training_stats");
+             o.eval_greedy = BoolArg(eval_greedy, "eval_greedy");
+             return std::make_unique<a3c::LearningCurve>(
+                 env, NetConfigFrom(env.obs_height, env.obs_width), o);
+           }),
+           py::arg("config"), py::arg("eval_episodes"), py::arg("path") = "", py::kw_only(),
+           py::arg("training_stats") = true, py::arg("eval_greedy") = true)
+      .def(
+          "start",
+          [](a3c::LearningCurve& c, double wall_seconds, int64_t env_steps) {
+            c.Start(wall_seconds, NonNegative(env_steps, "env_steps"));
+          },
+          py::arg("wall_seconds"), py::arg("env_steps"),
+          "A run starts here: the next row's steps_per_second counts from it.")
+      .def(
+          "record",
+          [](a3c::LearningCurve& c, const py::handle& params, double wall_seconds,
+             int64_t env_steps, int64_t updates) {
+            const FloatArray p =
+                FlatVector(params, nn::ActorCriticLayout(c.net()).num_params(), "params");
+            if (!std::isfinite(wall_seconds) || wall_seconds < 0) {
+              throw py::value_error("wall_seconds must be finite and >= 0");
+            }
+            NonNegative(env_steps, "env_steps");
+            NonNegative(updates, "updates");
+            std::vector<float> v(p.data(), p.data() + p.size());
+            a3c::CurveRow row;
+            {
+              py::gil_scoped_release release;
+              row = c.Record(v, wall_seconds, env_steps, updates);
+            }
+            return CurveRowToDict(row);
+          },
+          py::arg("params"), py::arg("wall_seconds"), py::arg("env_steps"), py::arg("updates"),
+          "Evaluates params on the held-out seeds, appends the row; returns it as a dict.")
+      .def_property_readonly("header", [](const a3c::LearningCurve& c) {
+        return a3c::LearningCurve::Header(c.options().training_stats);
+      });
+
   py::class_<a3c::ParameterServer>(
       mod, "ParameterServer",
       "MR-A3C's global network, shared Adam and counters; checkpoints in the trainer's format.")

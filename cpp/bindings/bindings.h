@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "deepig/a3c/learning_curve.h"
 #include "deepig/env/episode_recorder.h"
 #include "deepig/gp/kernel.h"
 #include "deepig/nn/actor_critic.h"
@@ -60,6 +61,10 @@ const gp::Hyper* HyperFrom(const py::object& obj, const char* name, gp::Hyper* s
 // An EpisodeBatch as a dict of numpy arrays: nrmse (B, nt+1), auc, collisions,
 // coverage, cover_step (B,), and entropy (B, nt+1) when recorded.
 py::dict EpisodeBatchToDict(const EpisodeBatch& batch);
+
+// A learning-curve row as the trainers' dict: the CSV's columns plus train_updates and
+// train_robot_steps.
+py::dict CurveRowToDict(const a3c::CurveRow& r);
 
 // Arguments taken as py::object and checked here, so that a wrong kind is a TypeError
 // and a bad value a ValueError naming the parameter and its range (pybind11's own

@@ -306,6 +306,25 @@ class GradientWorker:
     @property
     def last_grad_norm(self) -> float: ...
 
+class LearningCurve:
+    """The trainers' learning curve: held-out evaluations appended to a CSV."""
+
+    def __init__(
+        self,
+        config: Config,
+        eval_episodes: int,
+        path: str = "",
+        *,
+        training_stats: bool = True,
+        eval_greedy: bool = True,
+    ) -> None: ...
+    def start(self, wall_seconds: float, env_steps: int) -> None: ...
+    def record(
+        self, params: npt.ArrayLike, wall_seconds: float, env_steps: int, updates: int
+    ) -> dict[str, Any]: ...
+    @property
+    def header(self) -> str: ...
+
 class ParameterServer:
     """MR-A3C's global network, shared Adam and counters (the trainer's checkpoints)."""
 

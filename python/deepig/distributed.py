@@ -36,28 +36,23 @@ from deepig import _core
 from deepig._checks import check_float, check_int
 from deepig.config import config_dict, make_config
 from deepig.curves import plot_run_curve
-from deepig.datasets import dataset_record, task_fields
+from deepig.datasets import task_fields
 from deepig.policy import Policy
 from deepig.train import (
     TABLE_I,
-    ProgressPrinter,
+    RunFiles,
     check_option,
     check_run_arguments,
-    check_view,
     make_out_dir,
     out_lock,
-    preset_options,
-    resolve_preset,
+    progress_callback,
+    run_metadata,
+    run_options,
 )
 
 #: The most Ray worker actors one trainer starts.
 MAX_WORKERS = 4096
 
-#: The learning-curve CSV header: :class:`deepig.Trainer`'s first six columns (the
-#: distributed trainer does not collect the training statistics).
-CURVE_HEADER = "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate"
-#: The trainer's held-out evaluation seeds start here.
-EVAL_SEED_BASE = 1_000_000_007
 #: Options of a worker's rollout (Table I names).
 _ROLLOUT_OPTIONS = (
     "gamma",
@@ -156,7 +151,15 @@ class ParameterServerActor:
         self.incarnations: dict[int, int] = {}
         self.last_loss: dict[int, float] = {}
         self.rows: list[dict[str, Any]] = []
-        self.eval_seeds = [EVAL_SEED_BASE + i for i in range(spec["eval_episodes"])]
+        # The local trainer's curve (held-out seeds, columns): its first six columns, as
+        # the workers do not collect the training statistics.
+        self.curve = _core.LearningCurve(
+            env,
+            spec["eval_episodes"],
+            str(self.curve_path) if self.curve_path is not None else "",
+            training_stats=False,
+        )
+        self.curve.start(self.wall_offset, self.start_steps)
 
     # Worker side -------------------------------------------------------------------
     def register(self, index: int) -> tuple[int, int]:
@@ -193,31 +196,13 @@ class ParameterServerActor:
         elapsed = time.monotonic() - self.start_time if self.start_time is not None else 0.0
         return self.wall_offset + elapsed
 
-    def _evaluate(self) -> dict[str, Any]:
-        row = {
-            "wall_seconds": self._wall(),
-            "env_steps": self.server.env_steps,
-            "updates": self.server.updates,
-            "mean_auc": 0.0,
-            "std_auc": 0.0,
-            "collision_rate": 0.0,
-        }
-        if self.eval_seeds:
-            env = self.env_config
-            policy = _core.Policy(self.server.params(), env.obs_height, env.obs_width)
-            r = _core.evaluate_policy(policy, env, self.eval_seeds, True, 12345)
-            row.update(
-                mean_auc=r["mean_auc"], std_auc=r["std_auc"], collision_rate=r["collision_rate"]
-            )
-        if self.curve_path is not None:
-            fresh = not self.curve_path.exists() or self.curve_path.stat().st_size == 0
-            with open(self.curve_path, "a") as f:
-                if fresh:
-                    f.write(CURVE_HEADER + "\n")
-                f.write(
-                    f"{row['wall_seconds']:.3f},{row['env_steps']},{row['updates']},"
-                    f"{row['mean_auc']:.6f},{row['std_auc']:.6f},{row['collision_rate']:.6f}\n"
-                )
+    def _evaluate(self, wall: Optional[float] = None) -> dict[str, Any]:
+        """One curve row at ``wall`` seconds (default: now)."""
+        wall = self._wall() if wall is None else wall
+        row = self.curve.record(
+            self.server.params(), wall, self.server.env_steps, self.server.updates
+        )
+        row = {k: row[k] for k in self.curve.header.split(",")}
         with self.lock:
             self.rows.append(row)
         return row
@@ -231,7 +216,7 @@ class ParameterServerActor:
         """Starts the clocks and writes the first learning-curve row."""
         self.start_time = time.monotonic()
         self.last_eval = self.last_checkpoint = self.start_time
-        self._evaluate()
+        self._evaluate(self.wall_offset)  # the start row, as the local trainer's
         return self.stats()
 
     def stats(self) -> dict[str, Any]:
@@ -338,7 +323,7 @@ class WorkerActor:
         }
 
 
-class DistributedTrainer:
+class DistributedTrainer(RunFiles):
     """MR-A3C with a Ray parameter server and Ray worker actors; ``train()`` -> Policy.
 
     Args:
@@ -410,10 +395,7 @@ class DistributedTrainer:
                 f"address must be None, 'auto', 'local' or 'ray://HOST:PORT', got "
                 f"{type(address).__name__} ({address!r})"
             )
-        preset = resolve_preset(preset, resume, options)
-        explicit = dict(options)
-        options = {**preset_options(preset), **options}
-        check_view(options, explicit, task, resume)
+        preset, options = run_options(preset, resume, options, task)
         several = {k for k in ("epochs", "clip_ratio", "normalize_advantage") if k in options}
         if several and (options.get("epochs", 1) != 1 or options.get("normalize_advantage")):
             raise ValueError(
@@ -458,12 +440,12 @@ class DistributedTrainer:
         self.max_restarts = max_restarts
         self.max_replacements = 3 * workers if max_replacements is None else max_replacements
         env = config_dict(self.env_config)
-        self.metadata = {
-            "preset": preset,
-            "task": task,
-            "robots": robots,
-            "env": env,
-            "trainer": {
+        self.metadata = run_metadata(
+            preset,
+            task,
+            robots,
+            self.env_config,
+            {
                 **table,
                 "units_per_thread": units,
                 "threads": workers,
@@ -474,11 +456,9 @@ class DistributedTrainer:
                 "eval_episodes": eval_episodes,
                 "checkpoint_interval_seconds": float(checkpoint_minutes) * 60,
             },
-            "distributed": {"address": address, "workers": workers},
-        }
-        dataset = dataset_record(self.env_config, task)
-        if dataset is not None:
-            self.metadata["dataset"] = dataset
+            distributed={"address": address, "workers": workers},
+        )
+        dataset = self.metadata.get("dataset")
         self.spec: dict[str, Any] = {
             "task": task,
             "env": env,
@@ -494,12 +474,7 @@ class DistributedTrainer:
             "out": str(self.out.resolve()) if self.out is not None else None,
             "server_name": f"deepig-parameter-server-{uuid.uuid4().hex[:12]}",
         }
-        if progress is True:
-            self._progress: Any = ProgressPrinter()
-        elif progress is False:
-            self._progress = None
-        else:
-            self._progress = progress
+        self._progress = progress_callback(progress)
         self.server: Any = None
         self.workers: list[Any] = []
         self.rows: list[dict[str, Any]] = []
@@ -507,18 +482,6 @@ class DistributedTrainer:
         self.worker_failures = 0
         #: What each worker's last incarnation returned (rollouts, rollout/sync seconds).
         self.worker_results: list[dict[str, Any]] = []
-
-    @property
-    def checkpoint_path(self) -> Path:
-        """Where the parameter server writes the checkpoint (inside ``out``)."""
-        assert self.out is not None
-        return self.out / "checkpoint.ckpt"
-
-    @property
-    def curve_path(self) -> Path:
-        """The learning-curve CSV (inside ``out``)."""
-        assert self.out is not None
-        return self.out / "learning_curve.csv"
 
     @property
     def updates(self) -> int:

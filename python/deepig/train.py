@@ -228,6 +228,61 @@ def check_view(options: dict[str, Any], explicit: dict[str, Any], task: str, res
             )
 
 
+def run_options(
+    preset: Optional[str], resume: Any, options: dict[str, Any], task: str
+) -> tuple[str, dict[str, Any]]:
+    """The preset a run uses and its options: the preset's, overridden by the caller's
+    (both trainers)."""
+    preset = resolve_preset(preset, resume, options)
+    merged = {**preset_options(preset), **options}
+    check_view(merged, options, task, resume)
+    return preset, merged
+
+
+def run_metadata(
+    preset: str, task: str, robots: int, env_config: Any, trainer: dict[str, Any], **extra: Any
+) -> dict[str, Any]:
+    """A run's metadata (checkpoints, ``config.json``, shipped agents): the preset, the
+    task, the environment and the trainer options, the rasters of a dataset task."""
+    metadata = {
+        "preset": preset,
+        "task": task,
+        "robots": robots,
+        "env": config_dict(env_config),
+        "trainer": dict(trainer),
+        **extra,
+    }
+    dataset = dataset_record(env_config, task)
+    if dataset is not None:
+        metadata["dataset"] = dataset
+    return metadata
+
+
+def progress_callback(progress: Any) -> Any:
+    """The ``progress`` argument of both trainers as a callback (or None)."""
+    if progress is True:
+        return ProgressPrinter()
+    return None if progress is False else progress
+
+
+class RunFiles:
+    """The files of a run inside ``out`` (both trainers)."""
+
+    out: Optional[Path]
+
+    @property
+    def checkpoint_path(self) -> Path:
+        """Where the checkpoint goes (inside ``out``)."""
+        assert self.out is not None
+        return self.out / "checkpoint.ckpt"
+
+    @property
+    def curve_path(self) -> Path:
+        """The learning-curve CSV (inside ``out``)."""
+        assert self.out is not None
+        return self.out / "learning_curve.csv"
+
+
 def preset_options(preset: str) -> dict[str, Any]:
     """A copy of a preset's options (``ValueError`` naming the valid presets)."""
     if preset not in PRESETS:
@@ -270,7 +325,7 @@ class ProgressPrinter:
         return True
 
 
-class Trainer:
+class Trainer(RunFiles):
     """MR-A3C on a DeepIG task; ``train()`` returns the trained :class:`Policy`.
 
     Args:
@@ -342,10 +397,7 @@ class Trainer:
         threads = check_int("threads", threads, 1, MAX_THREADS)
         if tensorboard is not None and not isinstance(tensorboard, (str, Path)):
             raise TypeError(f"tensorboard must be a str or Path, got {type(tensorboard).__name__}")
-        preset = resolve_preset(preset, resume, options)
-        explicit = dict(options)
-        options = {**preset_options(preset), **options}
-        check_view(options, explicit, task, resume)
+        preset, options = run_options(preset, resume, options, task)
         env_kwargs = {k: v for k, v in options.items() if k not in _TRAINER_OPTIONS}
         hyper = {k: check_option(k, v) for k, v in options.items() if k in _TRAINER_OPTIONS}
         # The task's fields, overridden by the caller's (e.g. generator="dataset").
@@ -363,16 +415,7 @@ class Trainer:
             eval_episodes=eval_episodes,
             checkpoint_interval_seconds=float(checkpoint_minutes) * 60,
         )
-        self.metadata = {
-            "preset": preset,
-            "task": task,
-            "robots": robots,
-            "env": config_dict(self.env_config),
-            "trainer": {k: v for k, v in trainer_options.items()},
-        }
-        dataset = dataset_record(self.env_config, task)
-        if dataset is not None:
-            self.metadata["dataset"] = dataset
+        self.metadata = run_metadata(preset, task, robots, self.env_config, trainer_options)
         if self.out is not None:
             make_out_dir(self.out)
             trainer_options["curve_path"] = str(self.curve_path)
@@ -381,28 +424,11 @@ class Trainer:
         self._trainer = _core.Trainer(self.env_config, trainer_options)
         if resume is not None:
             self._trainer.resume(str(resume))
-        if progress is True:
-            self._progress: Any = ProgressPrinter()
-        elif progress is False:
-            self._progress = None
-        else:
-            self._progress = progress
+        self._progress = progress_callback(progress)
         self.rows: list[dict[str, Any]] = []
         self.tensorboard = None
         if tensorboard is not None:
             self.tensorboard = TensorBoardLogger(tensorboard)
-
-    @property
-    def checkpoint_path(self) -> Path:
-        """Where the checkpoint goes (inside ``out``)."""
-        assert self.out is not None
-        return self.out / "checkpoint.ckpt"
-
-    @property
-    def curve_path(self) -> Path:
-        """The learning-curve CSV (inside ``out``)."""
-        assert self.out is not None
-        return self.out / "learning_curve.csv"
 
     def train(self) -> Policy:
         """Trains for the budget (Ctrl-C stops cleanly and saves); returns the policy."""

@@ -1,8 +1,6 @@
 #include "deepig/a3c/trainer.h"
 
 #include <chrono>
-#include <cstdio>
-#include <fstream>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -29,7 +27,12 @@ Trainer::Trainer(const TrainerConfig& config) : config_(config) {
   std::vector<float> init(model.num_params());
   model.Initialize(config_.seed, init.data());
   global_ = std::make_unique<GlobalNetwork>(model.layout(), init, config_.adam);
-  eval_seeds_ = EvalSeeds(config_.eval_episodes, config_.eval_seed_base);
+  CurveOptions curve;
+  curve.eval_episodes = config_.eval_episodes;
+  curve.eval_seed_base = config_.eval_seed_base;
+  curve.eval_greedy = config_.eval_greedy;
+  curve.path = config_.curve_path;
+  curve_ = std::make_unique<LearningCurve>(config_.env, net_, curve);
 }
 
 Trainer::~Trainer() = default;
@@ -51,57 +54,8 @@ Checkpoint Trainer::MakeCheckpoint() const {
 }
 
 CurveRow Trainer::EvaluateNow(double wall) {
-  CurveRow row;
-  row.wall_seconds = wall;
-  row.env_steps = global_->env_steps().load();
-  row.updates = global_->updates().load();
-  row.train = stats_.Drain();
-  if (wall > last_row_wall_ && row.env_steps >= last_row_steps_) {
-    row.steps_per_second =
-        static_cast<double>(row.env_steps - last_row_steps_) / (wall - last_row_wall_);
-  }
-  if (!eval_seeds_.empty()) {
-    const Policy policy(net_, params());
-    const EvalResult r = Evaluate(policy, config_.env, eval_seeds_, config_.eval_greedy, 12345);
-    row.mean_auc = r.mean_auc;
-    row.std_auc = r.std_auc;
-    row.collision_rate = r.collision_rate;
-  }
-  last_row_wall_ = wall;
-  last_row_steps_ = row.env_steps;
-  AppendCurve(row);
-  return row;
-}
-
-void Trainer::AppendCurve(const CurveRow& row) {
-  if (config_.curve_path.empty()) return;
-  std::ifstream probe(config_.curve_path);
-  const bool fresh = !probe.good() || probe.peek() == std::ifstream::traits_type::eof();
-  // A curve begun by an older version (resumed) keeps its six columns.
-  std::string header;
-  if (!fresh) std::getline(probe, header);
-  const bool old_format = !fresh && header.find("entropy") == std::string::npos;
-  probe.close();
-  std::ofstream out(config_.curve_path, std::ios::app);
-  if (!out) throw std::invalid_argument("cannot write learning curve '" + config_.curve_path + "'");
-  if (fresh) {
-    out << "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate,steps_per_second,"
-           "entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,"
-           "train_collision_rate\n";
-  }
-  char line[512];
-  std::snprintf(line, sizeof(line), "%.3f,%lld,%lld,%.6f,%.6f,%.6f", row.wall_seconds,
-                static_cast<long long>(row.env_steps), static_cast<long long>(row.updates),
-                row.mean_auc, row.std_auc, row.collision_rate);
-  out << line;
-  if (!old_format) {
-    const StatsSummary& t = row.train;
-    std::snprintf(line, sizeof(line), ",%.1f,%.6f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6f",
-                  row.steps_per_second, t.entropy, t.policy_loss, t.value_loss, t.value_error,
-                  t.grad_norm, t.mean_reward, t.collision_rate);
-    out << line;
-  }
-  out << "\n";
+  return curve_->Record(params(), wall, global_->env_steps().load(), global_->updates().load(),
+                        stats_.Drain());
 }
 
 std::vector<CurveRow> Trainer::Train(const std::function<bool(const Progress&)>& tick) {
@@ -109,8 +63,7 @@ std::vector<CurveRow> Trainer::Train(const std::function<bool(const Progress&)>&
   const auto start = Clock::now();
   const int64_t steps_at_start = global_->env_steps().load();
   stats_.Drain();
-  last_row_wall_ = wall_offset_;
-  last_row_steps_ = steps_at_start;
+  curve_->Start(wall_offset_, steps_at_start);
   rows.push_back(EvaluateNow(wall_offset_));
 
   std::atomic<bool> stop{false};

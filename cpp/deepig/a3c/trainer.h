@@ -1,7 +1,7 @@
 // MR-A3C (paper Sec. IV-D, Fig. 5): a global network and shared Adam, updated
-// asynchronously by worker threads that each step several basic units; an evaluator
+// asynchronously by worker threads that each step several basic units; a LearningCurve
 // that measures the current policy on fixed held-out seeds every few seconds and
-// appends a learning-curve row; periodic atomic checkpoints; resumable.
+// appends a row; periodic atomic checkpoints; resumable.
 #ifndef DEEPIG_A3C_TRAINER_H_
 #define DEEPIG_A3C_TRAINER_H_
 
@@ -14,22 +14,11 @@
 #include "deepig/a3c/checkpoint.h"
 #include "deepig/a3c/evaluator.h"
 #include "deepig/a3c/global_network.h"
+#include "deepig/a3c/learning_curve.h"
 #include "deepig/a3c/trainer_config.h"
 #include "deepig/a3c/training_stats.h"
 
 namespace deepig::a3c {
-
-struct CurveRow {
-  double wall_seconds = 0.0;  // cumulative over resumed runs
-  int64_t env_steps = 0;      // agent-steps
-  int64_t updates = 0;
-  double mean_auc = 0.0;
-  double std_auc = 0.0;
-  double collision_rate = 0.0;
-  // Training since the previous row (TrainingStats; 0 in a run's first row).
-  double steps_per_second = 0.0;  // agent-steps per second of wall time
-  StatsSummary train;
-};
 
 struct Progress {
   double elapsed_seconds = 0.0;  // in this Train() call
@@ -69,16 +58,13 @@ class Trainer {
 
  private:
   CurveRow EvaluateNow(double wall);
-  void AppendCurve(const CurveRow& row);
 
   TrainerConfig config_;
   nn::ActorCriticConfig net_;
   std::unique_ptr<GlobalNetwork> global_;
-  std::vector<uint64_t> eval_seeds_;
+  std::unique_ptr<LearningCurve> curve_;
   double wall_offset_ = 0.0;  // wall seconds of earlier runs (resumed)
   TrainingStats stats_;
-  double last_row_wall_ = 0.0;
-  int64_t last_row_steps_ = 0;
 };
 
 }  // namespace deepig::a3c

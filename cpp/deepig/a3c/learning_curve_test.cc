@@ -1,0 +1,102 @@
+// The learning curve: rows evaluate on the held-out seeds exactly as Evaluate does, the
+// CSV has one header and rows in the documented formats, six-column curves stay so.
+#include "deepig/a3c/learning_curve.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "deepig/a3c/evaluator.h"
+#include "deepig/a3c/policy.h"
+#include "deepig/a3c/test_support.h"
+
+namespace deepig::a3c {
+namespace {
+
+std::vector<std::string> Lines(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::string> out;
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
+std::vector<float> InitialParams(const nn::ActorCriticConfig& net) {
+  nn::ActorCritic<float> model(net);
+  std::vector<float> p(model.num_params());
+  model.Initialize(7, p.data());
+  return p;
+}
+
+TEST(LearningCurveTest, RowsMatchAnIndependentEvaluationAndTheCsv) {
+  const TrainerConfig c = testing::TinyConfig();
+  const nn::ActorCriticConfig net = testing::NetOf(c);
+  const std::vector<float> params = InitialParams(net);
+  const std::string path = "/tmp/deepig_curve_" + std::to_string(::getpid()) + ".csv";
+  std::remove(path.c_str());
+  CurveOptions options;
+  options.eval_episodes = 4;
+  options.path = path;
+  LearningCurve curve(c.env, net, options);
+  curve.Start(10.0, 100);
+  StatsSummary train;
+  train.entropy = 1.25;
+  const CurveRow row = curve.Record(params, 12.0, 300, 7, train);
+  const EvalResult expected =
+      Evaluate(Policy(net, params), c.env, EvalSeeds(4, 1'000'000'007ULL), true);
+  EXPECT_DOUBLE_EQ(row.mean_auc, expected.mean_auc);
+  EXPECT_DOUBLE_EQ(row.std_auc, expected.std_auc);
+  EXPECT_DOUBLE_EQ(row.steps_per_second, 100.0);  // 200 agent-steps in 2 s
+  EXPECT_EQ(row.updates, 7);
+  const auto lines = Lines(path);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[0], LearningCurve::Header(true));
+  char mean[64];
+  std::snprintf(mean, sizeof(mean), "%.6f", expected.mean_auc);
+  EXPECT_EQ(lines[1].rfind("12.000,300,7," + std::string(mean) + ",", 0), 0u) << lines[1];
+  EXPECT_NE(lines[1].find(",100.0,1.250000,"), std::string::npos) << lines[1];
+  std::remove(path.c_str());
+}
+
+TEST(LearningCurveTest, SixColumnsWithoutTrainingStatsAndOnOldCurves) {
+  const TrainerConfig c = testing::TinyConfig();
+  const nn::ActorCriticConfig net = testing::NetOf(c);
+  const std::vector<float> params = InitialParams(net);
+  const std::string path = "/tmp/deepig_curve6_" + std::to_string(::getpid()) + ".csv";
+  std::remove(path.c_str());
+  CurveOptions options;
+  options.eval_episodes = 0;  // rows without an evaluation: AUC columns 0
+  options.path = path;
+  options.training_stats = false;
+  LearningCurve(c.env, net, options).Record(params, 1.0, 10, 1);
+  // A trainer that collects the statistics, continuing that curve, keeps six columns.
+  options.training_stats = true;
+  LearningCurve(c.env, net, options).Record(params, 2.0, 20, 2);
+  const auto lines = Lines(path);
+  ASSERT_EQ(lines.size(), 3u);
+  EXPECT_EQ(lines[0], "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate");
+  EXPECT_EQ(lines[1], "1.000,10,1,0.000000,0.000000,0.000000");
+  EXPECT_EQ(lines[2], "2.000,20,2,0.000000,0.000000,0.000000");
+  std::remove(path.c_str());
+}
+
+TEST(LearningCurveTest, UnwritablePathNamesTheFile) {
+  const TrainerConfig c = testing::TinyConfig();
+  const nn::ActorCriticConfig net = testing::NetOf(c);
+  CurveOptions options;
+  options.eval_episodes = 0;
+  options.path = "/nonexistent-dir/curve.csv";
+  LearningCurve curve(c.env, net, options);
+  try {
+    curve.Record(InitialParams(net), 1.0, 1, 1);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent-dir/curve.csv"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace deepig::a3c

@@ -7,6 +7,8 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <variant>
 
 #include "bindings/bindings.h"
 #include "deepig/a3c/checkpoint.h"
@@ -20,88 +22,50 @@ namespace {
 
 using a3c::TrainerConfig;
 
-// Applies a dict of trainer options (names as in TrainerConfig; hyperparameters flat).
+// Applies a dict of trainer options (the names of TrainerConfig::Fields()): a TypeError
+// for an unknown name or a value of the wrong kind, a ValueError for an int beyond
+// +-(2**31 - 1) (+-2**62 for max_agent_steps) or a bad seed; the ranges are
+// TrainerConfig::Validate's.
 void ApplyOptions(TrainerConfig* c, const py::dict& options) {
   for (const auto& item : options) {
     const std::string key = py::str(item.first);
     const py::handle v = item.second;
-    auto as_double = [&](const char* name) {
-      if (!py::isinstance<py::float_>(v) && !py::isinstance<py::int_>(v)) {
-        throw py::type_error("trainer option '" + std::string(name) + "' must be a number");
-      }
-      return v.cast<double>();
+    const FieldSpec<TrainerConfig>* field = FindField(TrainerConfig::Fields(), key);
+    if (field == nullptr) throw py::type_error("unknown trainer option '" + key + "'");
+    auto wrong = [&](const char* what) {
+      return py::type_error("trainer option '" + key + "' must be " + what);
     };
-    auto as_int = [&](const char* name) -> long long {
-      if (!py::isinstance<py::int_>(v) || py::isinstance<py::bool_>(v)) {
-        throw py::type_error("trainer option '" + std::string(name) + "' must be an int");
-      }
+    auto as_int = [&](long long lo, long long hi) -> long long {
+      if (!py::isinstance<py::int_>(v) || py::isinstance<py::bool_>(v)) throw wrong("an int");
       const py::int_ i = py::reinterpret_borrow<py::int_>(v);
-      if (i < py::int_(-(1LL << 62)) || i > py::int_(1LL << 62)) {
-        throw py::value_error("trainer option '" + std::string(name) + "' is out of range, got " +
+      if (i < py::int_(lo) || i > py::int_(hi)) {
+        throw py::value_error("trainer option '" + key + "' is out of range, got " +
                               py::str(v).cast<std::string>());
       }
       return v.cast<long long>();
     };
-    auto as_bool = [&](const char* name) {
-      if (!py::isinstance<py::bool_>(v)) {
-        throw py::type_error("trainer option '" + std::string(name) + "' must be a bool");
-      }
-      return v.cast<bool>();
-    };
-    if (key == "gamma")
-      c->hyper.gamma = as_double("gamma");
-    else if (key == "gae_lambda")
-      c->hyper.gae_lambda = as_double("gae_lambda");
-    else if (key == "value_coef")
-      c->hyper.value_coef = as_double("value_coef");
-    else if (key == "entropy_coef")
-      c->hyper.entropy_coef = as_double("entropy_coef");
-    else if (key == "reward_scale")
-      c->hyper.reward_scale = as_double("reward_scale");
-    else if (key == "lr")
-      c->adam.lr = as_double("lr");
-    else if (key == "beta1")
-      c->adam.beta1 = as_double("beta1");
-    else if (key == "beta2")
-      c->adam.beta2 = as_double("beta2");
-    else if (key == "eps")
-      c->adam.eps = as_double("eps");
-    else if (key == "max_grad_norm")
-      c->max_grad_norm = as_double("max_grad_norm");
-    else if (key == "tmax")
-      c->tmax = static_cast<int>(as_int("tmax"));
-    else if (key == "epochs")
-      c->epochs = static_cast<int>(as_int("epochs"));
-    else if (key == "clip_ratio")
-      c->clip_ratio = as_double("clip_ratio");
-    else if (key == "normalize_advantage")
-      c->normalize_advantage = as_bool("normalize_advantage");
-    else if (key == "threads")
-      c->threads = static_cast<int>(as_int("threads"));
-    else if (key == "units_per_thread")
-      c->units_per_thread = static_cast<int>(as_int("units_per_thread"));
-    else if (key == "seed") {
-      c->seed = SeedFrom(v);  // [0, 2**64 - 1], a ValueError naming the seed otherwise
-    } else if (key == "max_seconds")
-      c->max_seconds = as_double("max_seconds");
-    else if (key == "max_agent_steps")
-      c->max_agent_steps = as_int("max_agent_steps");
-    else if (key == "eval_interval_seconds")
-      c->eval_interval_seconds = as_double("eval_interval_seconds");
-    else if (key == "eval_episodes")
-      c->eval_episodes = static_cast<int>(as_int("eval_episodes"));
-    else if (key == "eval_greedy")
-      c->eval_greedy = v.cast<bool>();
-    else if (key == "curve_path")
-      c->curve_path = v.cast<std::string>();
-    else if (key == "checkpoint_path")
-      c->checkpoint_path = v.cast<std::string>();
-    else if (key == "checkpoint_interval_seconds") {
-      c->checkpoint_interval_seconds = as_double("checkpoint_interval_seconds");
-    } else if (key == "metadata")
-      c->metadata = v.cast<std::string>();
-    else
-      throw py::type_error("unknown trainer option '" + key + "'");
+    std::visit(
+        [&](auto ref) {
+          using T = std::decay_t<decltype(ref(*c))>;
+          if constexpr (std::is_same_v<T, double>) {
+            if (!py::isinstance<py::float_>(v) && !py::isinstance<py::int_>(v)) {
+              throw wrong("a number");
+            }
+            ref(*c) = v.cast<double>();
+          } else if constexpr (std::is_same_v<T, bool>) {
+            if (!py::isinstance<py::bool_>(v)) throw wrong("a bool");
+            ref(*c) = v.cast<bool>();
+          } else if constexpr (std::is_same_v<T, std::string>) {
+            if (!py::isinstance<py::str>(v)) throw wrong("a str");
+            ref(*c) = v.cast<std::string>();
+          } else if constexpr (std::is_same_v<T, uint64_t>) {
+            ref(*c) = SeedFrom(v);  // [0, 2**64 - 1], a ValueError naming the seed otherwise
+          } else {
+            constexpr long long kHi = std::is_same_v<T, int> ? (1LL << 31) - 1 : 1LL << 62;
+            ref(*c) = static_cast<T>(as_int(-kHi, kHi));  // Validate checks the range
+          }
+        },
+        field->ref);
   }
 }
 
@@ -245,6 +209,17 @@ py::dict CurveRowToDict(const a3c::CurveRow& r) {
 }
 
 void InitA3c(py::module_& mod) {
+  mod.def(
+      "trainer_defaults",
+      [] {
+        TrainerConfig defaults;
+        py::dict d;
+        for (const FieldSpec<TrainerConfig>& f : TrainerConfig::Fields()) {
+          std::visit([&](auto ref) { d[f.name] = ref(defaults); }, f.ref);
+        }
+        return d;
+      },
+      "Every trainer option's C++ default (TrainerConfig::Fields(), docs/training.md).");
   py::class_<PyPolicy>(mod, "Policy", "A trained actor-critic for batched acting.")
       .def(py::init<const py::handle&, int, int, uint64_t>(), py::arg("params"),
            py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("seed") = 0)

@@ -121,6 +121,8 @@ class PyGradientWorker {
 }  // namespace
 
 void InitDistributed(py::module_& mod) {
+  // The keyword defaults are the trainer's (TrainerConfig, Table I): written once there.
+  const a3c::TrainerConfig kTrainerDefaults;
   py::class_<PyGradientWorker>(
       mod, "GradientWorker",
       "MR-A3C basic units and a local network: one rollout's clipped gradient for given "
@@ -128,9 +130,13 @@ void InitDistributed(py::module_& mod) {
       .def(py::init<const Config&, int, const py::handle&, int, int, double, double, double, double,
                     double, double>(),
            py::arg("config"), py::kw_only(), py::arg("index") = 0, py::arg("seed") = 0,
-           py::arg("units") = 4, py::arg("tmax") = 20, py::arg("gamma") = 0.7,
-           py::arg("gae_lambda") = 1.0, py::arg("value_coef") = 0.5, py::arg("entropy_coef") = 0.01,
-           py::arg("max_grad_norm") = 50.0, py::arg("reward_scale") = 1.0,
+           py::arg("units") = kTrainerDefaults.units_per_thread,
+           py::arg("tmax") = kTrainerDefaults.tmax, py::arg("gamma") = kTrainerDefaults.hyper.gamma,
+           py::arg("gae_lambda") = kTrainerDefaults.hyper.gae_lambda,
+           py::arg("value_coef") = kTrainerDefaults.hyper.value_coef,
+           py::arg("entropy_coef") = kTrainerDefaults.hyper.entropy_coef,
+           py::arg("max_grad_norm") = kTrainerDefaults.max_grad_norm,
+           py::arg("reward_scale") = kTrainerDefaults.hyper.reward_scale,
            "index and seed pick the random streams (index i = the trainer's thread i).")
       .def("set_params", &PyGradientWorker::SetParams, py::arg("params"),
            "Copies flat float32 parameters into the local network.")
@@ -207,8 +213,9 @@ void InitDistributed(py::module_& mod) {
                                                            SeedFrom(seed), metadata);
            }),
            py::arg("in_height") = 42, py::arg("in_width") = 42, py::kw_only(), py::arg("seed") = 0,
-           py::arg("lr") = 1e-4, py::arg("beta1") = 0.9, py::arg("beta2") = 0.999,
-           py::arg("eps") = 1e-8, py::arg("metadata") = "")
+           py::arg("lr") = kTrainerDefaults.adam.lr, py::arg("beta1") = kTrainerDefaults.adam.beta1,
+           py::arg("beta2") = kTrainerDefaults.adam.beta2,
+           py::arg("eps") = kTrainerDefaults.adam.eps, py::arg("metadata") = "")
       .def(
           "apply",
           [](a3c::ParameterServer& s, const py::handle& grad, int64_t agent_steps,

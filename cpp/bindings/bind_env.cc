@@ -278,46 +278,18 @@ uint64_t SeedFrom(const py::handle& h) {
 }
 
 void InitEnv(py::module_& mod) {
+  mod.def(
+      "config_fields",
+      [] {
+        py::list out;
+        for (const FieldSpec<Config>& f : Config::Fields())
+          out.append(py::make_tuple(f.name, f.doc));
+        return out;
+      },
+      "(name, doc) of every Config field but dataset, in declaration order.");
   py::class_<Config> config(mod, "Config", "Environment configuration; see docs/semantics.md.");
+  DefFieldProperties<Config>(config);
   config.def(py::init<>())
-      .def_readwrite("rows", &Config::rows)
-      .def_readwrite("cols", &Config::cols)
-      .def_readwrite("delta", &Config::delta)
-      .def_readwrite("num_robots", &Config::num_robots)
-      .def_readwrite("nt", &Config::nt)
-      .def_readwrite("eta", &Config::eta)
-      .def_readwrite("phi", &Config::phi)
-      .def_readwrite("noise_std", &Config::noise_std)
-      .def_readwrite("amplitude", &Config::amplitude)
-      .def_readwrite("generator", &Config::generator)
-      .def_readwrite("estimator", &Config::estimator)
-      .def_readwrite("est_lengthscale", &Config::est_lengthscale)
-      .def_readwrite("est_sigma_f", &Config::est_sigma_f)
-      .def_readwrite("est_sigma_n", &Config::est_sigma_n)
-      .def_readwrite("scale_with_grid", &Config::scale_with_grid)
-      .def_readwrite("boxes_min", &Config::boxes_min)
-      .def_readwrite("boxes_max", &Config::boxes_max)
-      .def_readwrite("box_side_min", &Config::box_side_min)
-      .def_readwrite("box_side_max", &Config::box_side_max)
-      .def_readwrite("box_height_min", &Config::box_height_min)
-      .def_readwrite("box_height_max", &Config::box_height_max)
-      .def_readwrite("bumps_min", &Config::bumps_min)
-      .def_readwrite("bumps_max", &Config::bumps_max)
-      .def_readwrite("bump_sigma_min", &Config::bump_sigma_min)
-      .def_readwrite("bump_sigma_max", &Config::bump_sigma_max)
-      .def_readwrite("bump_weight_min", &Config::bump_weight_min)
-      .def_readwrite("bump_weight_max", &Config::bump_weight_max)
-      .def_readwrite("gp_lengthscale", &Config::gp_lengthscale)
-      .def_readwrite("dataset_block", &Config::dataset_block)
-      .def_readwrite("dataset_order", &Config::dataset_order)
-      .def_readwrite("reward_mode", &Config::reward_mode)
-      .def_readwrite("coverage_bonus", &Config::coverage_bonus)
-      .def_readwrite("render", &Config::render)
-      .def_readwrite("view", &Config::view)
-      .def_readwrite("others", &Config::others)
-      .def_readwrite("obs_height", &Config::obs_height)
-      .def_readwrite("obs_width", &Config::obs_width)
-      .def_readwrite("seed", &Config::seed)
       .def_property(
           "dataset",
           [](const Config& c) -> py::object {

@@ -252,8 +252,10 @@ void InitNn(py::module_& mod) {
         return py::make_tuple(static_cast<double>(loss), grads, values, log_probs);
       },
       py::arg("params"), py::arg("obs"), py::arg("h0"), py::arg("c0"), py::arg("actions"),
-      py::arg("rewards"), py::arg("done"), py::arg("gamma") = 0.7, py::arg("gae_lambda") = 1.0,
-      py::arg("value_coef") = 0.5, py::arg("entropy_coef") = 0.01,
+      py::arg("rewards"), py::arg("done"), py::arg("gamma") = nn::A3cHyper{}.gamma,
+      py::arg("gae_lambda") = nn::A3cHyper{}.gae_lambda,
+      py::arg("value_coef") = nn::A3cHyper{}.value_coef,
+      py::arg("entropy_coef") = nn::A3cHyper{}.entropy_coef,
       "The A3C loss of one rollout of T steps for B robots and its gradient by BPTT (the "
       "classic pytorch-a3c train.py loss, rewards clipped to [-1, 1], summed over robots). "
       "obs (T + 1, B, 1, H, W): the T observations and the one after the rollout, whose value "
@@ -303,7 +305,8 @@ void InitNn(py::module_& mod) {
         return py::make_tuple(p_out, m_out, v_out, new_step);
       },
       py::arg("params"), py::arg("grads"), py::arg("m"), py::arg("v"), py::arg("step"),
-      py::arg("lr") = 1e-4, py::arg("beta1") = 0.9, py::arg("beta2") = 0.999, py::arg("eps") = 1e-8,
+      py::arg("lr") = nn::AdamConfig{}.lr, py::arg("beta1") = nn::AdamConfig{}.beta1,
+      py::arg("beta2") = nn::AdamConfig{}.beta2, py::arg("eps") = nn::AdamConfig{}.eps,
       "One Adam step (torch.optim.Adam's update) on copies: step is the number of steps "
       "taken so far (0 for fresh moments). Returns (params, m, v, step + 1).");
 

@@ -7,9 +7,11 @@
 
 #include <cstdint>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "deepig/a3c/learning_curve.h"
+#include "deepig/common/fields.h"
 #include "deepig/env/episode_recorder.h"
 #include "deepig/gp/kernel.h"
 #include "deepig/nn/actor_critic.h"
@@ -74,6 +76,22 @@ int64_t IntArg(const py::handle& h, const char* name, int64_t lo, int64_t hi);
 // RealArg accepts ints and floats (numpy ones too), not bools; finite, in [lo, hi].
 double RealArg(const py::handle& h, const char* name, double lo, double hi);
 bool BoolArg(const py::handle& h, const char* name);
+
+// One read-write property per entry of S::Fields() (common/fields.h): a value of the
+// wrong type is pybind11's TypeError, as def_readwrite's.
+template <typename S, typename Class>
+void DefFieldProperties(Class& cls) {
+  for (const FieldSpec<S>& f : S::Fields()) {
+    std::visit(
+        [&](auto ref) {
+          using T = std::decay_t<decltype(ref(std::declval<S&>()))>;
+          cls.def_property(
+              f.name, [ref](const S& s) -> T { return ref(const_cast<S&>(s)); },
+              [ref](S& s, const T& v) { ref(s) = v; }, f.doc);
+        },
+        f.ref);
+  }
+}
 
 }  // namespace deepig::bindings
 

@@ -306,6 +306,9 @@ class GradientWorker:
     @property
     def last_grad_norm(self) -> float: ...
 
+def config_fields() -> list[tuple[str, str]]: ...
+def trainer_defaults() -> dict[str, Any]: ...
+
 class LearningCurve:
     """The trainers' learning curve: held-out evaluations appended to a CSV."""
 

@@ -11,11 +11,11 @@ from deepig import _core
 from deepig._checks import INT32_MAX, UINT64_MAX
 from deepig.gp import DEFAULT_FIT_SEED, Hyperparameters, fit, sample_config_fields
 
-#: Every configurable field, with its default (the behaviour spec's defaults).
+#: Every configurable field, with its default (the behaviour spec's defaults): the C++
+#: field table (``Config::Fields()``, docs/architecture.md) plus the dataset rasters.
 CONFIG_FIELDS: dict[str, Any] = {
-    name: getattr(_core.Config(), name)
-    for name in dir(_core.Config())
-    if not name.startswith("_") and name != "validate"
+    **{name: getattr(_core.Config(), name) for name, _ in _core.config_fields()},
+    "dataset": None,
 }
 
 

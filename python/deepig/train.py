@@ -19,20 +19,26 @@ from deepig.datasets import dataset_record, task_fields
 from deepig.policy import Policy
 from deepig.tensorboard import TensorBoardLogger
 
-#: Table I of the paper (and the spec's MR-A3C section).
-TABLE_I = dict(
-    lr=1e-4,
-    beta1=0.9,
-    beta2=0.999,
-    eps=1e-8,
-    gamma=0.7,
-    gae_lambda=1.0,
-    value_coef=0.5,
-    entropy_coef=0.01,
-    max_grad_norm=50.0,
-    tmax=20,
-    reward_scale=1.0,
-)
+#: The C++ trainer's defaults (``TrainerConfig::Fields()``, where each is written once).
+_CORE_DEFAULTS: dict[str, Any] = _core.trainer_defaults()
+
+#: Table I of the paper (and the spec's MR-A3C section), from the C++ defaults.
+TABLE_I: dict[str, Any] = {
+    k: _CORE_DEFAULTS[k]
+    for k in (
+        "lr",
+        "beta1",
+        "beta2",
+        "eps",
+        "gamma",
+        "gae_lambda",
+        "value_coef",
+        "entropy_coef",
+        "max_grad_norm",
+        "tmax",
+        "reward_scale",
+    )
+}
 
 #: Named starting points for training (docs/training.md, "Presets"): ``paper`` is exactly
 #: Table I with the paper's observation and reward; ``tuned`` is the learning study's best
@@ -53,17 +59,14 @@ DEFAULT_PRESET = "tuned"
 
 #: Options beside Table I: several epochs per rollout (a PPO-style update, 1 = A3C) and
 #: advantage normalisation (docs/training.md).
-EXTRA_OPTIONS: dict[str, Any] = dict(epochs=1, clip_ratio=0.2, normalize_advantage=False)
+EXTRA_OPTIONS: dict[str, Any] = {
+    k: _CORE_DEFAULTS[k] for k in ("epochs", "clip_ratio", "normalize_advantage")
+}
 
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
 
 
-_OPTION_DEFAULTS: dict[str, Any] = {
-    **TABLE_I,
-    **EXTRA_OPTIONS,
-    "units_per_thread": 8,
-    "eval_greedy": True,
-}
+_OPTION_DEFAULTS: dict[str, Any] = {k: _CORE_DEFAULTS[k] for k in _TRAINER_OPTIONS}
 
 
 def check_option(key: str, value: Any) -> Any:

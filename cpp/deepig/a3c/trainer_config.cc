@@ -32,6 +32,51 @@ double RolloutBytes(const TrainerConfig& c) {
 
 }  // namespace
 
+const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
+  static const std::vector<FieldSpec<TrainerConfig>> fields = {
+      DEEPIG_FIELD_AS(TrainerConfig, "gamma", hyper.gamma, "discount (Table I: 0.7)"),
+      DEEPIG_FIELD_AS(TrainerConfig, "gae_lambda", hyper.gae_lambda, "GAE lambda (Table I: 1)"),
+      DEEPIG_FIELD_AS(TrainerConfig, "value_coef", hyper.value_coef, "value-loss coefficient"),
+      DEEPIG_FIELD_AS(TrainerConfig, "entropy_coef", hyper.entropy_coef,
+                      "entropy-bonus coefficient"),
+      DEEPIG_FIELD_AS(TrainerConfig, "reward_scale", hyper.reward_scale,
+                      "the clipped reward is multiplied by it in the loss"),
+      DEEPIG_FIELD_AS(TrainerConfig, "lr", adam.lr, "Adam learning rate"),
+      DEEPIG_FIELD_AS(TrainerConfig, "beta1", adam.beta1, "Adam beta1"),
+      DEEPIG_FIELD_AS(TrainerConfig, "beta2", adam.beta2, "Adam beta2"),
+      DEEPIG_FIELD_AS(TrainerConfig, "eps", adam.eps, "Adam epsilon"),
+      DEEPIG_FIELD_AS(TrainerConfig, "max_grad_norm", max_grad_norm, "gradient-norm clip"),
+      DEEPIG_FIELD_AS(TrainerConfig, "tmax", tmax, "forward steps per rollout"),
+      DEEPIG_FIELD_AS(TrainerConfig, "epochs", epochs,
+                      "epochs per rollout (1: A3C; more: the clipped surrogate)"),
+      DEEPIG_FIELD_AS(TrainerConfig, "clip_ratio", clip_ratio, "PPO ratio clip (epochs > 1)"),
+      DEEPIG_FIELD_AS(TrainerConfig, "normalize_advantage", normalize_advantage,
+                      "per-rollout advantage normalisation"),
+      DEEPIG_FIELD_AS(TrainerConfig, "threads", threads, "worker threads"),
+      DEEPIG_FIELD_AS(TrainerConfig, "units_per_thread", units_per_thread,
+                      "basic units (environments) per thread"),
+      DEEPIG_FIELD_AS(TrainerConfig, "seed", seed, "network initialisation and exploration seed"),
+      DEEPIG_FIELD_AS(TrainerConfig, "max_seconds", max_seconds,
+                      "budget of one train() call in seconds (0: none)"),
+      DEEPIG_FIELD_AS(TrainerConfig, "max_agent_steps", max_agent_steps,
+                      "budget of one train() call in agent-steps (0: none)"),
+      DEEPIG_FIELD_AS(TrainerConfig, "eval_interval_seconds", eval_interval_seconds,
+                      "seconds between learning-curve rows"),
+      DEEPIG_FIELD_AS(TrainerConfig, "eval_episodes", eval_episodes,
+                      "held-out episodes per learning-curve row"),
+      DEEPIG_FIELD_AS(TrainerConfig, "eval_greedy", eval_greedy,
+                      "held-out evaluations act greedily"),
+      DEEPIG_FIELD_AS(TrainerConfig, "curve_path", curve_path, "learning-curve CSV (empty: none)"),
+      DEEPIG_FIELD_AS(TrainerConfig, "checkpoint_path", checkpoint_path,
+                      "checkpoint file (empty: none)"),
+      DEEPIG_FIELD_AS(TrainerConfig, "checkpoint_interval_seconds", checkpoint_interval_seconds,
+                      "seconds between checkpoints"),
+      DEEPIG_FIELD_AS(TrainerConfig, "metadata", metadata,
+                      "text stored in checkpoints (JSON by convention)"),
+  };
+  return fields;
+}
+
 void TrainerConfig::ValidateRollout() const {
   env.Validate();
   if (env.obs_height < 1 || env.obs_width < 1) Fail("env", "observation size must be positive");

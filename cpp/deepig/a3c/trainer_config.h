@@ -4,7 +4,9 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
+#include "deepig/common/fields.h"
 #include "deepig/env/config.h"
 #include "deepig/nn/a3c_loss.h"
 #include "deepig/nn/adam.h"
@@ -41,6 +43,10 @@ struct TrainerConfig {
   std::string checkpoint_path;  // empty: no checkpoints
   double checkpoint_interval_seconds = 300.0;
   std::string metadata;  // stored in checkpoints (JSON text by convention)
+
+  // Every option but env and eval_seed_base under its Python name (common/fields.h):
+  // the trainer's option dict and deepig.TABLE_I's defaults come from this table.
+  static const std::vector<FieldSpec<TrainerConfig>>& Fields();
 
   // Throws std::invalid_argument naming the offending option.
   void Validate() const;

@@ -63,6 +63,53 @@ void RequireOrdered(const std::string& lo_name, T lo, const std::string& hi_name
 
 }  // namespace
 
+const std::vector<FieldSpec<Config>>& Config::Fields() {
+  static const std::vector<FieldSpec<Config>> fields = {
+      DEEPIG_FIELD(Config, rows, "grid rows"),
+      DEEPIG_FIELD(Config, cols, "grid columns"),
+      DEEPIG_FIELD(Config, delta, "cell size (m); only the collision distance uses it"),
+      DEEPIG_FIELD(Config, num_robots, "robots N"),
+      DEEPIG_FIELD(Config, nt, "steps per episode (truncation after step nt)"),
+      DEEPIG_FIELD(Config, eta, "collision iff delta * ||x_m - x_n|| <= eta"),
+      DEEPIG_FIELD(Config, phi, "initial estimate of every cell"),
+      DEEPIG_FIELD(Config, noise_std, "measurement noise (field units)"),
+      DEEPIG_FIELD(Config, amplitude, "A: generated fields take values in [0, A]"),
+      DEEPIG_FIELD(Config, generator, "boxes | gaussian | gp | dataset"),
+      DEEPIG_FIELD(Config, estimator, "mean (DeepIG) | gp (MB-DeepIG)"),
+      DEEPIG_FIELD(Config, est_lengthscale,
+                   "MB-DeepIG GP lengthscale (cells; 0: fitted by make_config)"),
+      DEEPIG_FIELD(Config, est_sigma_f, "MB-DeepIG GP signal std (0: fitted by make_config)"),
+      DEEPIG_FIELD(Config, est_sigma_n, "MB-DeepIG GP noise std (0: fitted by make_config)"),
+      DEEPIG_FIELD(Config, scale_with_grid,
+                   "generator sizes are for 10x10 and scale with the grid's side"),
+      DEEPIG_FIELD(Config, boxes_min, "fewest boxes"),
+      DEEPIG_FIELD(Config, boxes_max, "most boxes"),
+      DEEPIG_FIELD(Config, box_side_min, "shortest box side (cells)"),
+      DEEPIG_FIELD(Config, box_side_max, "longest box side (cells)"),
+      DEEPIG_FIELD(Config, box_height_min, "lowest box height (fraction of A)"),
+      DEEPIG_FIELD(Config, box_height_max, "highest box height (fraction of A)"),
+      DEEPIG_FIELD(Config, bumps_min, "fewest Gaussian bumps"),
+      DEEPIG_FIELD(Config, bumps_max, "most Gaussian bumps"),
+      DEEPIG_FIELD(Config, bump_sigma_min, "narrowest bump (cells)"),
+      DEEPIG_FIELD(Config, bump_sigma_max, "widest bump (cells)"),
+      DEEPIG_FIELD(Config, bump_weight_min, "lightest bump weight"),
+      DEEPIG_FIELD(Config, bump_weight_max, "heaviest bump weight"),
+      DEEPIG_FIELD(Config, gp_lengthscale, "lengthscale of generator gp (cells)"),
+      DEEPIG_FIELD(Config, dataset_block, "raster cells per grid cell (block average)"),
+      DEEPIG_FIELD(Config, dataset_order, "random | sequential: which raster an episode takes"),
+      DEEPIG_FIELD(Config, reward_mode, "individual | team"),
+      DEEPIG_FIELD(Config, coverage_bonus,
+                   "reward added for measuring a cell no robot has measured"),
+      DEEPIG_FIELD(Config, render, "measurements | estimate"),
+      DEEPIG_FIELD(Config, view, "global | egocentric"),
+      DEEPIG_FIELD(Config, others, "alike | ranked: how the other robots are drawn"),
+      DEEPIG_FIELD(Config, obs_height, "observation height (pixels)"),
+      DEEPIG_FIELD(Config, obs_width, "observation width (pixels)"),
+      DEEPIG_FIELD(Config, seed, "seed of the environment's random stream"),
+  };
+  return fields;
+}
+
 GeneratorKind Config::generator_kind() const {
   if (generator == "boxes") return GeneratorKind::kBoxes;
   if (generator == "gaussian") return GeneratorKind::kGaussian;

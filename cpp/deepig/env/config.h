@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "deepig/common/fields.h"
+
 namespace deepig {
 
 // Row-major so that a grid maps onto a numpy (rows, cols) array without transposing.
@@ -99,6 +101,10 @@ struct Config {
 
   // Throws std::invalid_argument naming the offending field.
   void Validate() const;
+
+  // Every field but `dataset` (common/fields.h): the Python properties of deepig.Config
+  // and deepig.CONFIG_FIELDS come from this table.
+  static const std::vector<FieldSpec<Config>>& Fields();
 
   GeneratorKind generator_kind() const;
   RewardMode reward_mode_kind() const;

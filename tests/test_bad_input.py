@@ -152,7 +152,7 @@ def test_parallel_env_bad_actions(actions, error, match):
             ValueError,
             "dataset",
         ),
-        (dict(generator="dataset", dataset="terrain.tif"), ValueError, "dataset"),
+        (dict(generator="dataset", dataset="terrain.tif"), TypeError, "dataset"),
     ],
 )
 def test_bad_config_names_the_field(kwargs, error, field):

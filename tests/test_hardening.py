@@ -128,7 +128,7 @@ def test_checkpoints_with_non_finite_parameters_are_refused(tmp_path):
     bad[7] = np.nan
     with pytest.raises(ValueError, match="NaN or inf"):
         deepig._core.save_policy_checkpoint(str(tmp_path / "x.ckpt"), bad, 42, 42, "")
-    with pytest.raises(ValueError, match="params holds 1 value"):
+    with pytest.raises(ValueError, match="params contains NaN or inf"):
         deepig.Policy(bad, 42, 42, {})
     # A file with a NaN written into it and its checksum recomputed.
     path = pol.save(tmp_path / "good.ckpt")

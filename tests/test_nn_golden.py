@@ -361,13 +361,13 @@ def test_bad_inputs_raise_clear_errors(specs):
     params = _core.nn_init(0)
     obs = np.zeros((2, 1, H, W), np.float32)
     h = np.zeros((2, HIDDEN), np.float32)
-    with pytest.raises(ValueError, match=r"params must have shape \(588453,\)"):
+    with pytest.raises(ValueError, match=r"params has 588452 values; the network has 588453"):
         _core.nn_forward(params[:-1], obs, h, h)
     with pytest.raises(ValueError, match=r"obs must have shape \(B, 1, H, W\)"):
         _core.nn_forward(params, obs[:, 0], h, h)
     with pytest.raises(ValueError, match=r"h must have shape \(2, 256\)"):
         _core.nn_forward(params, obs, h[:1], h)
-    with pytest.raises(ValueError, match="params must have shape"):
+    with pytest.raises(ValueError, match="params has 588453 values; the network has 1473189"):
         _core.nn_forward(params, np.zeros((2, 1, 84, 84), np.float32), h, h)
     with pytest.raises(TypeError, match="obs must hold real numbers"):
         _core.nn_forward(params, np.full((2, 1, H, W), "x"), h, h)

@@ -107,23 +107,13 @@ void RequireFiniteArray(const float* v, size_t n, const char* name, double limit
   }
 }
 
-std::vector<float> ParamsFrom(const py::handle& obj, size_t expected) {
-  auto a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(obj);
-  if (!a || a.ndim() != 1) throw py::value_error("params must be a 1-D float array");
-  if (static_cast<size_t>(a.size()) != expected) {
-    throw py::value_error("params has " + std::to_string(a.size()) + " values; the network needs " +
-                          std::to_string(expected));
-  }
-  RequireFiniteArray(a.data(), static_cast<size_t>(a.size()), "params", 0.0);
-  return std::vector<float>(a.data(), a.data() + a.size());
-}
-
 class PyPolicy {
  public:
   PyPolicy(const py::handle& params, int in_height, int in_width, uint64_t seed) : rng_(seed) {
     const nn::ActorCriticConfig net = NetConfigFrom(in_height, in_width);
     const nn::ActorCriticLayout layout(net);
-    policy_ = std::make_unique<a3c::Policy>(net, ParamsFrom(params, layout.num_params()));
+    const FloatArray p = FlatParams(params, layout.num_params(), "params");
+    policy_ = std::make_unique<a3c::Policy>(net, std::vector<float>(p.data(), p.data() + p.size()));
   }
   const a3c::Policy& policy() const { return *policy_; }
 
@@ -300,7 +290,9 @@ void InitA3c(py::module_& mod) {
          const std::string& metadata) {
         a3c::Checkpoint ck;
         ck.net = NetConfigFrom(in_height, in_width);
-        ck.params = ParamsFrom(params, nn::ActorCriticLayout(ck.net).num_params());
+        const FloatArray p =
+            FlatParams(params, nn::ActorCriticLayout(ck.net).num_params(), "params");
+        ck.params.assign(p.data(), p.data() + p.size());
         ck.metadata = metadata;
         py::gil_scoped_release release;
         a3c::SaveCheckpoint(path, ck);

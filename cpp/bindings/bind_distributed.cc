@@ -19,30 +19,6 @@ namespace deepig::bindings {
 
 namespace {
 
-using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
-
-// A 1-D float array of exactly `expected` finite values; ValueError naming `name`.
-FloatArray FlatVector(const py::handle& obj, size_t expected, const char* name) {
-  FloatArray a = FloatArray::ensure(obj);
-  if (!a) {
-    PyErr_Clear();
-    throw py::value_error(std::string(name) + " must be a 1-D float32 array");
-  }
-  if (a.ndim() != 1) {
-    throw py::value_error(std::string(name) + " must be 1-D, got shape " +
-                          ShapeString(std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim())));
-  }
-  if (static_cast<size_t>(a.size()) != expected) {
-    throw py::value_error(std::string(name) + " has " + std::to_string(a.size()) +
-                          " values; the network has " + std::to_string(expected) + " parameters");
-  }
-  const float* p = a.data();
-  if (!std::all_of(p, p + a.size(), [](float v) { return std::isfinite(v); })) {
-    throw py::value_error(std::string(name) + " contains NaN or infinite values");
-  }
-  return a;
-}
-
 int64_t NonNegative(int64_t v, const char* name) {
   if (v < 0) throw py::value_error(std::string(name) + " must be >= 0, got " + std::to_string(v));
   return v;
@@ -77,7 +53,7 @@ class PyGradientWorker {
   }
 
   void SetParams(const py::handle& params) {
-    const FloatArray a = FlatVector(params, worker_->num_params(), "params");
+    const FloatArray a = FlatParams(params, worker_->num_params(), "params");
     py::gil_scoped_release release;
     std::lock_guard<std::mutex> lock(mu_);
     worker_->SetParams(a.data());
@@ -178,7 +154,7 @@ void InitDistributed(py::module_& mod) {
           [](a3c::LearningCurve& c, const py::handle& params, double wall_seconds,
              int64_t env_steps, int64_t updates) {
             const FloatArray p =
-                FlatVector(params, nn::ActorCriticLayout(c.net()).num_params(), "params");
+                FlatParams(params, nn::ActorCriticLayout(c.net()).num_params(), "params");
             if (!std::isfinite(wall_seconds) || wall_seconds < 0) {
               throw py::value_error("wall_seconds must be finite and >= 0");
             }
@@ -220,7 +196,7 @@ void InitDistributed(py::module_& mod) {
           "apply",
           [](a3c::ParameterServer& s, const py::handle& grad, int64_t agent_steps,
              int64_t episodes) {
-            const FloatArray g = FlatVector(grad, s.num_params(), "grad");
+            const FloatArray g = FlatParams(grad, s.num_params(), "grad");
             NonNegative(agent_steps, "agent_steps");
             NonNegative(episodes, "episodes");
             py::gil_scoped_release release;

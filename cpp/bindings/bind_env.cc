@@ -14,181 +14,9 @@
 
 namespace deepig::bindings {
 
-std::string ShapeString(const std::vector<py::ssize_t>& shape) {
-  std::ostringstream os;
-  os << "(";
-  for (size_t i = 0; i < shape.size(); ++i) os << (i ? ", " : "") << shape[i];
-  os << (shape.size() == 1 ? ",)" : ")");
-  return os.str();
-}
+namespace {}  // namespace
 
 namespace {
-
-std::string IndexString(py::ssize_t flat, const std::vector<py::ssize_t>& shape) {
-  std::vector<py::ssize_t> idx(shape.size());
-  for (size_t d = shape.size(); d-- > 0;) {
-    idx[d] = flat % shape[d];
-    flat /= shape[d];
-  }
-  std::ostringstream os;
-  os << "[";
-  for (size_t i = 0; i < idx.size(); ++i) os << (i ? ", " : "") << idx[i];
-  os << "]";
-  return os.str();
-}
-
-std::vector<py::ssize_t> ArrayShape(const py::array& a) {
-  return std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim());
-}
-
-template <typename T>
-void ConvertActions(const py::array& arr, const std::vector<py::ssize_t>& shape, const char* name,
-                    std::vector<int>* out) {
-  auto c = py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(arr);
-  const T* p = c.data();
-  const py::ssize_t n = c.size();
-  out->resize(static_cast<size_t>(n));
-  for (py::ssize_t k = 0; k < n; ++k) {
-    const T v = p[k];
-    if constexpr (std::is_floating_point_v<T>) {
-      if (std::isnan(v)) {
-        throw py::value_error(std::string(name) + IndexString(k, shape) + " is NaN");
-      }
-      if (v != std::floor(v)) {
-        throw py::value_error(std::string(name) + IndexString(k, shape) + " = " +
-                              std::to_string(v) + " is not a whole number");
-      }
-    }
-    if (!(v >= 0 && v <= 3)) {
-      std::ostringstream os;
-      os << name << IndexString(k, shape) << " = " << +v
-         << " is not a valid action (expected 0 up, 1 left, 2 down, 3 right)";
-      throw py::value_error(os.str());
-    }
-    (*out)[static_cast<size_t>(k)] = static_cast<int>(v);
-  }
-}
-
-}  // namespace
-
-std::vector<int> ActionsFromArray(const py::handle& obj, const std::vector<py::ssize_t>& shape,
-                                  const char* name) {
-  py::array arr;
-  try {
-    arr = py::array::ensure(obj);
-  } catch (py::error_already_set&) {
-  }
-  if (!arr) throw py::type_error(std::string(name) + " must be an array of integers");
-  const char dkind = arr.dtype().kind();
-  if (dkind != 'i' && dkind != 'u' && dkind != 'f') {
-    throw py::type_error(std::string(name) + " must hold integers (or whole floats), got dtype " +
-                         py::str(arr.dtype()).cast<std::string>());
-  }
-  if (ArrayShape(arr) != shape) {
-    throw py::value_error(std::string(name) + " must have shape " + ShapeString(shape) + ", got " +
-                          ShapeString(ArrayShape(arr)));
-  }
-  std::vector<int> out;
-  const char kind = arr.dtype().kind();
-  const py::ssize_t size = arr.dtype().itemsize();
-  if (kind == 'i') {
-    if (size == 1) ConvertActions<int8_t>(arr, shape, name, &out);
-    if (size == 2) ConvertActions<int16_t>(arr, shape, name, &out);
-    if (size == 4) ConvertActions<int32_t>(arr, shape, name, &out);
-    if (size == 8) ConvertActions<int64_t>(arr, shape, name, &out);
-  } else if (kind == 'u') {
-    if (size == 1) ConvertActions<uint8_t>(arr, shape, name, &out);
-    if (size == 2) ConvertActions<uint16_t>(arr, shape, name, &out);
-    if (size == 4) ConvertActions<uint32_t>(arr, shape, name, &out);
-    if (size == 8) ConvertActions<uint64_t>(arr, shape, name, &out);
-  } else if (kind == 'f') {
-    if (size == 4) {
-      ConvertActions<float>(arr, shape, name, &out);
-    } else if (size == 8) {
-      ConvertActions<double>(arr, shape, name, &out);
-    } else {  // float16, longdouble: whole values are exact in float64
-      py::array wide = arr.attr("astype")("float64");
-      ConvertActions<double>(wide, shape, name, &out);
-    }
-  } else {
-    throw py::type_error(std::string(name) + " must hold integers (or whole floats), got dtype " +
-                         py::str(arr.dtype()).cast<std::string>());
-  }
-  if (static_cast<py::ssize_t>(out.size()) != arr.size()) {
-    throw py::type_error(std::string(name) + ": unsupported dtype " +
-                         py::str(arr.dtype()).cast<std::string>());
-  }
-  return out;
-}
-
-float* CheckedOutputBuffer(const py::handle& obj, const std::vector<py::ssize_t>& shape,
-                           const char* name) {
-  if (!py::isinstance<py::array>(obj))
-    throw py::type_error(std::string(name) + " must be a numpy array");
-  py::array a = py::reinterpret_borrow<py::array>(obj);
-  if (!a.dtype().is(py::dtype::of<float>())) {
-    throw py::type_error(std::string(name) + " must have dtype float32, got " +
-                         py::str(a.dtype()).cast<std::string>());
-  }
-  if (ArrayShape(a) != shape) {
-    throw py::value_error(std::string(name) + " must have shape " + ShapeString(shape) + ", got " +
-                          ShapeString(ArrayShape(a)));
-  }
-  if (!(a.flags() & py::array::c_style)) {
-    throw py::value_error(std::string(name) + " must be C-contiguous");
-  }
-  if (!a.writeable()) throw py::value_error(std::string(name) + " is read-only");
-  return static_cast<float*>(a.mutable_data());
-}
-
-namespace {
-
-std::shared_ptr<const std::vector<Grid>> DatasetFromPython(const py::object& obj) {
-  if (obj.is_none()) return nullptr;
-  std::vector<py::array_t<double, py::array::c_style | py::array::forcecast>> rasters;
-  auto as_array = [](const py::handle& h) {
-    try {
-      return py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(h);
-    } catch (py::error_already_set&) {
-      return py::array_t<double, py::array::c_style | py::array::forcecast>();
-    }
-  };
-  auto whole = as_array(obj);
-  if (whole && (whole.ndim() == 2 || whole.ndim() == 3)) {
-    if (whole.ndim() == 2) {
-      rasters.push_back(whole);
-    } else {
-      for (py::ssize_t i = 0; i < whole.shape(0); ++i) {
-        rasters.push_back(as_array(obj.attr("__getitem__")(i)));
-      }
-    }
-  } else if (py::isinstance<py::sequence>(obj) && !py::isinstance<py::str>(obj)) {
-    for (const auto& item : obj) {
-      auto a = as_array(item);
-      if (!a || a.ndim() != 2) {
-        throw py::value_error(
-            "invalid config field 'dataset': every raster must be a 2-D array of numbers");
-      }
-      rasters.push_back(a);
-    }
-  } else {
-    throw py::value_error(
-        "invalid config field 'dataset': expected a 2-D array, a 3-D stack, or a list of 2-D "
-        "arrays");
-  }
-  auto out = std::make_shared<std::vector<Grid>>();
-  for (size_t i = 0; i < rasters.size(); ++i) {
-    const auto& a = rasters[i];
-    Grid g = Eigen::Map<const Grid>(a.data(), a.shape(0), a.shape(1));
-    if (!g.allFinite()) {
-      throw py::value_error("invalid config field 'dataset': raster " + std::to_string(i) +
-                            " contains NaN or inf");
-    }
-    out->push_back(std::move(g));
-  }
-  if (out->empty()) throw py::value_error("invalid config field 'dataset': no rasters given");
-  return out;
-}
 
 py::array GridToArray(const Grid& g) {
   py::array_t<double> a({g.rows(), g.cols()});
@@ -220,62 +48,31 @@ py::array BoolView(const std::vector<uint8_t>& v, const std::vector<py::ssize_t>
   return View(v.data(), shape, owner, py::dtype("bool"));
 }
 
+// What one environment holds of a VecEnv buffer: one value, one per robot, a (row, col)
+// cell per robot, or an observation per robot.
+enum class PerEnv { kScalar, kRobot, kCell, kImage };
+
+// A read-only property `name` viewing (VecEnv::*buffer)() as a numpy array of shape
+// (B, ...) kept alive by the VecEnv; uint8_t buffers are flags, viewed as bool.
+template <typename T>
+void DefBufferView(py::class_<VecEnv>& cls, const char* name, std::vector<T>& (VecEnv::*buffer)(),
+                   PerEnv per) {
+  cls.def_property_readonly(name, [buffer, per](py::object self) {
+    auto& v = self.cast<VecEnv&>();
+    std::vector<py::ssize_t> shape = {v.num_envs()};
+    if (per != PerEnv::kScalar) shape.push_back(v.num_robots());
+    if (per == PerEnv::kCell) shape.push_back(2);
+    if (per == PerEnv::kImage)
+      shape.insert(shape.end(), {1, v.config().obs_height, v.config().obs_width});
+    const std::vector<T>& data = (v.*buffer)();
+    if constexpr (std::is_same_v<T, uint8_t>)
+      return BoolView(data, shape, self);
+    else
+      return View(data.data(), shape, self);
+  });
+}
+
 }  // namespace
-
-int64_t IntArg(const py::handle& h, const char* name, int64_t lo, int64_t hi) {
-  const bool is_bool =
-      py::isinstance<py::bool_>(h) || py::isinstance(h, py::module_::import("numpy").attr("bool_"));
-  if (is_bool || !(py::isinstance<py::int_>(h) || py::hasattr(h, "__index__"))) {
-    throw py::type_error(std::string(name) + " must be an int in [" + std::to_string(lo) + ", " +
-                         std::to_string(hi) + "], got " +
-                         py::str(py::type::handle_of(h).attr("__name__")).cast<std::string>());
-  }
-  const py::int_ v(py::reinterpret_borrow<py::object>(h).attr("__index__")());
-  if (v < py::int_(lo) || v > py::int_(hi)) {
-    throw py::value_error(std::string(name) + " must be in [" + std::to_string(lo) + ", " +
-                          std::to_string(hi) + "], got " + py::str(v).cast<std::string>());
-  }
-  return v.cast<int64_t>();
-}
-
-double RealArg(const py::handle& h, const char* name, double lo, double hi) {
-  const bool is_bool =
-      py::isinstance<py::bool_>(h) || py::isinstance(h, py::module_::import("numpy").attr("bool_"));
-  const bool real = py::isinstance<py::int_>(h) || py::isinstance<py::float_>(h) ||
-                    py::isinstance(h, py::module_::import("numbers").attr("Real"));
-  if (is_bool || !real) {
-    throw py::type_error(std::string(name) + " must be a real number, got " +
-                         py::str(py::type::handle_of(h).attr("__name__")).cast<std::string>());
-  }
-  const double v = py::float_(py::reinterpret_borrow<py::object>(h)).cast<double>();
-  if (!std::isfinite(v) || v < lo || v > hi) {
-    std::ostringstream os;
-    os << name << " must be finite and in [" << lo << ", " << hi << "], got " << v;
-    throw py::value_error(os.str());
-  }
-  return v;
-}
-
-bool BoolArg(const py::handle& h, const char* name) {
-  if (!py::isinstance<py::bool_>(h) &&
-      !py::isinstance(h, py::module_::import("numpy").attr("bool_"))) {
-    throw py::type_error(std::string(name) + " must be a bool, got " +
-                         py::str(py::type::handle_of(h).attr("__name__")).cast<std::string>());
-  }
-  return py::reinterpret_borrow<py::object>(h).cast<bool>();
-}
-
-uint64_t SeedFrom(const py::handle& h) {
-  if (!py::isinstance<py::int_>(h) || py::isinstance<py::bool_>(h)) {
-    throw py::type_error("seed must be an int, got " +
-                         py::str(py::type::of(h)).cast<std::string>());
-  }
-  const py::int_ v = py::reinterpret_borrow<py::int_>(h);
-  if (v < py::int_(0) || v >= py::int_(py::module_::import("builtins").attr("pow")(2, 64))) {
-    throw py::value_error("seed must be in [0, 2**64), got " + py::str(h).cast<std::string>());
-  }
-  return v.cast<uint64_t>();
-}
 
 void InitEnv(py::module_& mod) {
   mod.def(
@@ -298,7 +95,11 @@ void InitEnv(py::module_& mod) {
             for (const Grid& g : *c.dataset) out.append(GridToArray(g));
             return std::move(out);
           },
-          [](Config& c, const py::object& obj) { c.dataset = DatasetFromPython(obj); },
+          [](Config& c, const py::object& obj) {
+            c.dataset = obj.is_none() ? nullptr
+                                      : std::make_shared<const std::vector<Grid>>(
+                                            RastersFrom(obj, "invalid config field 'dataset'"));
+          },
           "Rasters for generator='dataset': a 2-D array, a 3-D stack or a list of 2-D arrays.")
       .def("validate", &Config::Validate, "Raises ValueError naming the first invalid field.")
       .def("__copy__", [](const Config& c) { return Config(c); })
@@ -433,9 +234,9 @@ void InitEnv(py::module_& mod) {
         return VectorToArray(w.measurements(), {w.num_robots()});
       });
 
-  py::class_<VecEnv>(mod, "VecEnv", "B environments x N robots stepped in parallel in C++.")
-      .def(py::init<const Config&, int, int, bool>(), py::arg("config"), py::arg("num_envs"),
-           py::arg("num_threads") = 1, py::arg("autoreset") = true)
+  py::class_<VecEnv> vec(mod, "VecEnv", "B environments x N robots stepped in parallel in C++.");
+  vec.def(py::init<const Config&, int, int, bool>(), py::arg("config"), py::arg("num_envs"),
+          py::arg("num_threads") = 1, py::arg("autoreset") = true)
       .def(
           "reset",
           [](VecEnv& v, const py::object& seed) {
@@ -513,72 +314,20 @@ void InitEnv(py::module_& mod) {
       .def_property_readonly("num_robots", &VecEnv::num_robots)
       .def_property_readonly("num_threads", &VecEnv::num_threads)
       .def_property_readonly("autoreset", &VecEnv::autoreset)
-      .def_property_readonly("config", [](const VecEnv& v) { return v.config(); })
-#define DEEPIG_OBS_SHAPE \
-  {v.num_envs(), v.num_robots(), 1, v.config().obs_height, v.config().obs_width}
-      .def_property_readonly("observations",
-                             [](py::object self) {
-                               auto& v = self.cast<VecEnv&>();
-                               return View(v.observations().data(), DEEPIG_OBS_SHAPE, self);
-                             })
-      .def_property_readonly("final_observations",
-                             [](py::object self) {
-                               auto& v = self.cast<VecEnv&>();
-                               return View(v.final_observations().data(), DEEPIG_OBS_SHAPE, self);
-                             })
-#undef DEEPIG_OBS_SHAPE
-      .def_property_readonly(
-          "rewards",
-          [](py::object self) {
-            auto& v = self.cast<VecEnv&>();
-            return View(v.rewards().data(), {v.num_envs(), v.num_robots()}, self);
-          })
-      .def_property_readonly("collided",
-                             [](py::object self) {
-                               auto& v = self.cast<VecEnv&>();
-                               return BoolView(v.collided(), {v.num_envs(), v.num_robots()}, self);
-                             })
-      .def_property_readonly(
-          "measurements",
-          [](py::object self) {
-            auto& v = self.cast<VecEnv&>();
-            return View(v.measurements().data(), {v.num_envs(), v.num_robots()}, self);
-          })
-      .def_property_readonly(
-          "positions",
-          [](py::object self) {
-            auto& v = self.cast<VecEnv&>();
-            return View(v.positions().data(), {v.num_envs(), v.num_robots(), 2}, self);
-          })
-      .def_property_readonly("nrmse",
-                             [](py::object self) {
-                               auto& v = self.cast<VecEnv&>();
-                               return View(v.nrmse().data(), {v.num_envs()}, self);
-                             })
-      .def_property_readonly("steps",
-                             [](py::object self) {
-                               auto& v = self.cast<VecEnv&>();
-                               return View(v.steps().data(), {v.num_envs()}, self);
-                             })
-      .def_property_readonly("truncated",
-                             [](py::object self) {
-                               auto& v = self.cast<VecEnv&>();
-                               return BoolView(v.truncated(), {v.num_envs()}, self);
-                             })
-      .def_property_readonly("episode_auc",
-                             [](py::object self) {
-                               auto& v = self.cast<VecEnv&>();
-                               return View(v.episode_auc().data(), {v.num_envs()}, self);
-                             })
-      .def_property_readonly("episode_collisions",
-                             [](py::object self) {
-                               auto& v = self.cast<VecEnv&>();
-                               return View(v.episode_collisions().data(), {v.num_envs()}, self);
-                             })
-      .def_property_readonly("coverage", [](py::object self) {
-        auto& v = self.cast<VecEnv&>();
-        return View(v.coverage().data(), {v.num_envs()}, self);
-      });
+      .def_property_readonly("config", [](const VecEnv& v) { return v.config(); });
+  // Read-only views of the step buffers (docs/semantics.md, "VecEnv").
+  DefBufferView(vec, "observations", &VecEnv::observations, PerEnv::kImage);
+  DefBufferView(vec, "final_observations", &VecEnv::final_observations, PerEnv::kImage);
+  DefBufferView(vec, "rewards", &VecEnv::rewards, PerEnv::kRobot);
+  DefBufferView(vec, "collided", &VecEnv::collided, PerEnv::kRobot);
+  DefBufferView(vec, "measurements", &VecEnv::measurements, PerEnv::kRobot);
+  DefBufferView(vec, "positions", &VecEnv::positions, PerEnv::kCell);
+  DefBufferView(vec, "nrmse", &VecEnv::nrmse, PerEnv::kScalar);
+  DefBufferView(vec, "steps", &VecEnv::steps, PerEnv::kScalar);
+  DefBufferView(vec, "truncated", &VecEnv::truncated, PerEnv::kScalar);
+  DefBufferView(vec, "episode_auc", &VecEnv::episode_auc, PerEnv::kScalar);
+  DefBufferView(vec, "episode_collisions", &VecEnv::episode_collisions, PerEnv::kScalar);
+  DefBufferView(vec, "coverage", &VecEnv::coverage, PerEnv::kScalar);
 
   mod.attr("NUM_ACTIONS") = World::kNumActions;
 }

@@ -51,27 +51,6 @@ int CellIndex(const gp::GridGp& gp, const py::handle& cell) {
   throw py::type_error("cell must be a row-major index or a (row, col) pair");
 }
 
-std::vector<Grid> FieldsFromPython(const py::object& obj) {
-  std::vector<Grid> fields;
-  auto add = [&](const py::handle& h) {
-    DoubleArray a = DoubleArray::ensure(h);
-    if (!a || a.ndim() != 2) throw py::value_error("every field must be a 2-D array of numbers");
-    fields.push_back(Eigen::Map<const Grid>(a.data(), a.shape(0), a.shape(1)));
-  };
-  DoubleArray whole;
-  if (py::isinstance<py::array>(obj)) whole = DoubleArray::ensure(obj);
-  if (whole && whole.ndim() == 3) {
-    for (py::ssize_t i = 0; i < whole.shape(0); ++i) add(obj.attr("__getitem__")(i));
-  } else if (whole && whole.ndim() == 2) {
-    add(obj);
-  } else if (py::isinstance<py::sequence>(obj) && !py::isinstance<py::str>(obj)) {
-    for (const auto& item : obj) add(item);
-  } else {
-    throw py::type_error("fields must be a 2-D array, a 3-D stack or a list of 2-D arrays");
-  }
-  return fields;
-}
-
 void Bounds(const py::object& b, const char* name, double* lo, double* hi) {
   if (b.is_none()) return;
   const auto t = b.cast<std::pair<double, double>>();
@@ -182,7 +161,7 @@ void InitGp(py::module_& mod) {
   mod.def(
       "gp_grid_log_marginal_likelihood",
       [](const py::object& fields, double lengthscale, double sigma_f, double sigma_n) {
-        const gp::GridLikelihood lik(FieldsFromPython(fields));
+        const gp::GridLikelihood lik(RastersFrom(fields, "fields"));
         gp::Gradient g;
         const double lml = lik.Evaluate(gp::Hyper{lengthscale, sigma_f, sigma_n}, &g);
         return py::make_tuple(lml, Gradient3(g));
@@ -195,7 +174,7 @@ void InitGp(py::module_& mod) {
       [](const py::object& fields, const py::object& lengthscale_bounds,
          const py::object& sigma_f_bounds, const py::object& sigma_n_bounds, int max_iterations,
          double tolerance) {
-        const std::vector<Grid> f = FieldsFromPython(fields);
+        const std::vector<Grid> f = RastersFrom(fields, "fields");
         gp::FitOptions o;
         Bounds(lengthscale_bounds, "lengthscale", &o.lengthscale_min, &o.lengthscale_max);
         Bounds(sigma_f_bounds, "sigma_f", &o.sigma_f_min, &o.sigma_f_max);

@@ -19,56 +19,6 @@ namespace deepig::bindings {
 
 namespace {
 
-using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
-
-std::vector<py::ssize_t> ShapeOf(const py::array& a) {
-  return std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim());
-}
-
-// Any array-like of real numbers as a C-contiguous float32 array (a copy when needed).
-FloatArray AsFloat(const py::handle& obj, const char* name) {
-  py::array arr;
-  try {
-    arr = py::array::ensure(obj);
-  } catch (py::error_already_set&) {
-  }
-  if (!arr) throw py::type_error(std::string(name) + " must be an array of numbers");
-  const char kind = arr.dtype().kind();
-  if (kind != 'f' && kind != 'i' && kind != 'u' && kind != 'b') {
-    throw py::type_error(std::string(name) + " must hold real numbers, got dtype " +
-                         py::str(arr.dtype()).cast<std::string>());
-  }
-  return FloatArray::ensure(arr);
-}
-
-void RequireShape(const py::array& a, const std::vector<py::ssize_t>& shape, const char* name,
-                  const std::string& what = "") {
-  if (ShapeOf(a) != shape) {
-    throw py::value_error(std::string(name) + " must have shape " + ShapeString(shape) +
-                          (what.empty() ? "" : " (" + what + ")") + ", got " +
-                          ShapeString(ShapeOf(a)));
-  }
-}
-
-void RequireFinite(const FloatArray& a, const char* name) {
-  const float* p = a.data();
-  for (py::ssize_t i = 0; i < a.size(); ++i) {
-    if (!std::isfinite(p[i])) {
-      throw py::value_error(std::string(name) + " contains NaN or inf (flat index " +
-                            std::to_string(i) + ")");
-    }
-  }
-}
-
-FloatArray ParamsArg(const py::handle& obj, const nn::ActorCriticLayout& layout, const char* name) {
-  FloatArray p = AsFloat(obj, name);
-  const auto& cfg = layout.config();
-  RequireShape(p, {static_cast<py::ssize_t>(layout.num_params())}, name,
-               "the flat parameters of the network for " + std::to_string(cfg.in_height) + " x " +
-                   std::to_string(cfg.in_width) + " observations, see nn_param_specs");
-  return p;
-}
-
 FloatArray CopyOf(const float* data, const std::vector<py::ssize_t>& shape) {
   FloatArray a(shape);
   std::copy(data, data + a.size(), a.mutable_data());
@@ -85,17 +35,6 @@ double CheckedHyper(double v, const char* name, double lo, double hi) {
 }
 
 }  // namespace
-
-nn::ActorCriticConfig NetConfigFrom(py::ssize_t in_height, py::ssize_t in_width) {
-  if (in_height < 1 || in_width < 1 || in_height > 4096 || in_width > 4096) {
-    throw py::value_error("in_height and in_width must be in [1, 4096], got " +
-                          std::to_string(in_height) + " x " + std::to_string(in_width));
-  }
-  nn::ActorCriticConfig cfg;
-  cfg.in_height = static_cast<int>(in_height);
-  cfg.in_width = static_cast<int>(in_width);
-  return cfg;
-}
 
 void InitNn(py::module_& mod) {
   mod.def(
@@ -146,7 +85,7 @@ void InitNn(py::module_& mod) {
         }
         const py::ssize_t batch = obs.shape(0);
         const nn::ActorCritic<float> net(NetConfigFrom(obs.shape(2), obs.shape(3)));
-        FloatArray params = ParamsArg(params_obj, net.layout(), "params");
+        FloatArray params = FlatParams(params_obj, net.layout().num_params(), "params");
         const py::ssize_t hid = net.hidden(), na = net.actions();
         FloatArray h = AsFloat(h_obj, "h"), c = AsFloat(c_obj, "c");
         RequireShape(h, {batch, hid}, "h", "B x hidden");
@@ -199,7 +138,7 @@ void InitNn(py::module_& mod) {
               "; got " + ShapeString(ShapeOf(obs)));
         }
         const nn::ActorCritic<float> net(NetConfigFrom(obs.shape(3), obs.shape(4)));
-        FloatArray params = ParamsArg(params_obj, net.layout(), "params");
+        FloatArray params = FlatParams(params_obj, net.layout().num_params(), "params");
         const py::ssize_t hid = net.hidden(), na = net.actions();
         FloatArray h0 = AsFloat(h0_obj, "h0"), c0 = AsFloat(c0_obj, "c0");
         RequireShape(h0, {batch, hid}, "h0", "B x hidden");

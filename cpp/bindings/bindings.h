@@ -12,6 +12,7 @@
 
 #include "deepig/a3c/learning_curve.h"
 #include "deepig/common/fields.h"
+#include "deepig/env/config.h"
 #include "deepig/env/episode_recorder.h"
 #include "deepig/gp/kernel.h"
 #include "deepig/nn/actor_critic.h"
@@ -48,6 +49,24 @@ py::array View(const T* data, const std::vector<py::ssize_t>& shape, const py::h
 }
 
 std::string ShapeString(const std::vector<py::ssize_t>& shape);
+std::vector<py::ssize_t> ShapeOf(const py::array& a);
+
+using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
+
+// Any array-like of real numbers as a C-contiguous float32 array (a copy when needed);
+// TypeError naming `name` otherwise.
+FloatArray AsFloat(const py::handle& obj, const char* name);
+// ValueError naming `name` unless a has `shape` (`what` says what the shape means).
+void RequireShape(const py::array& a, const std::vector<py::ssize_t>& shape, const char* name,
+                  const std::string& what = "");
+// ValueError naming `name` and the first flat index holding NaN or inf.
+void RequireFinite(const FloatArray& a, const char* name);
+// The network's flat parameters (or a gradient): a 1-D array of exactly `expected`
+// finite numbers, the one check every binding taking parameters uses.
+FloatArray FlatParams(const py::handle& obj, size_t expected, const char* name);
+// Rasters (Config.dataset, gp_fit's fields): a 2-D array, a 3-D stack or a sequence of
+// 2-D arrays of finite numbers; TypeError for another kind, ValueError naming `name`.
+std::vector<Grid> RastersFrom(const py::handle& obj, const std::string& name);
 
 // A seed: a Python int in [0, 2**64) (TypeError / ValueError otherwise).
 uint64_t SeedFrom(const py::handle& h);

@@ -20,14 +20,23 @@ else()
   set(DEEPIG_PYTHON_DEFAULT OFF)
 endif()
 option(DEEPIG_BUILD_PYTHON "Build the deepig._core Python module" ${DEEPIG_PYTHON_DEFAULT})
-# Eigen's GEMMs (the trainer's network) are ~1.45x faster with AVX2/FMA than with the
-# SSE2 baseline. A source build targets the machine it runs on; turn this off to build a
-# wheel for other machines: pip install . -Ccmake.define.DEEPIG_NATIVE=OFF
+# The network's hand-written kernels (nn/, docs/architecture.md) run on the widest vectors
+# the build targets: a source build targets the machine it runs on; turn this off to
+# build a wheel for other machines (x86 or aarch64): pip install . -Ccmake.define.DEEPIG_NATIVE=OFF
 option(DEEPIG_NATIVE "Compile for the building machine's CPU (-march=native)" ON)
 set(DEEPIG_SANITIZE "" CACHE STRING "Sanitizers for the C++ tests, e.g. address,undefined or thread")
+# OpenCV draws the human-view frames and writes videos (render/human_renderer); the rest of
+# the core needs none, so a build without it (make test-portable's aarch64 build) has
+# every concept but that one. The Python module needs it.
+option(DEEPIG_WITH_OPENCV "Build the human renderer and video writer (needs OpenCV)" ON)
+# GoogleTest built from source (e.g. /usr/src/googletest) instead of an installed one:
+# for cross builds, whose target has no installed GoogleTest.
+set(DEEPIG_GTEST_SOURCE "" CACHE PATH "GoogleTest sources to build the tests against")
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+if(DEEPIG_WITH_OPENCV)
+  find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+endif()
 find_package(Threads REQUIRED)
 
 # Warnings are errors in our own code only (third-party targets are SYSTEM includes).
@@ -42,10 +51,16 @@ endif()
 
 file(GLOB_RECURSE DEEPIG_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cpp/deepig/*.cc)
 list(FILTER DEEPIG_CORE_SOURCES EXCLUDE REGEX "_test\\.cc$")
+if(NOT DEEPIG_WITH_OPENCV)
+  list(FILTER DEEPIG_CORE_SOURCES EXCLUDE REGEX "human_renderer\\.cc$")
+endif()
 add_library(deepig_core STATIC ${DEEPIG_CORE_SOURCES})
 target_include_directories(deepig_core PUBLIC ${PROJECT_SOURCE_DIR}/cpp)
-target_include_directories(deepig_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(deepig_core PUBLIC Eigen3::Eigen ${OpenCV_LIBS} Threads::Threads)
+target_link_libraries(deepig_core PUBLIC Eigen3::Eigen Threads::Threads)
+if(DEEPIG_WITH_OPENCV)
+  target_include_directories(deepig_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(deepig_core PUBLIC ${OpenCV_LIBS})
+endif()
 target_compile_options(deepig_core PRIVATE ${DEEPIG_WARNINGS})
 # std::sqrt and friends need not set errno: without this, GCC keeps every sqrt a scalar
 # call guarded for negative inputs, and loops such as Adam's update do not vectorise.
@@ -75,14 +90,22 @@ endif()
 
 if(DEEPIG_BUILD_TESTS)
   enable_testing()
-  find_package(GTest REQUIRED)
+  if(DEEPIG_GTEST_SOURCE)
+    add_subdirectory(${DEEPIG_GTEST_SOURCE} ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+  else()
+    find_package(GTest REQUIRED)
+  endif()
   include(GoogleTest)
   file(GLOB_RECURSE DEEPIG_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cpp/deepig/*_test.cc)
+  if(NOT DEEPIG_WITH_OPENCV)
+    list(FILTER DEEPIG_TEST_SOURCES EXCLUDE REGEX "human_renderer_test\\.cc$")
+  endif()
   foreach(test_src ${DEEPIG_TEST_SOURCES})
     get_filename_component(test_name ${test_src} NAME_WE)
     add_executable(${test_name} ${test_src})
     target_link_libraries(${test_name} PRIVATE deepig_core GTest::gtest GTest::gtest_main)
     target_compile_options(${test_name} PRIVATE ${DEEPIG_WARNINGS})
+    target_compile_definitions(${test_name} PRIVATE DEEPIG_HAVE_OPENCV=$<BOOL:${DEEPIG_WITH_OPENCV}>)
     gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60)
   endforeach()
 endif()

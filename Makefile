@@ -10,7 +10,7 @@ PY_TEST_DEPS := torch==2.13.0 tensorboardX numpy gymnasium pettingzoo pillow mat
 PY_ECOSYSTEM_DEPS := torch==2.13.0 stable-baselines3==2.9.2 "ray[rllib]==2.61.0" torchrl==0.15.0
 JOBS ?= 2
 
-.PHONY: demo test deps build cpp-test cpp-tsan py-test lint bench clean fuzz
+.PHONY: demo test deps build cpp-test cpp-tsan cpp-portable py-test lint bench clean fuzz
 
 deps:
 	@if ! dpkg -s $(APT_PACKAGES) >/dev/null 2>&1; then \
@@ -44,6 +44,22 @@ cpp-tsan: deps
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/evaluator_test
 	TSAN_OPTIONS=halt_on_error=1 ./build/tsan/training_stats_test
 
+# The C++ core and its tests cross-compiled for aarch64 (no x86 intrinsics, no -march,
+# no OpenCV: every concept but the human renderer) and run under qemu-user
+# (docs/architecture.md, "Portability").
+PORTABLE_APT := g++-aarch64-linux-gnu qemu-user
+cpp-portable: deps
+	@if ! dpkg -s $(PORTABLE_APT) >/dev/null 2>&1; then \
+	  echo "installing Debian packages: $(PORTABLE_APT)"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(PORTABLE_APT); \
+	fi
+	cmake -S . -B build/aarch64 -G Ninja -DCMAKE_TOOLCHAIN_FILE=cmake/aarch64-linux-gnu.cmake \
+	  -DCMAKE_BUILD_TYPE=Release -DDEEPIG_BUILD_TESTS=ON -DDEEPIG_NATIVE=OFF \
+	  -DDEEPIG_WITH_OPENCV=OFF -DDEEPIG_GTEST_SOURCE=/usr/src/googletest
+	cmake --build build/aarch64 -j $(JOBS)
+	# The thread-count determinism test takes 2 min under qemu; it runs natively and under TSan.
+	cd build/aarch64 && ctest --output-on-failure -j $(JOBS) -E ResultsDoNotDependOnTheThreadCount
+
 lint: deps
 	$(PYTHON) -m ruff check python tests benchmarks tools examples
 	clang-format --dry-run --Werror $$(find cpp -name '*.h' -o -name '*.cc')
@@ -52,7 +68,7 @@ py-test: build
 	$(PYTHON) -m pytest -q tests
 	$(PYTHON) -m mypy.stubtest deepig._core
 
-test: cpp-test cpp-tsan py-test lint
+test: cpp-test cpp-tsan cpp-portable py-test lint
 
 # The property-based tests of tests/fuzz/ with the deep profile (1500 examples per
 # property; make test runs them with 40).

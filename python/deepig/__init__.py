@@ -4,6 +4,8 @@ A fast C++ core (``deepig._core``) with a PettingZoo parallel environment
 (:func:`parallel_env`) and a batched numpy API (:class:`VecEnv`).
 """
 
+from importlib import metadata as _metadata
+
 from deepig import datasets, gp, planners
 from deepig._core import (
     NUM_ACTIONS,
@@ -30,7 +32,8 @@ from deepig.vector import VecEnv
 # deepig.adapters and import their libraries only when imported themselves.
 _register_gym_envs()
 
-__version__ = "0.1.0"
+#: The installed distribution's version (pyproject.toml is the one place it is written).
+__version__ = _metadata.version("deepig")
 
 __all__ = [
     "CONFIG_FIELDS",

@@ -284,7 +284,7 @@ class GradientWorker:
         *,
         index: int = 0,
         seed: int = 0,
-        units: int = 4,
+        units: int = 8,
         tmax: int = 20,
         gamma: float = 0.7,
         gae_lambda: float = 1.0,

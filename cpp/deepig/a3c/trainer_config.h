@@ -26,7 +26,7 @@ struct TrainerConfig {
   double clip_ratio = 0.2;
   bool normalize_advantage = false;
   int threads = 2;           // worker threads
-  int units_per_thread = 4;  // basic units (environments) each thread steps together
+  int units_per_thread = 8;  // basic units (environments) each thread steps together (the study's)
   uint64_t seed = 0;
 
   // Budget of one Train() call; 0 means no limit (at least one must be set).

@@ -1,12 +1,18 @@
 // The float vector the hand-blocked kernels (conv3x3s2.cc, packed_gemm.cc) are written
 // in: GCC/Clang vector extensions of the widest width the build targets, 16 floats on
-// AVX-512, 8 on AVX/AVX2, 4 otherwise (SSE2), with the number of vector registers the
-// kernels' register tiles are sized for. One source serves every x86 build; a*b + c is
-// contracted into FMA where the target has it.
+// AVX-512, 8 on AVX/AVX2, 4 otherwise (SSE2 on x86, NEON on aarch64, or whatever the
+// compiler makes of a 16-byte vector elsewhere), with the number of vector registers the
+// kernels' register tiles are sized for. One source serves every build; a*b + c is
+// contracted into FMA where the target has it. The x86 intrinsics below are only the
+// fast paths of operations that also have a plain vector-extension form
+// (docs/architecture.md, "Portability"; make test-portable builds and runs the C++ tests
+// for aarch64 under qemu).
 #ifndef DEEPIG_NN_SIMD_H_
 #define DEEPIG_NN_SIMD_H_
 
+#if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
+#endif
 
 #include <cstddef>
 #include <cstdint>
@@ -21,6 +27,9 @@ inline constexpr int kRegisters = 32;
 #elif defined(__AVX__)
 inline constexpr int kWidth = 8;
 inline constexpr int kRegisters = 16;
+#elif defined(__aarch64__)
+inline constexpr int kWidth = 4;  // NEON: 32 128-bit registers
+inline constexpr int kRegisters = 32;
 #else
 inline constexpr int kWidth = 4;
 inline constexpr int kRegisters = 16;

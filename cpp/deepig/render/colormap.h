@@ -1,5 +1,8 @@
 // The viridis palette the observation renderer uses (paper Sec. IV-C): OpenCV's
-// COLORMAP_VIRIDIS, computed once through OpenCV into 256-entry lookup tables.
+// COLORMAP_VIRIDIS as a 256-entry table (viridis_table.inc, written from OpenCV by
+// tools/gen_viridis_table.py) and its gray levels by OpenCV's COLOR_BGR2GRAY formula, so
+// the core renders observations without OpenCV (docs/architecture.md, "Portability");
+// colormap_test checks both against OpenCV itself.
 #ifndef DEEPIG_RENDER_COLORMAP_H_
 #define DEEPIG_RENDER_COLORMAP_H_
 

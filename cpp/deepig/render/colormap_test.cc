@@ -2,8 +2,29 @@
 
 #include <gtest/gtest.h>
 
+#if DEEPIG_HAVE_OPENCV
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#endif
+
 namespace deepig {
 namespace {
+
+#if DEEPIG_HAVE_OPENCV
+// The tables are OpenCV's own: applyColorMap and cvtColor on the 256-level ramp.
+TEST(ColormapTest, TablesAreOpenCvs) {
+  cv::Mat ramp(256, 1, CV_8UC1);
+  for (int i = 0; i < 256; ++i) ramp.at<uint8_t>(i, 0) = static_cast<uint8_t>(i);
+  cv::Mat colour, gray;
+  cv::applyColorMap(ramp, colour, cv::COLORMAP_VIRIDIS);
+  cv::cvtColor(colour, gray, cv::COLOR_BGR2GRAY);
+  for (int i = 0; i < 256; ++i) {
+    const cv::Vec3b c = colour.at<cv::Vec3b>(i, 0);
+    EXPECT_EQ(ViridisBgrLut()[i], (std::array<uint8_t, 3>{c[0], c[1], c[2]})) << i;
+    EXPECT_EQ(ViridisGrayLut()[i], static_cast<float>(gray.at<uint8_t>(i, 0)) / 255.0f) << i;
+  }
+}
+#endif
 
 TEST(ColormapTest, ViridisEndpointsAndGrayConversion) {
   const auto& bgr = ViridisBgrLut();

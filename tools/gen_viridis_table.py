@@ -22,7 +22,9 @@ def main() -> None:
     rows = [f"    {{{b}, {g}, {r}}}," for b, g, r in bgr.tolist()]
     OUT.write_text(
         "// OpenCV's COLORMAP_VIRIDIS, colour q as (B, G, R): written by "
-        "tools/gen_viridis_table.py.\n// clang-format off\n" + "\n".join(rows) + "\n// clang-format on\n"
+        "tools/gen_viridis_table.py.\n// clang-format off\n"
+        + "\n".join(rows)
+        + "\n// clang-format on\n"
     )
     print(f"wrote {OUT}")
 

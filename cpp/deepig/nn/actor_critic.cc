@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <utility>
 
 #include "deepig/common/rng.h"
 #include "deepig/nn/adam.h"
@@ -27,11 +28,20 @@ void Grow(V* v, size_t n) {
   if (v->size() < n) v->resize(n);
 }
 
-// Per-layer indices into ActorCriticLayout::params() (see the constructor's order).
+// Every tensor's index into ActorCriticLayout::params(), by name, in the constructor's
+// order: the conv layers' weight and bias, then the LSTM's and the heads' tensors
+// (ActorCriticLayout's constructor checks these against the names).
+struct Heads {
+  size_t lstm_w_ih, lstm_w_hh, lstm_b_ih, lstm_b_hh;
+  size_t critic_w, critic_b, actor_w, actor_b;
+};
 struct ParamIndex {
   static size_t ConvWeight(int k) { return 2 * static_cast<size_t>(k); }
   static size_t ConvBias(int k) { return 2 * static_cast<size_t>(k) + 1; }
-  static size_t Lstm(int layers, int j) { return 2 * static_cast<size_t>(layers) + j; }
+  static Heads After(int layers) {
+    const size_t b = 2 * static_cast<size_t>(layers);
+    return {b, b + 1, b + 2, b + 3, b + 4, b + 5, b + 6, b + 7};
+  }
 };
 
 PaddedConvShape LayerShape(const ActorCriticLayout& layout, int k, int batch) {
@@ -192,6 +202,21 @@ ActorCriticLayout::ActorCriticLayout(const ActorCriticConfig& config) : config_(
   add("critic_linear.bias", {1});
   add("actor_linear.weight", {c.actions, c.hidden});
   add("actor_linear.bias", {c.actions});
+  // The kernels address tensors through ParamIndex: its names and this order agree.
+  const Heads h = ParamIndex::After(c.conv_layers);
+  const std::pair<size_t, const char*> named[] = {{h.lstm_w_ih, "lstm.weight_ih"},
+                                                  {h.lstm_w_hh, "lstm.weight_hh"},
+                                                  {h.lstm_b_ih, "lstm.bias_ih"},
+                                                  {h.lstm_b_hh, "lstm.bias_hh"},
+                                                  {h.critic_w, "critic_linear.weight"},
+                                                  {h.critic_b, "critic_linear.bias"},
+                                                  {h.actor_w, "actor_linear.weight"},
+                                                  {h.actor_b, "actor_linear.bias"},
+                                                  {ParamIndex::ConvWeight(0), "conv1.weight"},
+                                                  {ParamIndex::ConvBias(0), "conv1.bias"}};
+  for (const auto& [index, name] : named) {
+    if (params_[index].name != name) throw std::logic_error("ParamIndex disagrees with the layout");
+  }
 }
 
 int ActorCriticLayout::feature_size() const {
@@ -288,14 +313,14 @@ void ActorCritic<T>::Pack(const T* params, PackedWeights<T>* pack, bool lstm_pan
                          pack->conv_forward.data() + o, pack->conv_backward.data() + o);
   }
   const int layers = cfg.conv_layers, hid = cfg.hidden, g4 = 4 * cfg.hidden;
-  const T* w_hh = params + specs[ParamIndex::Lstm(layers, 1)].offset;
+  const T* w_hh = params + specs[ParamIndex::After(layers).lstm_w_hh].offset;
   const PackedShape hh_back{g4, hid};
   Grow(&pack->lstm_hh_back, hh_back.size());
   PackB(hh_back, w_hh, static_cast<size_t>(hid), /*transpose=*/false, pack->lstm_hh_back.data());
   pack->lstm_panels = lstm_panels;
   if (lstm_panels) {
     const int feat = layout_.feature_size();
-    const T* w_ih = params + specs[ParamIndex::Lstm(layers, 0)].offset;
+    const T* w_ih = params + specs[ParamIndex::After(layers).lstm_w_ih].offset;
     const PackedShape ih{feat, g4}, hh{hid, g4};
     Grow(&pack->lstm_ih, ih.size());
     Grow(&pack->lstm_hh, hh.size());
@@ -388,26 +413,27 @@ void ActorCritic<T>::Forward(const T* params, int batch, const T* obs, const T* 
     PackedGemm(PackedShape{hid, g4}, batch, cache->h_in.data(), static_cast<size_t>(hid),
                pack->lstm_hh.data(), cache->gates.data(), static_cast<size_t>(g4), true);
   } else {
-    DotGemm<T>(batch, g4,
-               {cache->features.data(), feat, params + specs[ParamIndex::Lstm(layers, 0)].offset,
-                feat, static_cast<int>(feat)},
-               {cache->h_in.data(), static_cast<size_t>(hid),
-                params + specs[ParamIndex::Lstm(layers, 1)].offset, static_cast<size_t>(hid), hid},
-               cache->gates.data(), static_cast<size_t>(g4), false);
+    DotGemm<T>(
+        batch, g4,
+        {cache->features.data(), feat, params + specs[ParamIndex::After(layers).lstm_w_ih].offset,
+         feat, static_cast<int>(feat)},
+        {cache->h_in.data(), static_cast<size_t>(hid),
+         params + specs[ParamIndex::After(layers).lstm_w_hh].offset, static_cast<size_t>(hid), hid},
+        cache->gates.data(), static_cast<size_t>(g4), false);
   }
-  LstmCellPointwiseForward(batch, hid, cache->c_in.data(),
-                           params + specs[ParamIndex::Lstm(layers, 2)].offset,
-                           params + specs[ParamIndex::Lstm(layers, 3)].offset, cache->gates.data(),
-                           cache->h_out.data(), cache->c_out.data(), cache->tanh_c.data());
+  LstmCellPointwiseForward(
+      batch, hid, cache->c_in.data(), params + specs[ParamIndex::After(layers).lstm_b_ih].offset,
+      params + specs[ParamIndex::After(layers).lstm_b_hh].offset, cache->gates.data(),
+      cache->h_out.data(), cache->c_out.data(), cache->tanh_c.data());
   std::copy(cache->h_out.begin(), cache->h_out.begin() + state, h_out);
   std::copy(cache->c_out.begin(), cache->c_out.begin() + state, c_out);
 
   LinearForward(batch, hid, 1, cache->h_out.data(),
-                params + specs[ParamIndex::Lstm(layers, 4)].offset,
-                params + specs[ParamIndex::Lstm(layers, 5)].offset, value);
+                params + specs[ParamIndex::After(layers).critic_w].offset,
+                params + specs[ParamIndex::After(layers).critic_b].offset, value);
   LinearForward(batch, hid, cfg.actions, cache->h_out.data(),
-                params + specs[ParamIndex::Lstm(layers, 6)].offset,
-                params + specs[ParamIndex::Lstm(layers, 7)].offset, log_probs);
+                params + specs[ParamIndex::After(layers).actor_w].offset,
+                params + specs[ParamIndex::After(layers).actor_b].offset, log_probs);
   LogSoftmaxForward(batch, cfg.actions, log_probs, log_probs);
 }
 
@@ -454,8 +480,9 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
   const size_t ld_h = RowStride<T>(static_cast<size_t>(hid));  // ws.h_in's rows
   // The LSTM's two weight matrices (96% of the parameters, adjacent) are written by their
   // products below; the rest of grads lies before and after them.
-  T* const lstm_w_begin = g(ParamIndex::Lstm(layers, 0));
-  T* const lstm_w_end = g(ParamIndex::Lstm(layers, 1)) + specs[ParamIndex::Lstm(layers, 1)].size;
+  T* const lstm_w_begin = g(ParamIndex::After(layers).lstm_w_ih);
+  T* const lstm_w_end =
+      g(ParamIndex::After(layers).lstm_w_hh) + specs[ParamIndex::After(layers).lstm_w_hh].size;
   T* const grads_end = grads + layout_.num_params();
   if (!accumulate) {
     // The rest is accumulated into, so it starts from zero.
@@ -484,10 +511,12 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
     std::copy(dh_cur, dh_cur + state, dh_total);
     const T* dv = dvalue + static_cast<size_t>(t) * batch;
     const T* dl = dlogits + static_cast<size_t>(t) * batch * na;
-    LinearBackward(batch, hid, 1, cache.h_out.data(), p(ParamIndex::Lstm(layers, 4)), dv,
-                   g(ParamIndex::Lstm(layers, 4)), g(ParamIndex::Lstm(layers, 5)), dh_total);
-    LinearBackward(batch, hid, na, cache.h_out.data(), p(ParamIndex::Lstm(layers, 6)), dl,
-                   g(ParamIndex::Lstm(layers, 6)), g(ParamIndex::Lstm(layers, 7)), dh_total);
+    LinearBackward(batch, hid, 1, cache.h_out.data(), p(ParamIndex::After(layers).critic_w), dv,
+                   g(ParamIndex::After(layers).critic_w), g(ParamIndex::After(layers).critic_b),
+                   dh_total);
+    LinearBackward(batch, hid, na, cache.h_out.data(), p(ParamIndex::After(layers).actor_w), dl,
+                   g(ParamIndex::After(layers).actor_w), g(ParamIndex::After(layers).actor_b),
+                   dh_total);
     T* dz = ws.dgates.data() + static_cast<size_t>(t) * batch * g4;
     T* dc_prev = ws.dc_prev.data();
     std::fill(dc_prev, dc_prev + state, T(0));
@@ -517,22 +546,23 @@ void ActorCritic<T>::BackwardRollout(const T* params, const ActorCriticCache<T>*
   double lstm_sq = 0.0;
   double* sq = grad_sq_norm != nullptr ? &lstm_sq : nullptr;
   RowGemm(g4, feat, rows, dz_t, static_cast<size_t>(rows), ws.features.data(),
-          static_cast<size_t>(feat), g(ParamIndex::Lstm(layers, 0)), static_cast<size_t>(feat),
-          accumulate, sq);
+          static_cast<size_t>(feat), g(ParamIndex::After(layers).lstm_w_ih),
+          static_cast<size_t>(feat), accumulate, sq);
   RowGemm(g4, hid, rows, dz_t, static_cast<size_t>(rows), ws.h_in.data(), ld_h,
-          g(ParamIndex::Lstm(layers, 1)), static_cast<size_t>(hid), accumulate, sq);
+          g(ParamIndex::After(layers).lstm_w_hh), static_cast<size_t>(hid), accumulate, sq);
   // Both LSTM biases get the column sums of dz.
   T* dbias = ws.dbias.data();
   std::fill(dbias, dbias + g4, T(0));
   AddColumnSums(rows, g4, ws.dgates.data(), dbias);
-  T* db_ih = g(ParamIndex::Lstm(layers, 2));
-  T* db_hh = g(ParamIndex::Lstm(layers, 3));
+  T* db_ih = g(ParamIndex::After(layers).lstm_b_ih);
+  T* db_hh = g(ParamIndex::After(layers).lstm_b_hh);
   for (int j = 0; j < g4; ++j) {
     db_ih[j] += dbias[j];
     db_hh[j] += dbias[j];
   }
-  RowGemm(rows, feat, g4, ws.dgates.data(), static_cast<size_t>(g4), p(ParamIndex::Lstm(layers, 0)),
-          static_cast<size_t>(feat), ws.dfeatures.data(), static_cast<size_t>(feat), false);
+  RowGemm(rows, feat, g4, ws.dgates.data(), static_cast<size_t>(g4),
+          p(ParamIndex::After(layers).lstm_w_ih), static_cast<size_t>(feat), ws.dfeatures.data(),
+          static_cast<size_t>(feat), false);
 
   // The conv stack of each step (no recurrence: any order), its weight gradients summed
   // over the rollout in the kernels' layout and converted once at the end.

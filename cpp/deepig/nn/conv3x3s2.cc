@@ -359,6 +359,9 @@ inline uint32_t Bits(float x) {
 // The outputs of uniform windows met so far in one call: the value's bits, the window's
 // kernel rows, and its 32 outputs.
 struct UniformOutputs {
+  // Distinct (value, kernel rows) pairs kept: a picture has 2-4 grays (x 3 row cases at
+  // the borders), so 32 is never reached on the observations; a uniform window met when
+  // all are taken is simply computed (the same bits), so the size bounds only the reuse.
   static constexpr int kCapacity = 32;
   int size = 0, last = -1;
   uint32_t bits[kCapacity];
@@ -385,41 +388,18 @@ inline uint32_t UniformWindows1(const float* row_in, ptrdiff_t in_row, int ky0, 
   // vert bit i: column i holds one value down the kernel rows; horiz bit i: columns i and
   // i + 1 of the first kernel row hold the same value.
   uint64_t vert = 0, horiz = 0;
-#if defined(__AVX512F__)
   for (int c = 0; c < cols; c += 16) {
-    const __mmask16 here =
-        static_cast<__mmask16>(cols - c >= 16 ? 0xFFFF : (1u << (cols - c)) - 1u);
-    const __mmask16 next =
-        static_cast<__mmask16>(cols - c - 1 >= 16 ? 0xFFFF : (1u << (cols - c - 1)) - 1u);
-    const __m512i a = _mm512_maskz_loadu_epi32(here, r0 + c);
-    __mmask16 v = here;
+    const int here = std::min(16, cols - c), next = std::min(16, cols - c - 1);
+    uint32_t v = here >= 16 ? 0xFFFFu : (1u << here) - 1u;
     for (int ky = ky0 + 1; ky < ky1; ++ky) {
-      const __m512i b = _mm512_maskz_loadu_epi32(here, r0 + (ky - ky0) * in_row + c);
-      v = _mm512_mask_cmpeq_epi32_mask(v, a, b);
+      v &= simd::SameBitsMask16(r0 + c, r0 + (ky - ky0) * in_row + c, here);
     }
-    const __m512i right = _mm512_maskz_loadu_epi32(next, r0 + c + 1);
-    const __mmask16 h = _mm512_mask_cmpeq_epi32_mask(next, a, right);
     vert |= static_cast<uint64_t>(v) << c;
-    horiz |= static_cast<uint64_t>(h) << c;
+    horiz |= static_cast<uint64_t>(simd::SameBitsMask16(r0 + c, r0 + c + 1, next)) << c;
   }
-#else
-  for (int c = 0; c < cols; ++c) {
-    const uint32_t a = Bits(r0[c]);
-    bool v = true;
-    for (int ky = ky0 + 1; ky < ky1; ++ky) v = v && Bits(r0[(ky - ky0) * in_row + c]) == a;
-    vert |= static_cast<uint64_t>(v) << c;
-    if (c + 1 < cols) horiz |= static_cast<uint64_t>(Bits(r0[c + 1]) == a) << c;
-  }
-#endif
   // Window x covers columns 2x .. 2x + 2.
   const uint64_t at = vert & (vert >> 1) & (vert >> 2) & horiz & (horiz >> 1);
-#if defined(__BMI2__)
-  return static_cast<uint32_t>(_pext_u64(at, 0x5555555555555555ull)) & ((1u << n) - 1u);
-#else
-  uint32_t windows = 0;
-  for (int x = 0; x < n; ++x) windows |= static_cast<uint32_t>((at >> (2 * x)) & 1u) << x;
-  return windows;
-#endif
+  return simd::EvenBits(at) & ((1u << n) - 1u);
 }
 
 void ForwardIn1(const PaddedConvShape& s, const float* in, const float* wf, const float* bias,
@@ -523,14 +503,7 @@ inline bool SameBits32(const float* a, const float* b) {
     std::memcpy(&y, b + v * kW, sizeof(y));
     diff |= x ^ y;
   }
-#if defined(__AVX512F__)
-  return _mm512_test_epi32_mask(reinterpret_cast<__m512i>(diff), reinterpret_cast<__m512i>(diff)) ==
-         0;
-#else
-  int32_t any = 0;
-  for (int i = 0; i < kW; ++i) any |= diff[i];
-  return any == 0;
-#endif
+  return simd::AllZero(diff);
 }
 
 // Whether all nine taps of the window at w (row stride in_row) hold the same 32 values
@@ -553,6 +526,10 @@ inline bool ReadsBorder(const PaddedConvShape& s, int y, int x) {
 // The 32-vectors of the uniform windows met so far in one call (each a pointer to a
 // window's first tap), the newest searched first.
 struct KeptVectors {
+  // Distinct 32-vectors kept: one per uniform region of the observation that the first
+  // layer saw (2-4 grays, so 16 leaves room); when all are taken a uniform window is
+  // computed as any other (the same bits), so the size bounds only the reuse. 16 vectors
+  // of 32 floats stay in L1 with the gather tiles' data.
   static constexpr int kCapacity = 16;
   int size = 0;
   const float* in[kCapacity];
@@ -588,7 +565,10 @@ void ForwardIn32(const PaddedConvShape& s, const float* in, const float* wf, con
   // first such window's own, in the output).
   KeptVectors kept;
   float* kept_out[KeptVectors::kCapacity];
-  // Copies waiting for their source's gather tile.
+  // Copies waiting for their source's gather tile: at most one output row's windows
+  // are added between two checks, and the queue is drained when another row might not
+  // fit (copy_all below), so 256 (about 23 rows of the second layer's 11 windows) only
+  // sets how often it is drained.
   constexpr int kCopies = 256;
   int copies = 0;
   float* copy_dst[kCopies];

@@ -91,6 +91,49 @@ inline VecF Pow2(VecF n) {
 #endif
 }
 
+// Bit i for i < n <= 16: whether the floats a[i] and b[i] hold the same bits (so -0 and
+// +0 differ and a NaN matches only itself). Reads a[0..n) and b[0..n) only: one masked
+// compare of 16 lanes on AVX-512, a loop otherwise.
+inline uint32_t SameBitsMask16(const float* a, const float* b, int n) {
+#if defined(__AVX512F__)
+  const __mmask16 m = static_cast<__mmask16>(n >= 16 ? 0xFFFF : (1u << n) - 1u);
+  return _mm512_mask_cmpeq_epi32_mask(m, _mm512_maskz_loadu_epi32(m, a),
+                                      _mm512_maskz_loadu_epi32(m, b));
+#else
+  uint32_t mask = 0;
+  for (int i = 0; i < n; ++i) {
+    uint32_t x, y;
+    std::memcpy(&x, a + i, sizeof(x));
+    std::memcpy(&y, b + i, sizeof(y));
+    mask |= static_cast<uint32_t>(x == y) << i;
+  }
+  return mask;
+#endif
+}
+
+// The even bits of x packed together: bit i of the result is bit 2i of x (one pext with
+// BMI2, a loop otherwise).
+inline uint32_t EvenBits(uint64_t x) {
+#if defined(__BMI2__)
+  return static_cast<uint32_t>(_pext_u64(x, 0x5555555555555555ull));
+#else
+  uint32_t out = 0;
+  for (int i = 0; i < 32; ++i) out |= static_cast<uint32_t>((x >> (2 * i)) & 1u) << i;
+  return out;
+#endif
+}
+
+// Whether every lane of v is zero.
+inline bool AllZero(VecI v) {
+#if defined(__AVX512F__)
+  return _mm512_test_epi32_mask(reinterpret_cast<__m512i>(v), reinterpret_cast<__m512i>(v)) == 0;
+#else
+  int32_t any = 0;
+  for (int i = 0; i < kWidth; ++i) any |= v[i];
+  return any == 0;
+#endif
+}
+
 // One inner index of a register tile's product: acc[r][v] += a[r * lda] * b[v] for r < R,
 // v < V (R broadcasts of a column of a against V vectors of a row of b), the step that
 // packed_gemm's and row_gemm's tiles repeat along their inner index.

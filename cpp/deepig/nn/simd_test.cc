@@ -104,5 +104,28 @@ TEST(SimdTest, TransposeTransposesASquareBlock) {
   }
 }
 
+TEST(SimdTest, BitMasksAgreeWithPlainLoops) {
+  float a[17], b[17];
+  for (int i = 0; i < 17; ++i) a[i] = b[i] = 0.25f * static_cast<float>(i);
+  b[3] = -0.0f;  // differs from a[3] = 0.75
+  a[0] = 0.0f;
+  b[0] = -0.0f;  // +0 against -0: only bit patterns count
+  b[5] = 9.0f;
+  a[7] = b[7] = std::numeric_limits<float>::quiet_NaN();  // the same NaN bits: equal
+  const uint32_t all = simd::SameBitsMask16(a, b, 16);
+  uint32_t expected = 0xFFFFu & ~((1u << 0) | (1u << 3) | (1u << 5));
+  EXPECT_EQ(all, expected);
+  EXPECT_EQ(simd::SameBitsMask16(a, b, 3), expected & 0x7u);
+  EXPECT_EQ(simd::SameBitsMask16(a, b, 0), 0u);
+  const uint64_t x = 0b1101100111ull | (1ull << 62);
+  uint32_t even = 0;
+  for (int i = 0; i < 32; ++i) even |= static_cast<uint32_t>((x >> (2 * i)) & 1u) << i;
+  EXPECT_EQ(simd::EvenBits(x), even);
+  simd::VecI z{};
+  EXPECT_TRUE(simd::AllZero(z));
+  z[simd::kWidth - 1] = 1 << 30;
+  EXPECT_FALSE(simd::AllZero(z));
+}
+
 }  // namespace
 }  // namespace deepig::nn

@@ -164,18 +164,7 @@ def _train(args: argparse.Namespace) -> int:
     trainer = Trainer(
         threads=args.threads, tensorboard=args.tensorboard, **trainer_kwargs(args), **options
     )
-    try:
-        trainer.train()
-    except KeyboardInterrupt:
-        print(f"interrupted: saved {trainer.checkpoint_path}", file=sys.stderr)
-        return 130
-    last = trainer.rows[-1]
-    print(
-        f"done: {trainer.agent_steps:,} agent-steps, {trainer.updates:,} updates; held-out AUC "
-        f"{last['mean_auc']:.2f} ± {last['std_auc']:.2f}; wrote {args.out}/checkpoint.ckpt, "
-        f"learning_curve.csv, learning_curve.png"
-    )
-    return 0
+    return _run_trainer(trainer, args.out)
 
 
 def _train_ray(args: argparse.Namespace, options: dict[str, Any]) -> int:
@@ -184,19 +173,30 @@ def _train_ray(args: argparse.Namespace, options: dict[str, Any]) -> int:
     trainer = DistributedTrainer(
         address=address, workers=args.workers, **trainer_kwargs(args), **options
     )
+    return _run_trainer(trainer, args.out)
+
+
+def _run_trainer(trainer: Any, out: Path) -> int:
+    """Trains, and says what was done (130 after Ctrl-C, which saves a checkpoint first)."""
     try:
         trainer.train()
     except KeyboardInterrupt:
         print(f"interrupted: saved {trainer.checkpoint_path}", file=sys.stderr)
         return 130
     last = trainer.rows[-1]
-    by_worker = ", ".join(
-        f"{k}: {v:,}" for k, v in sorted(trainer.stats["updates_by_worker"].items())
-    )
+    if isinstance(trainer, DistributedTrainer):
+        by_worker = ", ".join(
+            f"{k}: {v:,}" for k, v in sorted(trainer.stats["updates_by_worker"].items())
+        )
+        counts = (
+            f"{trainer.agent_steps_done:,} agent-steps, {trainer.updates:,} updates "
+            f"(by worker {by_worker})"
+        )
+    else:
+        counts = f"{trainer.agent_steps:,} agent-steps, {trainer.updates:,} updates"
     print(
-        f"done: {trainer.agent_steps_done:,} agent-steps, {trainer.updates:,} updates "
-        f"(by worker {by_worker}); held-out AUC {last['mean_auc']:.2f} ± {last['std_auc']:.2f}; "
-        f"wrote {args.out}/checkpoint.ckpt, learning_curve.csv, learning_curve.png"
+        f"done: {counts}; held-out AUC {last['mean_auc']:.2f} ± {last['std_auc']:.2f}; "
+        f"wrote {out}/checkpoint.ckpt, learning_curve.csv, learning_curve.png"
     )
     return 0
 

@@ -53,17 +53,9 @@ from deepig.train import (
 #: The most Ray worker actors one trainer starts.
 MAX_WORKERS = 4096
 
-#: Options of a worker's rollout (Table I names).
-_ROLLOUT_OPTIONS = (
-    "gamma",
-    "gae_lambda",
-    "value_coef",
-    "entropy_coef",
-    "max_grad_norm",
-    "tmax",
-    "reward_scale",
-)
+#: Table I's options of the parameter server's Adam, and (the rest) of a worker's rollout.
 _ADAM_OPTIONS = ("lr", "beta1", "beta2", "eps")
+_ROLLOUT_OPTIONS = tuple(k for k in TABLE_I if k not in _ADAM_OPTIONS)
 _MASK64 = (1 << 64) - 1
 
 

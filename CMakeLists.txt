@@ -26,7 +26,7 @@ option(DEEPIG_BUILD_PYTHON "Build the deepig._core Python module" ${DEEPIG_PYTHO
 option(DEEPIG_NATIVE "Compile for the building machine's CPU (-march=native)" ON)
 set(DEEPIG_SANITIZE "" CACHE STRING "Sanitizers for the C++ tests, e.g. address,undefined or thread")
 # OpenCV draws the human-view frames and writes videos (render/human_renderer); the rest of
-# the core needs none, so a build without it (make test-portable's aarch64 build) has
+# the core needs none, so a build without it (make cpp-portable's aarch64 build) has
 # every concept but that one. The Python module needs it.
 option(DEEPIG_WITH_OPENCV "Build the human renderer and video writer (needs OpenCV)" ON)
 # GoogleTest built from source (e.g. /usr/src/googletest) instead of an installed one:
@@ -120,6 +120,10 @@ if(DEEPIG_BUILD_BENCHMARKS)
   endforeach()
 endif()
 
+if(DEEPIG_BUILD_PYTHON AND NOT DEEPIG_WITH_OPENCV)
+  message(FATAL_ERROR "the Python module needs OpenCV (render_rgb, write_video): "
+                      "DEEPIG_WITH_OPENCV=ON")
+endif()
 if(DEEPIG_BUILD_PYTHON)
   find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 CONFIG REQUIRED)

@@ -1,5 +1,5 @@
 # Cross build for 64-bit Arm Linux with Debian's g++-aarch64-linux-gnu; the tests run under
-# qemu-user (make test-portable, docs/architecture.md "Portability"). Eigen is header-only
+# qemu-user (make cpp-portable, docs/architecture.md "Portability"). Eigen is header-only
 # and taken from the build machine.
 set(CMAKE_SYSTEM_NAME Linux)
 set(CMAKE_SYSTEM_PROCESSOR aarch64)

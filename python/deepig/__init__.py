@@ -33,7 +33,10 @@ from deepig.vector import VecEnv
 _register_gym_envs()
 
 #: The installed distribution's version (pyproject.toml is the one place it is written).
-__version__ = _metadata.version("deepig")
+try:
+    __version__ = _metadata.version("deepig")
+except _metadata.PackageNotFoundError:  # a source tree on sys.path, not installed
+    __version__ = "0+unknown"
 
 __all__ = [
     "CONFIG_FIELDS",

@@ -161,7 +161,7 @@ def plot_learning_curves(
     return _save(fig, out)
 
 
-def plot_run_curve(curve: Path, label: str, title: str) -> None:
+def plot_run_curve(curve: Path, label: str, title: str, stacklevel: int = 3) -> None:
     """A trainer's end-of-run ``learning_curve.png`` beside its CSV ``curve``. Optional
     (matplotlib is the ``plot`` extra): a failure warns and never replaces the
     training's own outcome (docs/training.md)."""
@@ -171,5 +171,5 @@ def plot_run_curve(curve: Path, label: str, title: str) -> None:
         warnings.warn(
             f"{curve.with_suffix('.png').name} not written ({type(e).__name__}: {e}); the "
             f"curve is in {curve}",
-            stacklevel=3,
+            stacklevel=stacklevel,
         )

@@ -585,6 +585,7 @@ class DistributedTrainer(RunFiles):
                     self.curve_path,
                     f"DeepIG N={self.metadata['robots']}, {self.num_workers} Ray workers",
                     f"MR-A3C on Ray, {self.metadata['task']}",
+                    stacklevel=4,  # train -> _train -> plot_run_curve
                 )
         if error is not None:
             raise error

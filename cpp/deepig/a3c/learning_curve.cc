@@ -27,12 +27,14 @@ LearningCurve::LearningCurve(const Config& env, const nn::ActorCriticConfig& net
       seeds_(EvalSeeds(options_.eval_episodes, options_.eval_seed_base)) {}
 
 void LearningCurve::Start(double wall_seconds, int64_t env_steps) {
+  std::lock_guard<std::mutex> lock(mu_);
   last_wall_ = wall_seconds;
   last_steps_ = env_steps;
 }
 
 CurveRow LearningCurve::Record(const std::vector<float>& params, double wall_seconds,
                                int64_t env_steps, int64_t updates, const StatsSummary& train) {
+  std::lock_guard<std::mutex> lock(mu_);
   CurveRow row;
   row.wall_seconds = wall_seconds;
   row.env_steps = env_steps;
@@ -60,12 +62,13 @@ void LearningCurve::Append(const CurveRow& row) const {
   if (path.empty()) return;
   std::ifstream probe(path);
   const bool fresh = !probe.good() || probe.peek() == std::ifstream::traits_type::eof();
-  // A curve begun without the training columns (an older version, resumed, or the
-  // other trainer) keeps its six columns.
+  // A curve that exists keeps its columns: six when it was begun without the training
+  // columns (an older version, or the Ray trainer), all fourteen otherwise (a trainer
+  // without training statistics then writes them as 0, as a run's first row has them).
   std::string header;
   if (!fresh) std::getline(probe, header);
   const bool six_columns =
-      !options_.training_stats || (!fresh && header.find("entropy") == std::string::npos);
+      fresh ? !options_.training_stats : header.find("entropy") == std::string::npos;
   probe.close();
   std::ofstream out(path, std::ios::app);
   if (!out) throw std::invalid_argument("cannot write learning curve '" + path + "'");

@@ -7,6 +7,7 @@
 #define DEEPIG_A3C_LEARNING_CURVE_H_
 
 #include <cstdint>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -52,7 +53,8 @@ class LearningCurve {
 
   // Evaluates `params` on the held-out seeds, appends the row to the CSV (when a path
   // is set; std::invalid_argument naming the file when it cannot be written) and
-  // returns it.
+  // returns it. Thread-safe: rows are recorded one at a time (the Ray parameter server
+  // may be asked for one from two calls at once).
   CurveRow Record(const std::vector<float>& params, double wall_seconds, int64_t env_steps,
                   int64_t updates, const StatsSummary& train = {});
 
@@ -62,6 +64,7 @@ class LearningCurve {
  private:
   void Append(const CurveRow& row) const;
 
+  std::mutex mu_;
   Config env_;
   nn::ActorCriticConfig net_;
   CurveOptions options_;

@@ -81,6 +81,17 @@ TEST(LearningCurveTest, SixColumnsWithoutTrainingStatsAndOnOldCurves) {
   EXPECT_EQ(lines[1], "1.000,10,1,0.000000,0.000000,0.000000");
   EXPECT_EQ(lines[2], "2.000,20,2,0.000000,0.000000,0.000000");
   std::remove(path.c_str());
+  // The other way round: a curve begun with the training columns keeps all fourteen.
+  options.training_stats = true;
+  LearningCurve(c.env, net, options).Record(params, 1.0, 10, 1);
+  options.training_stats = false;
+  LearningCurve(c.env, net, options).Record(params, 2.0, 20, 2);
+  const auto both = Lines(path);
+  ASSERT_EQ(both.size(), 3u);
+  EXPECT_EQ(both[0], LearningCurve::Header(true));
+  // steps_per_second counts from the new curve object's start (0 s, 0 steps): 20 / 2.
+  EXPECT_EQ(both[2], "2.000,20,2,0.000000,0.000000,0.000000,10.0,0.000000,0,0,0,0,0,0.000000");
+  std::remove(path.c_str());
 }
 
 TEST(LearningCurveTest, UnwritablePathNamesTheFile) {

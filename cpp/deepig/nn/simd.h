@@ -5,7 +5,7 @@
 // kernels' register tiles are sized for. One source serves every build; a*b + c is
 // contracted into FMA where the target has it. The x86 intrinsics below are only the
 // fast paths of operations that also have a plain vector-extension form
-// (docs/architecture.md, "Portability"; make test-portable builds and runs the C++ tests
+// (docs/architecture.md, "Portability"; make cpp-portable builds and runs the C++ tests
 // for aarch64 under qemu).
 #ifndef DEEPIG_NN_SIMD_H_
 #define DEEPIG_NN_SIMD_H_

@@ -7,35 +7,16 @@
 namespace deepig::nn {
 
 namespace {
+
 inline double ClipReward(double r) { return std::clamp(r, -1.0, 1.0); }
-}  // namespace
 
-template <typename T>
-void A3cTargets(int steps, int batch, const T* values, const T* rewards, const T* bootstrap,
-                const A3cHyper& hyper, T* returns, T* gae) {
-  for (int b = 0; b < batch; ++b) {
-    double ret = static_cast<double>(bootstrap[b]);
-    double v_next = ret;
-    double adv = 0.0;
-    for (int t = steps - 1; t >= 0; --t) {
-      const size_t k = static_cast<size_t>(t) * batch + b;
-      const double r = ClipReward(static_cast<double>(rewards[k])) * hyper.reward_scale;
-      const double v = static_cast<double>(values[k]);
-      ret = hyper.gamma * ret + r;
-      adv = adv * hyper.gamma * hyper.gae_lambda + (r + hyper.gamma * v_next - v);
-      v_next = v;
-      returns[k] = static_cast<T>(ret);
-      gae[k] = static_cast<T>(adv);
-    }
-  }
-}
-
-template <typename T>
-T A3cLoss(int steps, int batch, int actions, const T* values, const T* log_probs,
-          const int* action_taken, const T* rewards, const T* bootstrap, const A3cHyper& hyper,
-          T* dvalues, T* dlogits, A3cStats* stats) {
-  double policy_loss = 0.0, value_loss = 0.0;
-  double pg_sum = 0.0, entropy_sum = 0.0, abs_error_sum = 0.0, reward_sum = 0.0;
+// The one backward recursion of the n-step returns and GAE (in double, robot by robot,
+// last step first): calls f(k, clipped reward, return R_k, value V_k, GAE_k) for every
+// robot-step k = t * batch + b. A3cTargets stores them; A3cLoss turns them into its loss
+// terms in this same order.
+template <typename T, typename F>
+void ForEachTarget(int steps, int batch, const T* values, const T* rewards, const T* bootstrap,
+                   const A3cHyper& hyper, F&& f) {
   for (int b = 0; b < batch; ++b) {
     double ret = static_cast<double>(bootstrap[b]);
     double v_next = ret;
@@ -46,24 +27,49 @@ T A3cLoss(int steps, int batch, int actions, const T* values, const T* log_probs
       const double r = clipped * hyper.reward_scale;
       const double v = static_cast<double>(values[k]);
       ret = hyper.gamma * ret + r;
-      const double advantage = ret - v;
-      abs_error_sum += std::abs(advantage);
-      reward_sum += clipped;
-      value_loss += 0.5 * advantage * advantage;
       gae = gae * hyper.gamma * hyper.gae_lambda + (r + hyper.gamma * v_next - v);
       v_next = v;
-
-      const T* lp = log_probs + k * actions;
-      const double entropy = PolicyEntropy(lp, actions);
-      const int a = action_taken[k];
-      policy_loss -= static_cast<double>(lp[a]) * gae + hyper.entropy_coef * entropy;
-      pg_sum -= static_cast<double>(lp[a]) * gae;
-      entropy_sum += entropy;
-
-      dvalues[k] = static_cast<T>(-hyper.value_coef * advantage);
-      PolicyLogitGradient(lp, actions, a, -gae, hyper.entropy_coef, entropy, dlogits + k * actions);
+      f(k, clipped, ret, v, gae);
     }
   }
+}
+
+}  // namespace
+
+template <typename T>
+void A3cTargets(int steps, int batch, const T* values, const T* rewards, const T* bootstrap,
+                const A3cHyper& hyper, T* returns, T* gae) {
+  ForEachTarget(steps, batch, values, rewards, bootstrap, hyper,
+                [&](size_t k, double, double ret, double, double adv) {
+                  returns[k] = static_cast<T>(ret);
+                  gae[k] = static_cast<T>(adv);
+                });
+}
+
+template <typename T>
+T A3cLoss(int steps, int batch, int actions, const T* values, const T* log_probs,
+          const int* action_taken, const T* rewards, const T* bootstrap, const A3cHyper& hyper,
+          T* dvalues, T* dlogits, A3cStats* stats) {
+  double policy_loss = 0.0, value_loss = 0.0;
+  double pg_sum = 0.0, entropy_sum = 0.0, abs_error_sum = 0.0, reward_sum = 0.0;
+  ForEachTarget(steps, batch, values, rewards, bootstrap, hyper,
+                [&](size_t k, double clipped, double ret, double v, double gae) {
+                  const double advantage = ret - v;
+                  abs_error_sum += std::abs(advantage);
+                  reward_sum += clipped;
+                  value_loss += 0.5 * advantage * advantage;
+
+                  const T* lp = log_probs + k * actions;
+                  const double entropy = PolicyEntropy(lp, actions);
+                  const int a = action_taken[k];
+                  policy_loss -= static_cast<double>(lp[a]) * gae + hyper.entropy_coef * entropy;
+                  pg_sum -= static_cast<double>(lp[a]) * gae;
+                  entropy_sum += entropy;
+
+                  dvalues[k] = static_cast<T>(-hyper.value_coef * advantage);
+                  PolicyLogitGradient(lp, actions, a, -gae, hyper.entropy_coef, entropy,
+                                      dlogits + k * actions);
+                });
   if (stats) {
     stats->policy_loss += pg_sum;
     stats->value_loss += value_loss;

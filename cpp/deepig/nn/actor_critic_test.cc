@@ -10,6 +10,7 @@
 #include "deepig/nn/a3c_loss.h"
 #include "deepig/nn/gradient_check.h"
 #include "deepig/nn/layers.h"
+#include "deepig/nn/reference_layers.h"
 
 namespace deepig::nn {
 namespace {

@@ -4,8 +4,8 @@
 // (output pixel (y, x) reads padded rows 2y .. 2y + 2 and columns 2x .. 2x + 2). Each
 // pixel's channels are contiguous, so the window is 9 contiguous channel vectors.
 //
-// This is the layout the actor-critic runs on (actor_critic.cc); layers.h keeps the
-// general channel-major Conv2d, the reference these kernels are tested against
+// This is the layout the actor-critic runs on (actor_critic.cc); reference_layers.h (test-only)
+// keeps the general channel-major Conv2d, the reference these kernels are tested against
 // (conv3x3s2_test.cc). For float with 32 output channels and 1 or 32 input channels (the
 // network's shapes) the kernels are hand-blocked register tiles written on simd.h's
 // vectors (no im2col, no GEMM packing); every other case runs plain loops with the same

@@ -12,11 +12,12 @@
 #include "deepig/common/rng.h"
 #include "deepig/nn/gradient_check.h"
 #include "deepig/nn/layers.h"
+#include "deepig/nn/reference_layers.h"
 
 namespace deepig::nn {
 namespace {
 
-// The general channel-major Conv2d of layers.h (itself checked against a direct
+// The general channel-major Conv2d of reference_layers.h (itself checked against a direct
 // convolution and by central differences) is the reference.
 ConvShape Reference(const PaddedConvShape& p) {
   ConvShape s;

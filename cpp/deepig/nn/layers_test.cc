@@ -7,6 +7,7 @@
 
 #include "deepig/common/rng.h"
 #include "deepig/nn/gradient_check.h"
+#include "deepig/nn/reference_layers.h"
 
 namespace deepig::nn {
 namespace {

@@ -55,6 +55,19 @@ template <typename T>
 void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward_w, const T* bias,
                          T* out);
 
+// The forward's implementations, by name (docs/architecture.md, "How to add a kernel
+// variant"): kPlain, the plain loops (any type and channel counts: the reference of the
+// others); kTiles, the register tiles computing every window; kUniformReuse, the tiles
+// computing each uniform window once (the same bits as kTiles). kAuto is the dispatcher's
+// own choice: kUniformReuse where the tiles apply (float, 32 outputs, 1 or 32 inputs),
+// kPlain elsewhere.
+enum class ConvVariant { kAuto, kPlain, kTiles, kUniformReuse };
+
+// Conv3x3S2EluForward by the named variant, for tests and benchmarks; std::invalid_argument
+// when the tiles are asked for on a shape they do not cover.
+void Conv3x3S2EluForwardWith(ConvVariant variant, const PaddedConvShape& s, const float* in,
+                             const float* forward_w, const float* bias, float* out);
+
 // The same for float, computing every window in place (the tiled kernels without the
 // reuse of uniform windows): what the reuse is tested against, bit for bit. For tests and
 // benchmarks.

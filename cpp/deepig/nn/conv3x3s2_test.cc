@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 #include <ostream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -323,6 +324,55 @@ TEST(Conv3x3S2UniformTest, SameBitsAsEveryWindow32) {
 
 // An independent check of the fused ELU: central differences of a projection of the
 // output, in double.
+// Every named variant against the plain loops (the reference), on random inputs and on
+// cell pictures; the tiled ones agree with each other bit for bit (the uniform-window
+// test above), the plain loops to rounding. A variant the shape does not allow is refused.
+TEST(Conv3x3S2VariantTest, EveryVariantMatchesThePlainLoops) {
+  Rng rng(41);
+  for (const int in_ch : {1, 32}) {
+    PaddedConvShape s;
+    s.batch = 3;
+    s.in_h = 11;
+    s.in_w = 9;
+    s.in_ch = in_ch;
+    std::vector<float> in(s.in_size(), 0.0f), wf(s.weight_size()), wb(s.weight_size()),
+        w(s.weight_size()), bias(32);
+    for (int b = 0; b < s.batch; ++b) {
+      for (int y = 1; y <= s.in_h; ++y) {
+        for (int x = 1; x <= s.in_w; ++x) {
+          for (int c = 0; c < in_ch; ++c) {
+            // Runs of equal values, so that the reuse has uniform windows to find.
+            const float v = static_cast<float>((x / 3 + y / 4) % 3) - 1.0f;
+            in[((static_cast<size_t>(b) * (s.in_h + 2) + y) * (s.in_w + 2) + x) * in_ch + c] =
+                rng.Uniform() < 0.2 ? static_cast<float>(rng.Uniform() - 0.5) : v;
+          }
+        }
+      }
+    }
+    for (float& v : w) v = static_cast<float>(rng.Uniform() - 0.5);
+    for (float& v : bias) v = static_cast<float>(rng.Uniform() - 0.5);
+    PackConv3x3S2Weights(s, w.data(), wf.data(), wb.data());
+    std::vector<float> plain(s.out_size(), 0.0f);
+    Conv3x3S2EluForwardWith(ConvVariant::kPlain, s, in.data(), wf.data(), bias.data(),
+                            plain.data());
+    for (const ConvVariant v :
+         {ConvVariant::kAuto, ConvVariant::kTiles, ConvVariant::kUniformReuse}) {
+      std::vector<float> out(s.out_size(), 0.0f);
+      Conv3x3S2EluForwardWith(v, s, in.data(), wf.data(), bias.data(), out.data());
+      for (size_t i = 0; i < out.size(); ++i) {
+        ASSERT_NEAR(out[i], plain[i], 1e-5)
+            << "variant " << static_cast<int>(v) << ", in " << in_ch;
+      }
+    }
+  }
+  PaddedConvShape other;
+  other.in_ch = 3;
+  std::vector<float> buf(other.in_size() + other.out_size() + other.weight_size() + 32, 0.0f);
+  EXPECT_THROW(Conv3x3S2EluForwardWith(ConvVariant::kTiles, other, buf.data(), buf.data(),
+                                       buf.data(), buf.data()),
+               std::invalid_argument);
+}
+
 TEST(Conv3x3S2GradTest, CentralDifferences) {
   const PaddedConvShape s = Shape(2, 3, 4, 7, 5);
   Rng rng(5);

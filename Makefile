@@ -6,7 +6,7 @@ PIP := $(PYTHON) -m pip
 APT_PACKAGES := libeigen3-dev libopencv-dev libgtest-dev clang-format
 PY_BUILD_DEPS := "scikit-build-core>=0.10" "pybind11>=2.12" cmake ninja
 PY_TEST_DEPS := torch==2.13.0 tensorboardX numpy gymnasium pettingzoo pillow matplotlib pytest ruff opencv-python-headless nbclient nbformat ipykernel scikit-learn rasterio xarray netCDF4 hypothesis mypy
-# The RL libraries the adapters plug into (issue 6); torch stays pinned to 2.13.0.
+# The RL libraries the adapters plug into (docs/ecosystem.md); torch stays pinned to 2.13.0.
 PY_ECOSYSTEM_DEPS := torch==2.13.0 stable-baselines3==2.9.2 "ray[rllib]==2.61.0" torchrl==0.15.0
 JOBS ?= 2
 

@@ -20,7 +20,7 @@ from deepig import plots
 from deepig.evaluate import DEFAULT_SEED, Evaluation, evaluate
 from deepig.shipped import agent_name, available, curve_path, info, load_named
 
-#: The paper's DeepIG / meander AUC ratios (Sec. V-B) and our targets (issue 5).
+#: The paper's DeepIG / meander AUC ratios (Sec. V-B), which RESULTS.md's tables compare with.
 PAPER_RATIO = {"boxes": 0.78, "gaussian": 0.85}
 TARGET_RATIO = {"boxes": 0.75, "gaussian": 0.82}
 #: The paper's lab run: steps until every cell was measured, N = 1, 2, 3 (Sec. V-E).

@@ -1,5 +1,5 @@
 // Configuration of one DeepIG environment (paper Sec. II, V-A; behaviour spec
-// shared/spec/environment.md). Every default below is the spec's default.
+// docs/semantics.md). Every default below is the behaviour spec's default.
 #ifndef DEEPIG_ENV_CONFIG_H_
 #define DEEPIG_ENV_CONFIG_H_
 

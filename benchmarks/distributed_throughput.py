@@ -89,7 +89,7 @@ def rollout_only(seconds: float, robots: int, units: int) -> float:
     import deepig
     from deepig import _core
 
-    worker = _core.GradientWorker(deepig.make_config(num_robots=robots), units=units)
+    worker = _core.GradientWorker(deepig.make_config(num_robots=robots), units_per_thread=units)
     server = _core.ParameterServer()
     worker.set_params(server.params())
     steps, start = 0, time.perf_counter()

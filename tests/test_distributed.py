@@ -38,7 +38,7 @@ def _small_config(robots: int = 2) -> _core.Config:
 def test_first_adam_step_moves_every_parameter_with_a_gradient_by_lr():
     """A pushed gradient reaches the shared Adam: Adam's first step is lr * sign(g)."""
     server = _core.ParameterServer(8, 8, seed=0, lr=1e-3)
-    worker = _core.GradientWorker(_small_config(), index=0, units=2, tmax=5)
+    worker = _core.GradientWorker(_small_config(), index=0, units_per_thread=2, tmax=5)
     before = server.params()
     worker.set_params(before)
     grad, agent_steps, episodes, loss = worker.rollout()
@@ -59,8 +59,8 @@ def test_first_adam_step_moves_every_parameter_with_a_gradient_by_lr():
 def test_rollouts_follow_the_parameters_and_count_episodes():
     config = _small_config()
     server = _core.ParameterServer(8, 8, seed=1)
-    a = _core.GradientWorker(config, index=0, units=2, tmax=5)
-    b = _core.GradientWorker(config, index=0, units=2, tmax=5)
+    a = _core.GradientWorker(config, index=0, units_per_thread=2, tmax=5)
+    b = _core.GradientWorker(config, index=0, units_per_thread=2, tmax=5)
     a.set_params(server.params())
     b.set_params(server.params() * 1.5)
     ga, _, _, _ = a.rollout()
@@ -74,7 +74,7 @@ def test_rollouts_follow_the_parameters_and_count_episodes():
 
 def test_server_checkpoint_is_the_trainers_format(tmp_path):
     server = _core.ParameterServer(8, 8, seed=4, metadata=json.dumps({"task": "boxes"}))
-    worker = _core.GradientWorker(_small_config(), index=1, units=1, tmax=4)
+    worker = _core.GradientWorker(_small_config(), index=1, units_per_thread=1, tmax=4)
     for _ in range(3):
         worker.set_params(server.params())
         grad, steps, episodes, _ = worker.rollout()
@@ -98,7 +98,7 @@ def test_server_checkpoint_is_the_trainers_format(tmp_path):
 def test_bad_input_is_a_value_error_naming_the_parameter(tmp_path):
     config = _small_config()
     server = _core.ParameterServer(8, 8)
-    worker = _core.GradientWorker(config, units=1, tmax=3)
+    worker = _core.GradientWorker(config, units_per_thread=1, tmax=3)
     with pytest.raises(ValueError, match="set_params"):
         worker.rollout()
     with pytest.raises(ValueError, match="params has 3 values"):

@@ -63,15 +63,29 @@ def _stub_defaults(owner: str, function: str) -> dict:
 
 def test_stub_defaults_are_the_cpp_trainer_defaults():
     """Table I is written once, in C++ (TrainerConfig): the stub's keyword defaults of the
-    functions taking its options must be those (docs/architecture.md)."""
+    nn functions taking its options must be those (docs/architecture.md); GradientWorker
+    and ParameterServer take the options as keywords through the same table."""
     core = _core.trainer_defaults()
-    core = {**core, "units": core["units_per_thread"]}
     for owner, function in [
-        ("GradientWorker", "__init__"),
-        ("ParameterServer", "__init__"),
         ("", "nn_rollout_loss_and_grad"),
         ("", "nn_adam_step"),
     ]:
         defaults = {k: v for k, v in _stub_defaults(owner, function).items() if k in core}
         assert defaults, (owner, function)
         assert defaults == {k: core[k] for k in defaults}, (owner, function)
+
+
+def test_workers_take_the_trainers_options_by_name():
+    """GradientWorker and ParameterServer apply their keywords through the trainer's table:
+    the defaults are the trainer's, and a name that is not one of their options is refused."""
+    import deepig
+    import pytest
+
+    worker = _core.GradientWorker(deepig.make_config(rows=4, cols=4, obs_height=8, obs_width=8))
+    assert worker.units == _core.trainer_defaults()["units_per_thread"]
+    with pytest.raises(TypeError, match="unknown GradientWorker option 'lr'"):
+        _core.GradientWorker(deepig.make_config(), lr=1e-3)
+    with pytest.raises(TypeError, match="unknown ParameterServer option 'gamma'"):
+        _core.ParameterServer(42, 42, gamma=0.9)
+    with pytest.raises(TypeError, match="'tmax' must be an int"):
+        _core.GradientWorker(deepig.make_config(), tmax=2.5)

@@ -3,6 +3,7 @@
 #include <pybind11/functional.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -21,53 +22,6 @@ namespace deepig::bindings {
 namespace {
 
 using a3c::TrainerConfig;
-
-// Applies a dict of trainer options (the names of TrainerConfig::Fields()): a TypeError
-// for an unknown name or a value of the wrong kind, a ValueError for an int beyond
-// +-(2**31 - 1) (+-2**62 for max_agent_steps) or a bad seed; the ranges are
-// TrainerConfig::Validate's.
-void ApplyOptions(TrainerConfig* c, const py::dict& options) {
-  for (const auto& item : options) {
-    const std::string key = py::str(item.first);
-    const py::handle v = item.second;
-    const FieldSpec<TrainerConfig>* field = FindField(TrainerConfig::Fields(), key);
-    if (field == nullptr) throw py::type_error("unknown trainer option '" + key + "'");
-    auto wrong = [&](const char* what) {
-      return py::type_error("trainer option '" + key + "' must be " + what);
-    };
-    auto as_int = [&](long long lo, long long hi) -> long long {
-      if (!py::isinstance<py::int_>(v) || py::isinstance<py::bool_>(v)) throw wrong("an int");
-      const py::int_ i = py::reinterpret_borrow<py::int_>(v);
-      if (i < py::int_(lo) || i > py::int_(hi)) {
-        throw py::value_error("trainer option '" + key + "' is out of range, got " +
-                              py::str(v).cast<std::string>());
-      }
-      return v.cast<long long>();
-    };
-    std::visit(
-        [&](auto ref) {
-          using T = std::decay_t<decltype(ref(*c))>;
-          if constexpr (std::is_same_v<T, double>) {
-            if (!py::isinstance<py::float_>(v) && !py::isinstance<py::int_>(v)) {
-              throw wrong("a number");
-            }
-            ref(*c) = v.cast<double>();
-          } else if constexpr (std::is_same_v<T, bool>) {
-            if (!py::isinstance<py::bool_>(v)) throw wrong("a bool");
-            ref(*c) = v.cast<bool>();
-          } else if constexpr (std::is_same_v<T, std::string>) {
-            if (!py::isinstance<py::str>(v)) throw wrong("a str");
-            ref(*c) = v.cast<std::string>();
-          } else if constexpr (std::is_same_v<T, uint64_t>) {
-            ref(*c) = SeedFrom(v);  // [0, 2**64 - 1], a ValueError naming the seed otherwise
-          } else {
-            constexpr long long kHi = std::is_same_v<T, int> ? (1LL << 31) - 1 : 1LL << 62;
-            ref(*c) = static_cast<T>(as_int(-kHi, kHi));  // Validate checks the range
-          }
-        },
-        field->ref);
-  }
-}
 
 py::dict CheckpointToDict(const a3c::Checkpoint& ck) {
   py::dict d;
@@ -175,6 +129,58 @@ class PyPolicy {
 };
 
 }  // namespace
+
+// Applies a dict of trainer options (the names of TrainerConfig::Fields()): a TypeError
+// for an unknown name or a value of the wrong kind, a ValueError for an int beyond
+// +-(2**31 - 1) (+-2**62 for max_agent_steps) or a bad seed; the ranges are
+// TrainerConfig::Validate's.
+void ApplyTrainerOptions(a3c::TrainerConfig* c, const py::dict& options, const char* owner,
+                         const std::vector<std::string>& allowed) {
+  for (const auto& item : options) {
+    const std::string key = py::str(item.first);
+    const py::handle v = item.second;
+    const FieldSpec<a3c::TrainerConfig>* field = FindField(a3c::TrainerConfig::Fields(), key);
+    const bool taken =
+        allowed.empty() || std::find(allowed.begin(), allowed.end(), key) != allowed.end();
+    if (field == nullptr || !taken) {
+      throw py::type_error("unknown " + std::string(owner) + " option '" + key + "'");
+    }
+    auto wrong = [&](const char* what) {
+      return py::type_error("trainer option '" + key + "' must be " + what);
+    };
+    auto as_int = [&](long long lo, long long hi) -> long long {
+      if (!py::isinstance<py::int_>(v) || py::isinstance<py::bool_>(v)) throw wrong("an int");
+      const py::int_ i = py::reinterpret_borrow<py::int_>(v);
+      if (i < py::int_(lo) || i > py::int_(hi)) {
+        throw py::value_error("trainer option '" + key + "' is out of range, got " +
+                              py::str(v).cast<std::string>());
+      }
+      return v.cast<long long>();
+    };
+    std::visit(
+        [&](auto ref) {
+          using T = std::decay_t<decltype(ref(*c))>;
+          if constexpr (std::is_same_v<T, double>) {
+            if (!py::isinstance<py::float_>(v) && !py::isinstance<py::int_>(v)) {
+              throw wrong("a number");
+            }
+            ref(*c) = v.cast<double>();
+          } else if constexpr (std::is_same_v<T, bool>) {
+            if (!py::isinstance<py::bool_>(v)) throw wrong("a bool");
+            ref(*c) = v.cast<bool>();
+          } else if constexpr (std::is_same_v<T, std::string>) {
+            if (!py::isinstance<py::str>(v)) throw wrong("a str");
+            ref(*c) = v.cast<std::string>();
+          } else if constexpr (std::is_same_v<T, uint64_t>) {
+            ref(*c) = SeedFrom(v);  // [0, 2**64 - 1], a ValueError naming the seed otherwise
+          } else {
+            constexpr long long kHi = std::is_same_v<T, int> ? (1LL << 31) - 1 : 1LL << 62;
+            ref(*c) = static_cast<T>(as_int(-kHi, kHi));  // Validate checks the range
+          }
+        },
+        field->ref);
+  }
+}
 
 py::dict CurveRowToDict(const a3c::CurveRow& r) {
   py::dict d;
@@ -304,7 +310,7 @@ void InitA3c(py::module_& mod) {
       .def(py::init([](const Config& env, const py::dict& options) {
              TrainerConfig c;
              c.env = env;
-             ApplyOptions(&c, options);
+             ApplyTrainerOptions(&c, options, "trainer", {});
              return std::make_unique<a3c::Trainer>(c);
            }),
            py::arg("config"), py::arg("options"))

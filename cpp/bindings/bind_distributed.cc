@@ -34,23 +34,20 @@ py::array_t<float> ToArray(const std::vector<float>& v) {
 // serialised (the C++ worker is single-threaded).
 class PyGradientWorker {
  public:
-  PyGradientWorker(const Config& env, int index, const py::handle& seed, int units, int tmax,
-                   double gamma, double gae_lambda, double value_coef, double entropy_coef,
-                   double max_grad_norm, double reward_scale) {
+  PyGradientWorker(const Config& env, int index, const py::handle& seed,
+                   const py::kwargs& options) {
     if (index < 0) throw py::value_error("index must be >= 0, got " + std::to_string(index));
     a3c::TrainerConfig c;
     c.env = env;
     c.seed = SeedFrom(seed);
-    c.units_per_thread = units;
-    c.tmax = tmax;
-    c.hyper.gamma = gamma;
-    c.hyper.gae_lambda = gae_lambda;
-    c.hyper.value_coef = value_coef;
-    c.hyper.entropy_coef = entropy_coef;
-    c.max_grad_norm = max_grad_norm;
-    c.hyper.reward_scale = reward_scale;
+    ApplyTrainerOptions(&c, options, "GradientWorker", kRolloutOptions);
     worker_ = std::make_unique<a3c::GradientWorker>(c, index);
   }
+
+  // The trainer options a rollout uses (TrainerConfig::ValidateRollout's).
+  inline static const std::vector<std::string> kRolloutOptions = {
+      "units_per_thread", "tmax",         "gamma",         "gae_lambda",
+      "value_coef",       "entropy_coef", "max_grad_norm", "reward_scale"};
 
   void SetParams(const py::handle& params) {
     const FloatArray a = FlatParams(params, worker_->num_params(), "params");
@@ -97,23 +94,19 @@ class PyGradientWorker {
 }  // namespace
 
 void InitDistributed(py::module_& mod) {
-  // The keyword defaults are the trainer's (TrainerConfig, Table I): written once there.
-  const a3c::TrainerConfig kTrainerDefaults;
   py::class_<PyGradientWorker>(
       mod, "GradientWorker",
       "MR-A3C basic units and a local network: one rollout's clipped gradient for given "
       "parameters (the same loss, BPTT and clipping as the trainer's threads).")
-      .def(py::init<const Config&, int, const py::handle&, int, int, double, double, double, double,
-                    double, double>(),
+      .def(py::init(
+               [](const Config& env, int index, const py::handle& seed, const py::kwargs& options) {
+                 return std::make_unique<PyGradientWorker>(env, index, seed, options);
+               }),
            py::arg("config"), py::kw_only(), py::arg("index") = 0, py::arg("seed") = 0,
-           py::arg("units") = kTrainerDefaults.units_per_thread,
-           py::arg("tmax") = kTrainerDefaults.tmax, py::arg("gamma") = kTrainerDefaults.hyper.gamma,
-           py::arg("gae_lambda") = kTrainerDefaults.hyper.gae_lambda,
-           py::arg("value_coef") = kTrainerDefaults.hyper.value_coef,
-           py::arg("entropy_coef") = kTrainerDefaults.hyper.entropy_coef,
-           py::arg("max_grad_norm") = kTrainerDefaults.max_grad_norm,
-           py::arg("reward_scale") = kTrainerDefaults.hyper.reward_scale,
-           "index and seed pick the random streams (index i = the trainer's thread i).")
+           "index and seed pick the random streams (index i = the trainer's thread i); the "
+           "other keywords are the rollout's trainer options (units_per_thread, tmax, gamma, "
+           "gae_lambda, value_coef, entropy_coef, max_grad_norm, reward_scale), defaults "
+           "the trainer's (deepig.TABLE_I).")
       .def("set_params", &PyGradientWorker::SetParams, py::arg("params"),
            "Copies flat float32 parameters into the local network.")
       .def("rollout", &PyGradientWorker::Rollout,
@@ -178,20 +171,16 @@ void InitDistributed(py::module_& mod) {
       mod, "ParameterServer",
       "MR-A3C's global network, shared Adam and counters; checkpoints in the trainer's format.")
       .def(py::init([](py::ssize_t in_height, py::ssize_t in_width, const py::handle& seed,
-                       double lr, double beta1, double beta2, double eps,
-                       const std::string& metadata) {
-             nn::AdamConfig adam;
-             adam.lr = lr;
-             adam.beta1 = beta1;
-             adam.beta2 = beta2;
-             adam.eps = eps;
-             return std::make_unique<a3c::ParameterServer>(NetConfigFrom(in_height, in_width), adam,
-                                                           SeedFrom(seed), metadata);
+                       const std::string& metadata, const py::kwargs& options) {
+             a3c::TrainerConfig c;
+             ApplyTrainerOptions(&c, options, "ParameterServer", {"lr", "beta1", "beta2", "eps"});
+             return std::make_unique<a3c::ParameterServer>(NetConfigFrom(in_height, in_width),
+                                                           c.adam, SeedFrom(seed), metadata);
            }),
            py::arg("in_height") = 42, py::arg("in_width") = 42, py::kw_only(), py::arg("seed") = 0,
-           py::arg("lr") = kTrainerDefaults.adam.lr, py::arg("beta1") = kTrainerDefaults.adam.beta1,
-           py::arg("beta2") = kTrainerDefaults.adam.beta2,
-           py::arg("eps") = kTrainerDefaults.adam.eps, py::arg("metadata") = "")
+           py::arg("metadata") = "",
+           "The keywords lr, beta1, beta2, eps are the trainer's Adam options, defaults the "
+           "trainer's (deepig.TABLE_I).")
       .def(
           "apply",
           [](a3c::ParameterServer& s, const py::handle& grad, int64_t agent_steps,

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "deepig/a3c/learning_curve.h"
+#include "deepig/a3c/trainer_config.h"
 #include "deepig/common/fields.h"
 #include "deepig/env/config.h"
 #include "deepig/env/episode_recorder.h"
@@ -95,6 +96,13 @@ int64_t IntArg(const py::handle& h, const char* name, int64_t lo, int64_t hi);
 // RealArg accepts ints and floats (numpy ones too), not bools; finite, in [lo, hi].
 double RealArg(const py::handle& h, const char* name, double lo, double hi);
 bool BoolArg(const py::handle& h, const char* name);
+
+// Applies a dict of trainer options by the names of TrainerConfig::Fields() (the one way
+// options reach the C++ trainer and the gradient worker): TypeError for a name that is
+// not a field or not among `allowed` (empty: all), or a value of the wrong kind;
+// ValueError for an int out of range or a bad seed. `owner` names the caller in errors.
+void ApplyTrainerOptions(a3c::TrainerConfig* c, const py::dict& options, const char* owner,
+                         const std::vector<std::string>& allowed);
 
 // One read-write property per entry of S::Fields() (common/fields.h): a value of the
 // wrong type is pybind11's TypeError, as def_readwrite's.

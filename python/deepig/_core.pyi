@@ -279,19 +279,7 @@ class GradientWorker:
     """MR-A3C basic units and a local network: one rollout's clipped gradient."""
 
     def __init__(
-        self,
-        config: Config,
-        *,
-        index: int = 0,
-        seed: int = 0,
-        units: int = 8,
-        tmax: int = 20,
-        gamma: float = 0.7,
-        gae_lambda: float = 1.0,
-        value_coef: float = 0.5,
-        entropy_coef: float = 0.01,
-        max_grad_norm: float = 50.0,
-        reward_scale: float = 1.0,
+        self, config: Config, *, index: int = 0, seed: int = 0, **options: Any
     ) -> None: ...
     def set_params(self, params: npt.ArrayLike) -> None: ...
     def rollout(self) -> tuple[np.ndarray, int, int, float]: ...
@@ -337,11 +325,8 @@ class ParameterServer:
         in_width: int = 42,
         *,
         seed: int = 0,
-        lr: float = 1e-4,
-        beta1: float = 0.9,
-        beta2: float = 0.999,
-        eps: float = 1e-8,
         metadata: str = "",
+        **options: Any,
     ) -> None: ...
     def apply(self, grad: npt.ArrayLike, agent_steps: int = 0, episodes: int = 0) -> int: ...
     def params(self) -> np.ndarray: ...

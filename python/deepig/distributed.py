@@ -280,7 +280,7 @@ class WorkerActor:
         config = _rebuild_config(spec["env"], spec["task"], spec.get("dataset"))
         rollout = {k: spec["rollout"][k] for k in _ROLLOUT_OPTIONS}
         self.worker = _core.GradientWorker(
-            config, index=index, seed=self.seed, units=spec["units"], **rollout
+            config, index=index, seed=self.seed, units_per_thread=spec["units"], **rollout
         )
         self.rollouts = 0
 
@@ -408,7 +408,7 @@ class DistributedTrainer(RunFiles):
         # Fail here, in the driver, on options or a checkpoint that every actor would
         # fail on (the server runs on the driver's node, so it reads the same path).
         _core.GradientWorker(
-            self.env_config, units=units, **{k: table[k] for k in _ROLLOUT_OPTIONS}
+            self.env_config, units_per_thread=units, **{k: table[k] for k in _ROLLOUT_OPTIONS}
         )
         probe = _core.ParameterServer(
             self.env_config.obs_height,

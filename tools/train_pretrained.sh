@@ -12,7 +12,7 @@ COMMON=(--threads 2 --units 8 --eval-interval 30 --eval-episodes 50 --checkpoint
 declare -A ARGS=(
   [boxes-n1]="--task boxes --robots 1 --minutes 60 --preset tuned"
   [gaussian-n1]="--task gaussian --robots 1 --minutes 30 --preset tuned"
-  [boxes-n2]="--task boxes --robots 2 --agent-steps 10000000 --preset tuned"
+  [boxes-n2]="--task boxes --robots 2 --agent-steps 30000000 --preset tuned"
   [boxes-n1-gp]="--task boxes --robots 1 --estimator gp --agent-steps 1500000 --preset tuned"
   [gaussian-n1-gp]="--task gaussian --robots 1 --estimator gp --agent-steps 1500000 --preset tuned"
   [boxes-n3]="--task boxes --robots 3 --agent-steps 4000000 --preset tuned"
@@ -28,6 +28,9 @@ declare -A ARGS=(
 # scratch at N = 2, 2M agent-steps had given a policy worse than a random walk (paper
 # preset, RESULTS.md). The runs' exact commands are in each agent's NAME.json (they used
 # --eval-interval 60).
+# boxes-n2 (fourth session): the shipped one ran its 30M agent-steps in three calls (10M,
+# then +5M and +15M resumed from the full checkpoint; RESULTS.md, "Learning study",
+# section 8); boxes-n3 / n4 are still from the first 10M of that run.
 declare -A WARM=([boxes-n3]=boxes-n2 [boxes-n4]=boxes-n2)
 # Agents that start from a *shipped* agent's network (python/deepig/agents/NAME.ckpt,
 # policy only: Adam restarts from zero moments and the counters from 0, so the budget is

@@ -1,0 +1,108 @@
+"""How a multi-robot agent's collisions happen (issue 18): over greedy episodes on fresh
+seeds, each step on which two robots share a cell is counted by how they got there:
+both moved onto it, one moved onto the other's cell (which stayed), or they were on
+one cell already and moved together ("stayed together"). Also: the share of episodes
+with a collision, collision robot-steps per episode, and how long runs of colliding
+steps last.
+
+    python tools/collision_kinds.py pretrained:boxes-n2 --robots 2 --episodes 300
+    python tools/collision_kinds.py runs/s4/n2-ranked-long/checkpoint.ckpt --robots 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import deepig
+import numpy as np
+from deepig import _core
+from deepig.datasets import task_fields
+from deepig.shipped import load_named
+
+#: The first seed of the episodes, as tools/compare_agents.py's.
+FRESH_SEED = 7_000_000_000
+
+
+def analyse(agent: str, task: str, robots: int, episodes: int, seed: int) -> dict[str, object]:
+    """The counts for one agent (a checkpoint or ``pretrained:NAME``)."""
+    if agent.startswith("pretrained:"):
+        policy = load_named(agent.split(":", 1)[1])
+    else:
+        policy = deepig.Policy.load(agent)
+    env = policy.metadata.get("env", {})
+    fields = {k: env[k] for k in ("view", "others", "render") if k in env}
+    config = deepig.make_config(
+        **task_fields(task),
+        **fields,
+        num_robots=robots,
+        obs_height=policy.in_height,
+        obs_width=policy.in_width,
+    )
+    world = _core.World(config)
+    kinds = {"both_moved": 0, "onto_stationary": 0, "stayed_together": 0}
+    runs: list[int] = []
+    with_collision = 0
+    robot_steps = 0
+    for e in range(episodes):
+        world.reset(seed + e)
+        state = policy.initial_state(robots)
+        prev = np.array(world.positions)
+        run, had = 0, False
+        while not world.truncated:
+            actions, state = policy.act(world.observations(), state, greedy=True)
+            world.step(np.asarray(actions, dtype=np.int32))
+            pos = np.array(world.positions)
+            collided = np.array(world.collided, dtype=bool)
+            if collided.any():
+                had = True
+                robot_steps += int(collided.sum())
+                for i in range(robots):
+                    for j in range(i + 1, robots):
+                        if (pos[i] == pos[j]).all():
+                            if (prev[i] == prev[j]).all():
+                                kinds["stayed_together"] += 1
+                            elif (prev[i] == pos[i]).all() or (prev[j] == pos[j]).all():
+                                kinds["onto_stationary"] += 1
+                            else:
+                                kinds["both_moved"] += 1
+                run += 1
+            elif run:
+                runs.append(run)
+                run = 0
+            prev = pos
+        if run:
+            runs.append(run)
+        with_collision += had
+    return {
+        "agent": agent,
+        "others": env.get("others", "alike"),
+        "robots": robots,
+        "episodes": episodes,
+        "episodes_with_collision": with_collision / episodes,
+        "collision_robot_steps_per_episode": robot_steps / episodes,
+        "pair_steps": kinds,
+        "run_mean": float(np.mean(runs)) if runs else 0.0,
+        "run_max": max(runs) if runs else 0,
+    }
+
+
+def main() -> None:
+    """Prints the counts (and writes them as JSON with --json)."""
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("agent")
+    p.add_argument("--task", default="boxes")
+    p.add_argument("--robots", type=int, default=2)
+    p.add_argument("--episodes", type=int, default=300)
+    p.add_argument("--seed", type=int, default=FRESH_SEED)
+    p.add_argument("--json", default=None)
+    a = p.parse_args()
+    result = analyse(a.agent, a.task, a.robots, a.episodes, a.seed)
+    print(json.dumps(result, indent=2))
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(result, f, indent=2)
+
+
+if __name__ == "__main__":
+    main()

@@ -305,7 +305,7 @@ def test_worker_rollouts_equal_the_textbook_a3c_loop(nt, tmax):
     seed, index, units, gamma = 5, 1, 2, 0.9
     params = _lively_params(3, h, w)
     worker = _core.GradientWorker(
-        config, index=index, seed=seed, units=units, tmax=tmax, gamma=gamma
+        config, index=index, seed=seed, units_per_thread=units, tmax=tmax, gamma=gamma
     )
     worker.set_params(params)
     replay = Replay(config, seed, index, units, tmax, params, gamma=gamma)
@@ -352,7 +352,7 @@ def test_worker_action_frequencies_follow_the_softmax():
         config,
         index=0,
         seed=11,
-        units=units,
+        units_per_thread=units,
         tmax=tmax,
         gamma=0.0,
         entropy_coef=0.0,
@@ -436,7 +436,9 @@ def test_one_thread_trainer_is_the_worker_plus_adam():
     trainer.train()
     updates = trainer.updates
     assert updates > 20
-    worker = _core.GradientWorker(config, index=0, seed=seed, units=units, tmax=tmax, gamma=gamma)
+    worker = _core.GradientWorker(
+        config, index=0, seed=seed, units_per_thread=units, tmax=tmax, gamma=gamma
+    )
     params = deepig.nn_init(seed, h, w).copy()
     m, v = np.zeros_like(params), np.zeros_like(params)
     steps = 0

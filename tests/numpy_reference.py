@@ -113,6 +113,8 @@ class ReferenceEnv:
         others: ``"alike"`` (every other robot a centred vertical bar) or
             ``"ranked"`` (a robot with a higher index than the observer has its bar at
             the right edge of its cell).
+        auc_weighted_reward: multiply step t's non-collision reward by
+            ``(nt - t + 1) / nt``.
     """
 
     def __init__(
@@ -130,6 +132,7 @@ class ReferenceEnv:
         render: str = "measurements",
         view: str = "global",
         others: str = "alike",
+        auc_weighted_reward: bool = False,
     ) -> None:
         if rows < 1 or cols < 1:
             raise ValueError("rows and cols must be >= 1")
@@ -161,6 +164,7 @@ class ReferenceEnv:
         self.render = render
         self.view = view
         self.others = others
+        self.auc_weighted_reward = bool(auc_weighted_reward)
 
         self._lut = viridis_gray_lut()
         # Pixel extent of every cell row / column, and the cell index of every
@@ -435,6 +439,8 @@ class ReferenceEnv:
         else:
             gains = np.full(self.num_robots, e_prev - e_t, dtype=np.float64)
         rewards = np.clip(gains, 0.0, 1.0)
+        if self.auc_weighted_reward:
+            rewards *= (self.nt - self._t + 1) / self.nt  # self._t is this step, 1..nt
         rewards[collided] = -1.0
 
         truncated = self._t >= self.nt

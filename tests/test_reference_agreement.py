@@ -22,6 +22,8 @@ CASES = [
     dict(num_robots=4, others="ranked"),
     dict(num_robots=3, view="egocentric", others="ranked", eta=1.5),
     dict(num_robots=2, rows=3, cols=3, obs_height=5, obs_width=7, nt=30, others="ranked"),
+    dict(num_robots=3, eta=1.5, auc_weighted_reward=True),
+    dict(num_robots=2, reward_mode="team", nt=40, auc_weighted_reward=True),
 ]
 
 
@@ -40,6 +42,7 @@ def _reference_for(config: deepig.Config) -> ReferenceEnv:
         render=config.render,
         view=config.view,
         others=config.others,
+        auc_weighted_reward=config.auc_weighted_reward,
     )
 
 

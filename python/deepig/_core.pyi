@@ -46,6 +46,7 @@ class Config:
     dataset_order: str
     reward_mode: str
     coverage_bonus: float
+    auc_weighted_reward: bool
     render: str
     view: str
     others: str

@@ -151,6 +151,8 @@ def _train(args: argparse.Namespace) -> int:
         options["view"] = args.view
     if args.others:
         options["others"] = args.others
+    if args.auc_weighted_reward:
+        options["auc_weighted_reward"] = True
     if args.noise_std is not None:
         options["noise_std"] = args.noise_std
     if args.rows:
@@ -338,6 +340,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         default=None,
         help="alike: every other robot the same bar (the paper); ranked: a robot with a "
         "higher index drawn at the right of its cell (docs/semantics.md)",
+    )
+    t.add_argument(
+        "--auc-weighted-reward",
+        action="store_true",
+        help="weight step t's reward by (nt - t + 1) / nt, as the AUC counts it "
+        "(docs/semantics.md)",
     )
     t.add_argument(
         "--tensorboard", type=Path, default=None, help="write TensorBoard logs to this directory"

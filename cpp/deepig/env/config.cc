@@ -100,6 +100,8 @@ const std::vector<FieldSpec<Config>>& Config::Fields() {
       DEEPIG_FIELD(Config, reward_mode, "individual | team"),
       DEEPIG_FIELD(Config, coverage_bonus,
                    "reward added for measuring a cell no robot has measured"),
+      DEEPIG_FIELD(Config, auc_weighted_reward,
+                   "weight step t's reward by (nt - t + 1) / nt, the AUC's weighting"),
       DEEPIG_FIELD(Config, render, "measurements | estimate"),
       DEEPIG_FIELD(Config, view, "global | egocentric"),
       DEEPIG_FIELD(Config, others, "alike | ranked: how the other robots are drawn"),

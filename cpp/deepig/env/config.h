@@ -84,6 +84,11 @@ struct Config {
   // step (0 in the paper; a shaping option of the learning study, docs/semantics.md).
   // A collision's -1 still replaces the whole reward.
   double coverage_bonus = 0.0;
+  // Multiplies a robot's non-collision reward at step t (1..nt) by (nt - t + 1) / nt, so
+  // that with gamma = 1 the return of an episode is e_0 - AUC / nt: the IG reward paid
+  // as the AUC counts it, early information worth more than late (a learning-study
+  // option, docs/semantics.md). A collision's -1 is not weighted.
+  bool auc_weighted_reward = false;
   std::string render = "measurements";  // measurements | estimate
   // global: the paper's picture of the whole grid; egocentric: the same cells on a
   // (2 rows - 1) x (2 cols - 1) canvas centred on the observing robot, cells beyond the

@@ -187,6 +187,12 @@ void World::Step(const int* actions) {
     }
   }
 
+  if (config_.auc_weighted_reward) {
+    // Step t_ + 1 of nt: the AUC counts e_t for steps t..nt, nt - t_ of them.
+    const float weight = static_cast<float>(config_.nt - t_) / static_cast<float>(config_.nt);
+    for (int m = 0; m < n; ++m) rewards_[m] *= weight;
+  }
+
   std::fill(collided_.begin(), collided_.end(), 0);
   for (int m = 0; m < n; ++m) {
     for (int k = m + 1; k < n; ++k) {

@@ -85,6 +85,43 @@ TEST(WorldTest, TeamRewardIsTheTeamsErrorReduction) {
   EXPECT_NEAR(w.rewards()[1], want, 1e-6);
 }
 
+TEST(WorldTest, AucWeightedRewardScalesStepTByTheStepsLeft) {
+  // nt = 4 on the ramp: step t pays (4 - t + 1) / 4 of the plain IG reward, and the
+  // weighted return is e_0 - AUC / nt when no gain is clipped (moves onto new cells).
+  Config plain = Small(3, 3, 1);
+  plain.nt = 4;
+  Config weighted = plain;
+  weighted.auc_weighted_reward = true;
+  World a(plain), b(weighted);
+  a.ResetTo(Ramp(3, 3), {{0, 0}});
+  b.ResetTo(Ramp(3, 3), {{0, 0}});
+  const double e0 = b.nrmse();
+  const int moves[4] = {kRight, kRight, kDown, kLeft};
+  double ret = 0.0;
+  for (int t = 1; t <= 4; ++t) {
+    a.Step(&moves[t - 1]);
+    b.Step(&moves[t - 1]);
+    ASSERT_GT(a.rewards()[0], 0.0f);
+    EXPECT_NEAR(b.rewards()[0], static_cast<double>(a.rewards()[0]) * (4 - t + 1) / 4.0, 1e-7);
+    ret += b.rewards()[0];
+  }
+  EXPECT_NEAR(ret, e0 - b.auc() / 4.0, 1e-6);
+  // A collision's -1 is not weighted.
+  Config two = Small(3, 3, 2);
+  two.nt = 4;
+  two.auc_weighted_reward = true;
+  World w(two);
+  w.ResetTo(Ramp(3, 3), {{0, 1}, {1, 0}});
+  const int apart[2] = {kRight, kUp};  // to (0,2) and (0,0)
+  w.Step(apart);
+  ASSERT_FALSE(w.collided()[0]);
+  const int meet[2] = {kLeft, kRight};  // both onto (0,1) at step 2 (weight 3/4)
+  w.Step(meet);
+  ASSERT_TRUE(w.collided()[0]);
+  EXPECT_EQ(w.rewards()[0], -1.0f);
+  EXPECT_EQ(w.rewards()[1], -1.0f);
+}
+
 TEST(WorldTest, RevisitEarnsZeroAndRewardIsClippedAtZero) {
   Config c = Small(1, 3, 1);
   c.noise_std = 1.0;  // noisy repeats can make the estimate worse: the clip keeps r >= 0

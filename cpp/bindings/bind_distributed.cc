@@ -40,14 +40,9 @@ class PyGradientWorker {
     a3c::TrainerConfig c;
     c.env = env;
     c.seed = SeedFrom(seed);
-    ApplyTrainerOptions(&c, options, "GradientWorker", kRolloutOptions);
+    ApplyTrainerOptions(&c, options, "GradientWorker", a3c::TrainerConfig::RolloutOptionNames());
     worker_ = std::make_unique<a3c::GradientWorker>(c, index);
   }
-
-  // The trainer options a rollout uses (TrainerConfig::ValidateRollout's).
-  inline static const std::vector<std::string> kRolloutOptions = {
-      "units_per_thread", "tmax",         "gamma",         "gae_lambda",
-      "value_coef",       "entropy_coef", "max_grad_norm", "reward_scale"};
 
   void SetParams(const py::handle& params) {
     const FloatArray a = FlatParams(params, worker_->num_params(), "params");
@@ -146,8 +141,7 @@ void InitDistributed(py::module_& mod) {
           "record",
           [](a3c::LearningCurve& c, const py::handle& params, double wall_seconds,
              int64_t env_steps, int64_t updates) {
-            const FloatArray p =
-                FlatParams(params, nn::ActorCriticLayout(c.net()).num_params(), "params");
+            const FloatArray p = FlatParams(params, c.num_params(), "params");
             if (!std::isfinite(wall_seconds) || wall_seconds < 0) {
               throw py::value_error("wall_seconds must be finite and >= 0");
             }
@@ -157,7 +151,7 @@ void InitDistributed(py::module_& mod) {
             a3c::CurveRow row;
             {
               py::gil_scoped_release release;
-              row = c.Record(v, wall_seconds, env_steps, updates);
+              row = c.Record(std::move(v), wall_seconds, env_steps, updates);
             }
             return CurveRowToDict(row);
           },

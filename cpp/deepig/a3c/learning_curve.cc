@@ -23,6 +23,7 @@ LearningCurve::LearningCurve(const Config& env, const nn::ActorCriticConfig& net
                              CurveOptions options)
     : env_(env),
       net_(net),
+      num_params_(nn::ActorCriticLayout(net).num_params()),
       options_(std::move(options)),
       seeds_(EvalSeeds(options_.eval_episodes, options_.eval_seed_base)) {}
 
@@ -32,8 +33,8 @@ void LearningCurve::Start(double wall_seconds, int64_t env_steps) {
   last_steps_ = env_steps;
 }
 
-CurveRow LearningCurve::Record(const std::vector<float>& params, double wall_seconds,
-                               int64_t env_steps, int64_t updates, const StatsSummary& train) {
+CurveRow LearningCurve::Record(std::vector<float> params, double wall_seconds, int64_t env_steps,
+                               int64_t updates, const StatsSummary& train) {
   std::lock_guard<std::mutex> lock(mu_);
   CurveRow row;
   row.wall_seconds = wall_seconds;
@@ -45,7 +46,7 @@ CurveRow LearningCurve::Record(const std::vector<float>& params, double wall_sec
         static_cast<double>(env_steps - last_steps_) / (wall_seconds - last_wall_);
   }
   if (!seeds_.empty()) {
-    const Policy policy(net_, params);
+    const Policy policy(net_, std::move(params));
     const EvalResult r = Evaluate(policy, env_, seeds_, options_.eval_greedy, kEvalActionSeed);
     row.mean_auc = r.mean_auc;
     row.std_auc = r.std_auc;

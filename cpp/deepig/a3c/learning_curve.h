@@ -6,6 +6,7 @@
 #ifndef DEEPIG_A3C_LEARNING_CURVE_H_
 #define DEEPIG_A3C_LEARNING_CURVE_H_
 
+#include <cstddef>
 #include <cstdint>
 #include <mutex>
 #include <string>
@@ -55,11 +56,14 @@ class LearningCurve {
   // is set; std::invalid_argument naming the file when it cannot be written) and
   // returns it. Thread-safe: rows are recorded one at a time (the Ray parameter server
   // may be asked for one from two calls at once).
-  CurveRow Record(const std::vector<float>& params, double wall_seconds, int64_t env_steps,
+  // `params` is taken by value and moved into the evaluated policy (no second copy).
+  CurveRow Record(std::vector<float> params, double wall_seconds, int64_t env_steps,
                   int64_t updates, const StatsSummary& train = {});
 
   const CurveOptions& options() const { return options_; }
   const nn::ActorCriticConfig& net() const { return net_; }
+  // The parameter count Record expects (the network's flat layout, counted once).
+  size_t num_params() const { return num_params_; }
 
  private:
   void Append(const CurveRow& row) const;
@@ -67,6 +71,7 @@ class LearningCurve {
   std::mutex mu_;
   Config env_;
   nn::ActorCriticConfig net_;
+  size_t num_params_;
   CurveOptions options_;
   std::vector<uint64_t> seeds_;
   double last_wall_ = 0.0;

@@ -41,6 +41,7 @@ TEST(LearningCurveTest, RowsMatchAnIndependentEvaluationAndTheCsv) {
   options.eval_episodes = 4;
   options.path = path;
   LearningCurve curve(c.env, net, options);
+  EXPECT_EQ(curve.num_params(), params.size());
   curve.Start(10.0, 100);
   StatsSummary train;
   train.entropy = 1.25;

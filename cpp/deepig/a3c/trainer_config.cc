@@ -77,6 +77,13 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
   return fields;
 }
 
+const std::vector<std::string>& TrainerConfig::RolloutOptionNames() {
+  static const std::vector<std::string> names = {"units_per_thread", "tmax",        "gamma",
+                                                 "gae_lambda",       "value_coef",  "entropy_coef",
+                                                 "max_grad_norm",    "reward_scale"};
+  return names;
+}
+
 void TrainerConfig::ValidateRollout() const {
   env.Validate();
   if (env.obs_height < 1 || env.obs_width < 1) Fail("env", "observation size must be positive");

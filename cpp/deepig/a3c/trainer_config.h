@@ -53,6 +53,8 @@ struct TrainerConfig {
   // The options a rollout uses (env, hyper, max_grad_norm, tmax, units_per_thread);
   // part of Validate().
   void ValidateRollout() const;
+  // Their names in Fields(): what a GradientWorker accepts as keyword options.
+  static const std::vector<std::string>& RolloutOptionNames();
 };
 
 // Throws std::invalid_argument naming lr, beta1, beta2 or eps when out of range.

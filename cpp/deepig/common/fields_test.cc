@@ -25,7 +25,13 @@ void ExpectUniqueNamesWithDocs() {
 TEST(FieldsTest, NamesAreUniqueAndDocumented) {
   ExpectUniqueNamesWithDocs<Config>();
   ExpectUniqueNamesWithDocs<a3c::TrainerConfig>();
-  EXPECT_EQ(Config::Fields().size(), 38u);  // every Config member but dataset
+  EXPECT_EQ(Config::Fields().size(), 39u);  // every Config member but dataset
+}
+
+TEST(FieldsTest, RolloutOptionsAreTrainerFields) {
+  for (const std::string& name : a3c::TrainerConfig::RolloutOptionNames()) {
+    EXPECT_NE(FindField(a3c::TrainerConfig::Fields(), name), nullptr) << name;
+  }
 }
 
 TEST(FieldsTest, ReferencesReachTheMembers) {

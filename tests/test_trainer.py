@@ -1,5 +1,6 @@
 """The C++ MR-A3C trainer from Python: it learns, checkpoints, resumes, stops on Ctrl-C."""
 
+import json
 import os
 import signal
 import subprocess
@@ -173,6 +174,7 @@ def test_cli_train_writes_outputs(tmp_path):
             "5",
             "--eval-episodes",
             "2",
+            "--auc-weighted-reward",
             "--out",
             str(out),
         ],
@@ -182,6 +184,7 @@ def test_cli_train_writes_outputs(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert "done:" in r.stdout
+    assert json.loads((out / "config.json").read_text())["env"]["auc_weighted_reward"] is True
     for name in ("checkpoint.ckpt", "learning_curve.csv", "learning_curve.png"):
         assert (out / name).exists()
     (out / "learning_curve.png").unlink()

@@ -90,6 +90,14 @@ def test_extreme_finite_config_values_are_refused(kwargs, field):
         deepig.make_config(**kwargs)
 
 
+@pytest.mark.parametrize("field", ["scale_with_grid", "auc_weighted_reward"])
+@pytest.mark.parametrize("value", [1, 0, 2**64, None, 0.5, "yes"])
+def test_bool_config_fields_take_only_bools(field, value):
+    with pytest.raises(TypeError, match=f"'{field}'.*expected bool"):
+        deepig.make_config(**{field: value})
+    assert getattr(deepig.make_config(**{field: np.bool_(True)}), field) is True
+
+
 def test_values_at_the_limits_stay_finite():
     """At the documented limits rewards stay in [-1, 1] and the NRMSE finite."""
     env = deepig.VecEnv(num_envs=2, phi=-1e6, amplitude=1e6, noise_std=1e6, seed=1)

@@ -66,6 +66,11 @@ def _check_int_width(key: str, value: Any) -> None:
     """ValueError naming the field for an int the C++ field cannot hold (instead of
     pybind11's "incompatible function arguments")."""
     default = CONFIG_FIELDS[key]
+    if isinstance(default, bool) and not isinstance(value, (bool, np.bool_)):
+        # pybind11 would turn 1, 2**64 or None into a bool without a word.
+        raise TypeError(
+            f"invalid config field {key!r}: expected bool, got {type(value).__name__} ({value!r})"
+        )
     numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
     if numeric and isinstance(value, (bool, np.bool_)):
         raise TypeError(

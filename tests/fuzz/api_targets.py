@@ -98,6 +98,7 @@ anything = st.one_of(ints, floats, junk)
 
 INT_FIELDS = [k for k, v in deepig.CONFIG_FIELDS.items() if type(v) is int]
 FLOAT_FIELDS = [k for k, v in deepig.CONFIG_FIELDS.items() if type(v) is float]
+BOOL_FIELDS = [k for k, v in deepig.CONFIG_FIELDS.items() if type(v) is bool]
 STR_FIELDS = {
     "generator": ["boxes", "gaussian", "gp", "dataset", "plasma"],
     "estimator": ["mean", "gp", "oracle"],
@@ -116,9 +117,11 @@ def config_kwargs(draw):
     """SMALL plus up to three fields set to generated (often invalid) values."""
     kw = dict(SMALL)
     for _ in range(draw(st.integers(0, 3))):
-        field = draw(st.sampled_from(INT_FIELDS + FLOAT_FIELDS + list(STR_FIELDS)))
+        field = draw(st.sampled_from(INT_FIELDS + FLOAT_FIELDS + BOOL_FIELDS + list(STR_FIELDS)))
         if field in STR_FIELDS:
             kw[field] = draw(st.one_of(st.sampled_from(STR_FIELDS[field]), junk))
+        elif field in BOOL_FIELDS:
+            kw[field] = draw(st.one_of(st.booleans(), ints, junk))
         elif field in INT_FIELDS:
             kw[field] = draw(st.one_of(ints, junk, floats))
         else:

@@ -188,7 +188,8 @@ void World::Step(const int* actions) {
   }
 
   if (config_.auc_weighted_reward) {
-    // Step t_ + 1 of nt: the AUC counts e_t for steps t..nt, nt - t_ of them.
+    // This is step t = t_ + 1: its gain lowers e_t, ..., e_nt, the nt - t_ terms of the
+    // AUC it enters (docs/semantics.md, "AUC-weighted reward").
     const float weight = static_cast<float>(config_.nt - t_) / static_cast<float>(config_.nt);
     for (int m = 0; m < n; ++m) rewards_[m] *= weight;
   }

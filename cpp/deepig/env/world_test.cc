@@ -106,6 +106,17 @@ TEST(WorldTest, AucWeightedRewardScalesStepTByTheStepsLeft) {
     ret += b.rewards()[0];
   }
   EXPECT_NEAR(ret, e0 - b.auc() / 4.0, 1e-6);
+  // The coverage bonus is part of the weighted reward: (IG + bonus, at most 1) x weight.
+  plain.coverage_bonus = weighted.coverage_bonus = 0.25;
+  World c(plain), d(weighted);
+  c.ResetTo(Ramp(3, 3), {{0, 0}});
+  d.ResetTo(Ramp(3, 3), {{0, 0}});
+  for (int t = 1; t <= 2; ++t) {
+    c.Step(&moves[t - 1]);
+    d.Step(&moves[t - 1]);
+    ASSERT_GT(c.rewards()[0], 0.25f);
+    EXPECT_NEAR(d.rewards()[0], static_cast<double>(c.rewards()[0]) * (4 - t + 1) / 4.0, 1e-7);
+  }
   // A collision's -1 is not weighted.
   Config two = Small(3, 3, 2);
   two.nt = 4;

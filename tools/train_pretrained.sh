@@ -16,7 +16,7 @@ declare -A ARGS=(
   [boxes-n1-gp]="--task boxes --robots 1 --estimator gp --agent-steps 1500000 --preset tuned"
   [gaussian-n1-gp]="--task gaussian --robots 1 --estimator gp --agent-steps 1500000 --preset tuned"
   [boxes-n3]="--task boxes --robots 3 --agent-steps 5000000 --preset tuned"
-  [boxes-n4]="--task boxes --robots 4 --agent-steps 5000000 --preset tuned"
+  [boxes-n4]="--task boxes --robots 4 --agent-steps 10000000 --preset tuned"
   [terrain-n1]="--task terrain --robots 1 --agent-steps 6000000 --preset tuned"
 )
 # boxes-n1 is the tuned preset's agent (RESULTS.md, "Learning study": the run of
@@ -30,8 +30,8 @@ declare -A ARGS=(
 # --eval-interval 60).
 # boxes-n2 (fourth session): the shipped one ran its 30M agent-steps in three calls (10M,
 # then +5M and +15M resumed from the full checkpoint; RESULTS.md, "Learning study",
-# section 8); boxes-n3 / n4 (fifth session) each continue its 30M-step checkpoint for 5M
-# agent-steps at N = 3 / 4.
+# section 8); boxes-n3 / n4 (fifth session) continue its 30M-step checkpoint for 5M /
+# 10M agent-steps at N = 3 / 4 (n4 in two calls of 5M; RESULTS.md, section 9).
 declare -A WARM=([boxes-n3]=boxes-n2 [boxes-n4]=boxes-n2)
 # Agents that start from a *shipped* agent's network (python/deepig/agents/NAME.ckpt,
 # policy only: Adam restarts from zero moments and the counters from 0, so the budget is

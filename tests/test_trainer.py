@@ -103,6 +103,36 @@ def test_checkpoint_resume_and_rejections(tmp_path):
         deepig.Trainer(task="boxes", agent_steps=10, resume=ck, progress=False)  # 42x42 input
 
 
+def test_resume_carries_what_the_network_saw_and_was_paid(tmp_path, capsys):
+    """A resumed run keeps the checkpoint's ``others`` / ``reward_mode`` /
+    ``auc_weighted_reward`` unless the caller names them; a named different value wins,
+    with a warning (docs/training.md, "Resuming")."""
+    t = deepig.Trainer(
+        task="boxes",
+        robots=2,
+        agent_steps=500,
+        out=tmp_path,
+        progress=False,
+        eval_episodes=1,
+        others="ranked",
+        reward_mode="team",
+        auc_weighted_reward=True,
+        **SMALL,
+    )
+    t.train()
+    ck = tmp_path / "checkpoint.ckpt"
+    kw = dict(task="boxes", robots=2, agent_steps=10, resume=ck, progress=False, **SMALL)
+    carried = deepig.Trainer(**kw)
+    c = deepig.config_dict(carried.env_config)
+    assert (c["others"], c["reward_mode"], c["auc_weighted_reward"]) == ("ranked", "team", True)
+    assert "others='ranked' as the checkpoint was trained" in capsys.readouterr().err
+    changed_note = "trained with others='ranked', this run uses others='alike'"
+    with pytest.warns(UserWarning, match=changed_note):
+        changed = deepig.Trainer(**kw, others="alike")
+    c = deepig.config_dict(changed.env_config)
+    assert (c["others"], c["reward_mode"], c["auc_weighted_reward"]) == ("alike", "team", True)
+
+
 def test_ctrl_c_stops_cleanly_and_saves(tmp_path):
     t = deepig.Trainer(
         task="boxes", robots=1, minutes=2, out=tmp_path, progress=False, eval_episodes=2, **SMALL

@@ -169,7 +169,8 @@ void InitDistributed(py::module_& mod) {
       .def(py::init([](py::ssize_t in_height, py::ssize_t in_width, const py::handle& seed,
                        const std::string& metadata, const py::kwargs& options) {
              a3c::TrainerConfig c;
-             ApplyTrainerOptions(&c, options, "ParameterServer", {"lr", "beta1", "beta2", "eps"});
+             ApplyTrainerOptions(&c, options, "ParameterServer",
+                                 a3c::TrainerConfig::AdamOptionNames());
              return std::make_unique<a3c::ParameterServer>(NetConfigFrom(in_height, in_width),
                                                            c.adam, SeedFrom(seed), metadata);
            }),

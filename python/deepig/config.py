@@ -30,7 +30,7 @@ def make_config(**kwargs: Any) -> _core.Config:
         if key not in CONFIG_FIELDS:
             valid = ", ".join(sorted(CONFIG_FIELDS))
             raise TypeError(f"unknown config field {key!r}; valid fields are: {valid}")
-        _check_int_width(key, value)
+        _check_value_kind(key, value)
         try:
             setattr(config, key, value)
         except TypeError:
@@ -62,9 +62,10 @@ def make_config(**kwargs: Any) -> _core.Config:
     return config
 
 
-def _check_int_width(key: str, value: Any) -> None:
-    """ValueError naming the field for an int the C++ field cannot hold (instead of
-    pybind11's "incompatible function arguments")."""
+def _check_value_kind(key: str, value: Any) -> None:
+    """A clear error naming the field for a value of the wrong kind: TypeError for a
+    non-bool given to a bool field or a bool given to a number field, ValueError for an int
+    the C++ field cannot hold (instead of pybind11's "incompatible function arguments")."""
     default = CONFIG_FIELDS[key]
     if isinstance(default, bool) and not isinstance(value, (bool, np.bool_)):
         # pybind11 would turn 1, 2**64 or None into a bool without a word.

@@ -8,6 +8,7 @@ import json
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterator, Optional, Union
 
@@ -239,7 +240,41 @@ def run_options(
     preset = resolve_preset(preset, resume, options)
     merged = {**preset_options(preset), **options}
     check_view(merged, options, task, resume)
+    if resume is not None:
+        carry_env_options(merged, options, checkpoint_metadata(resume).get("env", {}))
     return preset, merged
+
+
+#: Environment options a resumed run takes from its checkpoint unless the caller names
+#: them: what the network sees of other robots, and what it is paid (docs/training.md,
+#: "Resuming"). The view is checked by :func:`check_view` instead; the task's own fields
+#: (grid, generator) come from ``task``, so a run may continue on another task.
+RESUME_CARRIED = ("others", "reward_mode", "auc_weighted_reward")
+
+
+def carry_env_options(
+    merged: dict[str, Any], explicit: dict[str, Any], trained: dict[str, Any]
+) -> None:
+    """On resume, sets each of :data:`RESUME_CARRIED` that the caller did not name to the
+    checkpoint's value (a note on stderr when that differs from the default), and warns
+    when the caller names a value other than the checkpoint's (allowed: a deliberate change
+    of picture or reward, as in RESULTS.md's study section 8)."""
+    for key in RESUME_CARRIED:
+        if key not in trained:
+            continue
+        was = trained[key]
+        if key in explicit:
+            if explicit[key] != was:
+                warnings.warn(
+                    f"resume: the checkpoint was trained with {key}={was!r}, this run uses "
+                    f"{key}={explicit[key]!r}",
+                    stacklevel=3,
+                )
+            continue
+        now = merged.get(key, config_dict(_core.Config())[key])
+        if now != was:
+            print(f"resume: {key}={was!r} as the checkpoint was trained", file=sys.stderr)
+            merged[key] = was
 
 
 def run_metadata(

@@ -84,6 +84,11 @@ const std::vector<std::string>& TrainerConfig::RolloutOptionNames() {
   return names;
 }
 
+const std::vector<std::string>& TrainerConfig::AdamOptionNames() {
+  static const std::vector<std::string> names = {"lr", "beta1", "beta2", "eps"};
+  return names;
+}
+
 void TrainerConfig::ValidateRollout() const {
   env.Validate();
   if (env.obs_height < 1 || env.obs_width < 1) Fail("env", "observation size must be positive");

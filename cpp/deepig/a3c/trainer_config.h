@@ -55,6 +55,8 @@ struct TrainerConfig {
   void ValidateRollout() const;
   // Their names in Fields(): what a GradientWorker accepts as keyword options.
   static const std::vector<std::string>& RolloutOptionNames();
+  // The Adam options' names in Fields(): what a ParameterServer accepts.
+  static const std::vector<std::string>& AdamOptionNames();
 };
 
 // Throws std::invalid_argument naming lr, beta1, beta2 or eps when out of range.

@@ -28,8 +28,11 @@ TEST(FieldsTest, NamesAreUniqueAndDocumented) {
   EXPECT_EQ(Config::Fields().size(), 39u);  // every Config member but dataset
 }
 
-TEST(FieldsTest, RolloutOptionsAreTrainerFields) {
+TEST(FieldsTest, RolloutAndAdamOptionsAreTrainerFields) {
   for (const std::string& name : a3c::TrainerConfig::RolloutOptionNames()) {
+    EXPECT_NE(FindField(a3c::TrainerConfig::Fields(), name), nullptr) << name;
+  }
+  for (const std::string& name : a3c::TrainerConfig::AdamOptionNames()) {
     EXPECT_NE(FindField(a3c::TrainerConfig::Fields(), name), nullptr) << name;
   }
 }

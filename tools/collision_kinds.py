@@ -3,7 +3,10 @@ seeds, each step on which two robots share a cell is counted by how they got the
 both moved onto it, one moved onto the other's cell (which stayed), or they were on
 one cell already and moved together ("stayed together"). Also: the share of episodes
 with a collision, collision robot-steps per episode, and how long runs of colliding
-steps last.
+steps last, and for the first meetings (both robots moved onto one cell) when in the
+episode they happen and how sure each mover was of its move (the probability its policy
+gave the action taken): a shared policy that is sure of a move into a cell another robot
+also enters did not foresee the other's move.
 
     python tools/collision_kinds.py pretrained:boxes-n2 --robots 2 --episodes 300
     python tools/collision_kinds.py runs/s4/n2-ranked-long/checkpoint.ckpt --robots 2
@@ -13,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import Callable
 
 import deepig
 import numpy as np
@@ -42,6 +46,8 @@ def analyse(agent: str, task: str, robots: int, episodes: int, seed: int) -> dic
     world = _core.World(config)
     kinds = {"both_moved": 0, "onto_stationary": 0, "stayed_together": 0}
     runs: list[int] = []
+    meet_t: list[int] = []
+    meet_p: list[float] = []
     with_collision = 0
     robot_steps = 0
     for e in range(episodes):
@@ -50,7 +56,9 @@ def analyse(agent: str, task: str, robots: int, episodes: int, seed: int) -> dic
         prev = np.array(world.positions)
         run, had = 0, False
         while not world.truncated:
-            actions, state = policy.act(world.observations(), state, greedy=True)
+            h, c = state
+            actions, h, c, _, log_probs = policy.core.act(world.observations(), h, c, True)
+            state = (h, c)
             world.step(np.asarray(actions, dtype=np.int32))
             pos = np.array(world.positions)
             collided = np.array(world.collided, dtype=bool)
@@ -66,6 +74,9 @@ def analyse(agent: str, task: str, robots: int, episodes: int, seed: int) -> dic
                                 kinds["onto_stationary"] += 1
                             else:
                                 kinds["both_moved"] += 1
+                                meet_t.append(int(world.t))
+                                for k in (i, j):
+                                    meet_p.append(float(np.exp(log_probs[k, actions[k]])))
                 run += 1
             elif run:
                 runs.append(run)
@@ -84,7 +95,22 @@ def analyse(agent: str, task: str, robots: int, episodes: int, seed: int) -> dic
         "pair_steps": kinds,
         "run_mean": float(np.mean(runs)) if runs else 0.0,
         "run_max": max(runs) if runs else 0,
+        "first_meeting_step_quartiles": _quartiles(meet_t),
+        "first_meeting_p_move_quartiles": _quartiles(meet_p),
+        "first_meetings_both_sure": _share_both(meet_p, lambda p: p > 0.9),
+        "first_meetings_one_unsure": 1.0 - _share_both(meet_p, lambda p: p >= 0.6),
     }
+
+
+def _quartiles(values: list) -> list[float]:
+    """25th, 50th and 75th percentiles (empty for no values)."""
+    return np.quantile(values, [0.25, 0.5, 0.75]).round(3).tolist() if values else []
+
+
+def _share_both(p_moves: list[float], test: Callable[[float], bool]) -> float:
+    """Share of meetings (consecutive pairs of movers' probabilities) where both pass."""
+    pairs = np.array(p_moves).reshape(-1, 2)
+    return float(np.mean([test(a) and test(b) for a, b in pairs])) if len(pairs) else 0.0
 
 
 def main() -> None:

@@ -66,3 +66,23 @@ def test_shipped_boxes_agent_beats_the_meander() -> None:
     assert policy.metadata["env"]["view"] == "egocentric"
     ev = deepig.evaluate({"agent": policy, "meander": "meander"}, episodes=100, seed=4242)
     assert ev["agent"].auc_mean < 0.95 * ev["meander"].auc_mean
+
+
+def test_env_config_is_the_policys_own_environment_and_what_evaluate_runs() -> None:
+    policy = pt.load_named("boxes-n2")
+    own = deepig.config_dict(policy.env_config())
+    trained = policy.metadata["env"]
+    assert own["num_robots"] == 2 and own["generator"] == trained["generator"]
+    assert (own["view"], own["others"]) == (trained["view"], trained["others"])
+    other = deepig.config_dict(policy.env_config("gaussian", num_robots=3, others="ranked"))
+    assert other["generator"] == "gaussian" and other["num_robots"] == 3
+    assert other["others"] == "ranked" and other["view"] == trained["view"]
+    assert (other["obs_height"], other["obs_width"]) == (policy.in_height, policy.in_width)
+    # evaluate() runs exactly that environment: the same episodes give the same AUCs.
+    seeds = list(range(5, 9))
+    by_config = deepig._core.evaluate_policy(
+        policy.core, policy.env_config(num_robots=3), seeds, True
+    )
+    np.testing.assert_array_equal(
+        policy.evaluate(episodes=4, seed=5, num_robots=3)["auc"], by_config["auc"]
+    )

@@ -21,7 +21,6 @@ from typing import Callable
 import deepig
 import numpy as np
 from deepig import _core
-from deepig.datasets import task_fields
 from deepig.shipped import load_named
 
 #: The first seed of the episodes, as tools/compare_agents.py's.
@@ -35,14 +34,7 @@ def analyse(agent: str, task: str, robots: int, episodes: int, seed: int) -> dic
     else:
         policy = deepig.Policy.load(agent)
     env = policy.metadata.get("env", {})
-    fields = {k: env[k] for k in ("view", "others", "render") if k in env}
-    config = deepig.make_config(
-        **task_fields(task),
-        **fields,
-        num_robots=robots,
-        obs_height=policy.in_height,
-        obs_width=policy.in_width,
-    )
+    config = policy.env_config(task, num_robots=robots)
     world = _core.World(config)
     kinds = {"both_moved": 0, "onto_stationary": 0, "stayed_together": 0}
     runs: list[int] = []

@@ -168,6 +168,31 @@ class Policy:
         metadata.setdefault("wall_seconds", ck["wall_seconds"])
         return cls(ck["params"], ck["in_height"], ck["in_width"], metadata, seed)
 
+    def env_config(self, task: Optional[str] = None, **config: Any) -> _core.Config:
+        """The environment this policy is evaluated in (:meth:`evaluate`): its own task
+        (``metadata["task"]``, with the robots and environment fields it was trained with)
+        unless ``task=`` picks another, always with the policy's observation settings
+        (view, others, observation size, render); ``config`` overrides any field."""
+        env = dict(self.metadata.get("env", {}))
+        fields: dict[str, Any] = {}
+        if task is None and "task" in self.metadata:
+            task = str(self.metadata["task"])
+            if task not in TASKS:
+                raise ValueError(
+                    f"task: this policy was trained on task {task!r}, which is not "
+                    "registered in this process; deepig.datasets.register_task it first, "
+                    "or pass task=..."
+                )
+            # The training environment, less its seed (episodes bring their own).
+            fields = {k: v for k, v in env.items() if k in CONFIG_FIELDS and k != "seed"}
+        if task is not None:
+            fields.update(task_fields(task))
+        # The policy's own observation settings unless the caller overrides them.
+        for key in ("view", "others", "obs_height", "obs_width", "render"):
+            if key in env:
+                fields[key] = env[key]
+        return make_config(**{**fields, **config})
+
     def evaluate(
         self,
         episodes: int = 100,
@@ -190,25 +215,7 @@ class Policy:
             raise ValueError("seed + episodes - 1 must be <= 2**64 - 1")
         greedy = check_bool("greedy", greedy)
 
-        env = dict(self.metadata.get("env", {}))
-        fields: dict[str, Any] = {}
-        if task is None and "task" in self.metadata:
-            task = str(self.metadata["task"])
-            if task not in TASKS:
-                raise ValueError(
-                    f"task: this policy was trained on task {task!r}, which is not "
-                    "registered in this process; deepig.datasets.register_task it first, "
-                    "or pass task=..."
-                )
-            # The training environment, less its seed (episodes bring their own).
-            fields = {k: v for k, v in env.items() if k in CONFIG_FIELDS and k != "seed"}
-        if task is not None:
-            fields.update(task_fields(task))
-        # The policy's own observation settings unless the caller overrides them.
-        for key in ("view", "others", "obs_height", "obs_width", "render"):
-            if key in env:
-                fields[key] = env[key]
-        cfg = make_config(**{**fields, **config})
+        cfg = self.env_config(task, **config)
         if seed is None:  # the trainer's held-out seeds; field i first on a sequential dataset
             sequential = cfg.generator == "dataset" and cfg.dataset_order == "sequential"
             seed = 0 if sequential else 1_000_000_007

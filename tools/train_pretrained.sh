@@ -12,34 +12,43 @@ COMMON=(--threads 2 --units 8 --eval-interval 30 --eval-episodes 50 --checkpoint
 declare -A ARGS=(
   [boxes-n1]="--task boxes --robots 1 --minutes 60 --preset tuned"
   [gaussian-n1]="--task gaussian --robots 1 --minutes 30 --preset tuned"
-  [boxes-n2]="--task boxes --robots 2 --agent-steps 30000000 --preset tuned"
   [boxes-n1-gp]="--task boxes --robots 1 --estimator gp --agent-steps 1500000 --preset tuned"
   [gaussian-n1-gp]="--task gaussian --robots 1 --estimator gp --agent-steps 1500000 --preset tuned"
-  [boxes-n3]="--task boxes --robots 3 --agent-steps 5000000 --preset tuned"
-  [boxes-n4]="--task boxes --robots 4 --agent-steps 10000000 --preset tuned"
   [terrain-n1]="--task terrain --robots 1 --agent-steps 6000000 --preset tuned"
+  # Stages (not shipped) and the multi-robot agents.
+  [boxes-n2-30m]="--task boxes --robots 2 --agent-steps 30000000 --preset tuned"
+  [boxes-n2-hi]="--task boxes --robots 2 --agent-steps 15000000 --preset tuned"
+  [boxes-n2]="--task boxes --robots 2 --lr 3e-5 --agent-steps 5000000 --preset tuned"
+  [boxes-n3-hi]="--task boxes --robots 3 --agent-steps 10000000 --preset tuned"
+  [boxes-n3]="--task boxes --robots 3 --lr 3e-5 --agent-steps 5000000 --preset tuned"
+  [boxes-n4-hi]="--task boxes --robots 4 --agent-steps 20000000 --preset tuned"
+  [boxes-n4]="--task boxes --robots 4 --lr 3e-5 --agent-steps 5000000 --preset tuned"
 )
 # boxes-n1 is the tuned preset's agent (RESULTS.md, "Learning study": the run of
 # benchmarks/time_to_quality.py, then 9.1M agent-steps more with --lr 3e-5 resumed from
 # that run's network, section 5; NAME.json lists both stages) and gaussian-n1 the tuned
 # preset's 30-minute run (2026-12-18). Every other agent (2026-12-18, third session)
-# starts from one of those two shipped networks (SHIPPED_WARM below), and boxes-n3 / n4
-# from the boxes-n2 run (WARM: its network and optimiser, its steps included). From
+# starts from one of those two shipped networks (SHIPPED_WARM below) or continues a run
+# beside it (WARM: its network and optimiser, its steps included). From
 # scratch at N = 2, 2M agent-steps had given a policy worse than a random walk (paper
 # preset, RESULTS.md). The runs' exact commands are in each agent's NAME.json (they used
 # --eval-interval 60).
-# boxes-n2 (fourth session): the shipped one ran its 30M agent-steps in three calls (10M,
-# then +5M and +15M resumed from the full checkpoint; RESULTS.md, "Learning study",
-# section 8); boxes-n3 / n4 (fifth session) continue its 30M-step checkpoint for 5M /
-# 10M agent-steps at N = 3 / 4 (n4 in two calls of 5M; RESULTS.md, section 9).
-declare -A WARM=([boxes-n3]=boxes-n2 [boxes-n4]=boxes-n2)
+# The multi-robot agents (fourth to sixth sessions; RESULTS.md, "Learning study",
+# sections 8, 9 and 11): 30M agent-steps at N = 2 from the shipped boxes-n1 (the stage
+# boxes-n2-30m; the shipped runs made it in three calls, 10M + 5M + 15M), then from that
+# run's full checkpoint 15M / 10M / 20M more at N = 2 / 3 / 4 with the preset's lr 1e-4
+# (the -hi stages; the shipped runs made n3 in two calls of 5M, n4 in four), and last 5M
+# agent-steps at lr 3e-5 (the low-lr stage cut the AUC by 2-4 at N = 3 / 4, section 11).
+declare -A WARM=([boxes-n2-hi]=boxes-n2-30m [boxes-n2]=boxes-n2-hi [boxes-n3-hi]=boxes-n2-30m
+  [boxes-n3]=boxes-n3-hi [boxes-n4-hi]=boxes-n2-30m [boxes-n4]=boxes-n4-hi)
 # Agents that start from a *shipped* agent's network (python/deepig/agents/NAME.ckpt,
 # policy only: Adam restarts from zero moments and the counters from 0, so the budget is
 # this run's alone). terrain-n1 (2026-12-18): the tuned boxes-n1, then 6M agent-steps on
 # terrain windows.
-declare -A SHIPPED_WARM=([terrain-n1]=boxes-n1 [boxes-n2]=boxes-n1 [boxes-n1-gp]=boxes-n1
+declare -A SHIPPED_WARM=([terrain-n1]=boxes-n1 [boxes-n2-30m]=boxes-n1 [boxes-n1-gp]=boxes-n1
   [gaussian-n1-gp]=gaussian-n1)
-ORDER=(boxes-n1 gaussian-n1 terrain-n1 boxes-n1-gp gaussian-n1-gp boxes-n2 boxes-n3 boxes-n4)
+ORDER=(boxes-n1 gaussian-n1 terrain-n1 boxes-n1-gp gaussian-n1-gp boxes-n2-30m boxes-n2-hi boxes-n2
+  boxes-n3-hi boxes-n3 boxes-n4-hi boxes-n4)
 [ $# -gt 0 ] && ORDER=("$@")
 
 # One training at a time: wait for any run already going (e.g. an earlier queue's).
@@ -52,15 +61,17 @@ for name in "${ORDER[@]}"; do
   args=${ARGS[$name]}
   resume=()
   steps_of() { python -c "import deepig._core as c; print(c.load_checkpoint('$1')['env_steps'])"; }
-  total=${args##*--agent-steps }
+  total=$(sed -nE 's/.*--agent-steps ([0-9]+).*/\1/p' <<<"$args")
   warm=${WARM[$name]:-}
   if [ -n "$warm" ]; then
     total=$((total + $(steps_of "$OUT/$warm/checkpoint.ckpt")))
   fi
   if [ -f "$dir/checkpoint.ckpt" ]; then
-    # --agent-steps is the budget of one call: resume with what is left of the total.
+    # --agent-steps is the budget of one call: resume with what is left of the total (a
+    # --minutes budget starts again in full).
     done_steps=$(steps_of "$dir/checkpoint.ckpt")
-    args="${args% --agent-steps *} --agent-steps $((total > done_steps ? total - done_steps : 1))"
+    left=$((total > done_steps ? total - done_steps : 1))
+    args=$(sed -E "s/--agent-steps [0-9]+/--agent-steps $left/" <<<"$args")
     resume=(--resume "$dir/checkpoint.ckpt")
   elif [ -n "$warm" ]; then
     resume=(--resume "$OUT/$warm/checkpoint.ckpt")

@@ -78,11 +78,12 @@ def test_env_config_is_the_policys_own_environment_and_what_evaluate_runs() -> N
     assert other["generator"] == "gaussian" and other["num_robots"] == 3
     assert other["others"] == "ranked" and other["view"] == trained["view"]
     assert (other["obs_height"], other["obs_width"]) == (policy.in_height, policy.in_width)
-    # evaluate() runs exactly that environment: the same episodes give the same AUCs.
+    # evaluate() runs the training environment (less its seed) with 3 robots, built here
+    # by hand from the metadata: the same episodes give the same AUCs.
+    fields = {k: v for k, v in trained.items() if k in deepig.CONFIG_FIELDS and k != "seed"}
+    by_hand = deepig.make_config(**{**fields, "num_robots": 3})
     seeds = list(range(5, 9))
-    by_config = deepig._core.evaluate_policy(
-        policy.core, policy.env_config(num_robots=3), seeds, True
-    )
+    by_config = deepig._core.evaluate_policy(policy.core, by_hand, seeds, True)
     np.testing.assert_array_equal(
         policy.evaluate(episodes=4, seed=5, num_robots=3)["auc"], by_config["auc"]
     )

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import threading
 import time
+import warnings
 
 import deepig
 import numpy as np
@@ -131,6 +132,12 @@ def test_resume_carries_what_the_network_saw_and_was_paid(tmp_path, capsys):
         changed = deepig.Trainer(**kw, others="alike")
     c = deepig.config_dict(changed.env_config)
     assert (c["others"], c["reward_mode"], c["auc_weighted_reward"]) == ("alike", "team", True)
+    # Naming the checkpoint's own values: no warning, no note.
+    capsys.readouterr()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        deepig.Trainer(**kw, others="ranked", reward_mode="team", auc_weighted_reward=True)
+    assert "resume:" not in capsys.readouterr().err
 
 
 def test_ctrl_c_stops_cleanly_and_saves(tmp_path):
@@ -217,6 +224,19 @@ def test_cli_train_writes_outputs(tmp_path):
     assert json.loads((out / "config.json").read_text())["env"]["auc_weighted_reward"] is True
     for name in ("checkpoint.ckpt", "learning_curve.csv", "learning_curve.png"):
         assert (out / name).exists()
+    # Resumed, the weighted reward carries over unless switched off by name.
+    for flag, expected in ((None, True), ("--no-auc-weighted-reward", False)):
+        again = tmp_path / f"again-{expected}"
+        cmd = [sys.executable, "-m", "deepig.cli", "train", "--task", "boxes", "--robots", "2"]
+        cmd += ["--agent-steps", "200", "--rows", "5", "--eval-episodes", "1"]
+        cmd += ["--resume", str(out / "checkpoint.ckpt"), "--out", str(again)]
+        cmd += [flag] if flag else []
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        env = json.loads((again / "config.json").read_text())["env"]
+        assert env["auc_weighted_reward"] is expected
+        if flag:
+            assert "trained with auc_weighted_reward=True" in r.stderr
     (out / "learning_curve.png").unlink()
     r = subprocess.run(
         [sys.executable, "-m", "deepig.cli", "plot-curve", str(out), "--reference", "meander"],

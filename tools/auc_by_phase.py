@@ -44,11 +44,12 @@ def by_phase(
     for lo in range(0, nt, window):
         hi = min(lo + window, nt)
         row: dict[str, object] = {"steps": [lo + 1, hi]}
+        ref = curves[reference][:, lo:hi].sum(axis=1)
         for n in names:
-            part = curves[n][:, lo:hi].sum(axis=1)
+            part = curves[n][:, lo:hi]
             row[n] = {
-                "nrmse": float(curves[n][:, lo:hi].mean()),
-                "auc_vs_reference": float((part - curves[reference][:, lo:hi].sum(1)).mean()),
+                "nrmse": float(part.mean()),
+                "auc_vs_reference": float((part.sum(axis=1) - ref).mean()),
             }
         rows.append(row)
     return {

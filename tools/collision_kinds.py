@@ -5,8 +5,10 @@ one cell already and moved together ("stayed together"). Also: the share of epis
 with a collision, collision robot-steps per episode, and how long runs of colliding
 steps last, and for the first meetings (both robots moved onto one cell) when in the
 episode they happen and how sure each mover was of its move (the probability its policy
-gave the action taken): a shared policy that is sure of a move into a cell another robot
-also enters did not foresee the other's move.
+gave the action taken; every both-moved meeting counts, not only an episode's first):
+a shared policy that is sure of a move into a cell another robot also enters did not
+foresee the other's move. "first_meetings_one_unsure" is the share of those meetings
+in which at least one mover gave its move less than 0.6.
 
     python tools/collision_kinds.py pretrained:boxes-n2 --robots 2 --episodes 300
     python tools/collision_kinds.py runs/s4/n2-ranked-long/checkpoint.ckpt --robots 2
@@ -16,7 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import Callable
+from typing import Callable, Optional
 
 import deepig
 import numpy as np
@@ -33,7 +35,6 @@ def analyse(agent: str, task: str, robots: int, episodes: int, seed: int) -> dic
         policy = load_named(agent.split(":", 1)[1])
     else:
         policy = deepig.Policy.load(agent)
-    env = policy.metadata.get("env", {})
     config = policy.env_config(task, num_robots=robots)
     world = _core.World(config)
     kinds = {"both_moved": 0, "onto_stationary": 0, "stayed_together": 0}
@@ -77,9 +78,10 @@ def analyse(agent: str, task: str, robots: int, episodes: int, seed: int) -> dic
         if run:
             runs.append(run)
         with_collision += had
+    sure = _share_both(meet_p, lambda p: p >= 0.6)  # both movers at least 0.6 sure
     return {
         "agent": agent,
-        "others": env.get("others", "alike"),
+        "others": config.others,
         "robots": robots,
         "episodes": episodes,
         "episodes_with_collision": with_collision / episodes,
@@ -90,19 +92,20 @@ def analyse(agent: str, task: str, robots: int, episodes: int, seed: int) -> dic
         "first_meeting_step_quartiles": _quartiles(meet_t),
         "first_meeting_p_move_quartiles": _quartiles(meet_p),
         "first_meetings_both_sure": _share_both(meet_p, lambda p: p > 0.9),
-        "first_meetings_one_unsure": 1.0 - _share_both(meet_p, lambda p: p >= 0.6),
+        "first_meetings_one_unsure": None if sure is None else 1.0 - sure,
     }
 
 
-def _quartiles(values: list) -> list[float]:
+def _quartiles(values: list[float]) -> list[float]:
     """25th, 50th and 75th percentiles (empty for no values)."""
     return np.quantile(values, [0.25, 0.5, 0.75]).round(3).tolist() if values else []
 
 
-def _share_both(p_moves: list[float], test: Callable[[float], bool]) -> float:
-    """Share of meetings (consecutive pairs of movers' probabilities) where both pass."""
+def _share_both(p_moves: list[float], test: Callable[[float], bool]) -> Optional[float]:
+    """Share of meetings (consecutive pairs of movers' probabilities) where both pass;
+    None without meetings."""
     pairs = np.array(p_moves).reshape(-1, 2)
-    return float(np.mean([test(a) and test(b) for a, b in pairs])) if len(pairs) else 0.0
+    return float(np.mean([test(a) and test(b) for a, b in pairs])) if len(pairs) else None
 
 
 def main() -> None:

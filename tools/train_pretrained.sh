@@ -37,7 +37,7 @@ declare -A ARGS=(
 # sections 8, 9 and 11): 30M agent-steps at N = 2 from the shipped boxes-n1 (the stage
 # boxes-n2-30m; the shipped runs made it in three calls, 10M + 5M + 15M), then from that
 # run's full checkpoint 15M / 10M / 20M more at N = 2 / 3 / 4 with the preset's lr 1e-4
-# (the -hi stages; the shipped runs made n3 in two calls of 5M, n4 in four), and last 5M
+# (the -hi stages; the shipped runs made n3 in two calls of 5M, n4 in three: 5M + 5M + 10M), and last 5M
 # agent-steps at lr 3e-5 (the low-lr stage cut the AUC by 2-4 at N = 3 / 4, section 11).
 declare -A WARM=([boxes-n2-hi]=boxes-n2-30m [boxes-n2]=boxes-n2-hi [boxes-n3-hi]=boxes-n2-30m
   [boxes-n3]=boxes-n3-hi [boxes-n4-hi]=boxes-n2-30m [boxes-n4]=boxes-n4-hi)
@@ -63,6 +63,10 @@ for name in "${ORDER[@]}"; do
   steps_of() { python -c "import deepig._core as c; print(c.load_checkpoint('$1')['env_steps'])"; }
   total=$(sed -nE 's/.*--agent-steps ([0-9]+).*/\1/p' <<<"$args")
   warm=${WARM[$name]:-}
+  if [ -n "$warm" ] && [ ! -f "$OUT/$warm/DONE" ]; then
+    echo "$name: needs $warm first (bash tools/train_pretrained.sh $warm $name)"
+    continue
+  fi
   if [ -n "$warm" ]; then
     total=$((total + $(steps_of "$OUT/$warm/checkpoint.ckpt")))
   fi

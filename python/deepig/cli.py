@@ -151,8 +151,8 @@ def _train(args: argparse.Namespace) -> int:
         options["view"] = args.view
     if args.others:
         options["others"] = args.others
-    if args.auc_weighted_reward:
-        options["auc_weighted_reward"] = True
+    if args.auc_weighted_reward is not None:
+        options["auc_weighted_reward"] = args.auc_weighted_reward
     if args.noise_std is not None:
         options["noise_std"] = args.noise_std
     if args.rows:
@@ -343,9 +343,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     )
     t.add_argument(
         "--auc-weighted-reward",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
+        default=None,
         help="weight step t's reward by (nt - t + 1) / nt, as the AUC counts it "
-        "(docs/semantics.md)",
+        "(docs/semantics.md; default off, or the checkpoint's with --resume)",
     )
     t.add_argument(
         "--tensorboard", type=Path, default=None, help="write TensorBoard logs to this directory"

@@ -13,7 +13,8 @@ Fault tolerance: workers are created with ``max_restarts`` / ``max_task_retries`
 worker whose process dies is restarted by Ray and its loop re-submitted; one that cannot
 be restarted any more is replaced by the driver. The server checkpoints every
 ``checkpoint_minutes`` (and at the end, and on Ctrl-C); a new job given ``resume=`` that
-checkpoint continues the network, the optimiser and the counters. A server restarted by
+checkpoint continues the network, the optimiser and the counters, and the environment
+options the local trainer carries over (``deepig.train.RESUME_CARRIED``). A server restarted by
 Ray reloads its own latest checkpoint.
 
 See docs/distributed.md for running it on a multi-machine cluster.

@@ -191,6 +191,9 @@ class Policy:
         for key in ("view", "others", "obs_height", "obs_width", "render"):
             if key in env:
                 fields[key] = env[key]
+        # Without recorded settings, the observation is the network's input size.
+        fields.setdefault("obs_height", self.in_height)
+        fields.setdefault("obs_width", self.in_width)
         return make_config(**{**fields, **config})
 
     def evaluate(

@@ -241,40 +241,44 @@ def run_options(
     merged = {**preset_options(preset), **options}
     check_view(merged, options, task, resume)
     if resume is not None:
-        carry_env_options(merged, options, checkpoint_metadata(resume).get("env", {}))
+        env = checkpoint_metadata(resume).get("env", {})
+        carry_env_options(merged, options, env if isinstance(env, dict) else {}, task)
     return preset, merged
 
 
 #: Environment options a resumed run takes from its checkpoint unless the caller names
-#: them: what the network sees of other robots, and what it is paid (docs/training.md,
-#: "Resuming"). The view is checked by :func:`check_view` instead; the task's own fields
-#: (grid, generator) come from ``task``, so a run may continue on another task.
-RESUME_CARRIED = ("others", "reward_mode", "auc_weighted_reward")
+#: them: what the network sees (other robots, the picture's source) and which reward it
+#: was paid (docs/training.md, "Resuming"). The view is checked by :func:`check_view`
+#: instead; the task's own fields (grid, generator) come from ``task``, so a run may
+#: continue on another task. The estimator and its GP hyperparameters, and the trainer
+#: options (gamma, lr, reward_scale, coverage_bonus, ...), come from the preset and the call.
+RESUME_CARRIED = ("others", "render", "reward_mode", "auc_weighted_reward")
 
 
 def carry_env_options(
-    merged: dict[str, Any], explicit: dict[str, Any], trained: dict[str, Any]
+    merged: dict[str, Any], explicit: dict[str, Any], trained: dict[str, Any], task: str
 ) -> None:
     """On resume, sets each of :data:`RESUME_CARRIED` that the caller did not name to the
-    checkpoint's value (a note on stderr when that differs from the default), and warns
-    when the caller names a value other than the checkpoint's (allowed: a deliberate change
-    of picture or reward, as in RESULTS.md's study section 8)."""
+    checkpoint's value (a note on stderr when that differs from what the task and preset
+    would give), and warns when the caller names a value other than the checkpoint's
+    (allowed: a deliberate change of picture or reward, as in RESULTS.md's study
+    section 8)."""
+    defaults = {**config_dict(_core.Config()), **task_fields(task)}
     for key in RESUME_CARRIED:
-        if key not in trained:
+        was = trained.get(key)
+        if was is None:  # not recorded (older checkpoints) or malformed: nothing to carry
             continue
-        was = trained[key]
         if key in explicit:
             if explicit[key] != was:
                 warnings.warn(
                     f"resume: the checkpoint was trained with {key}={was!r}, this run uses "
                     f"{key}={explicit[key]!r}",
-                    stacklevel=3,
+                    stacklevel=4,  # the caller of Trainer(...) / DistributedTrainer(...)
                 )
             continue
-        now = merged.get(key, config_dict(_core.Config())[key])
-        if now != was:
+        if merged.get(key, defaults.get(key)) != was:
             print(f"resume: {key}={was!r} as the checkpoint was trained", file=sys.stderr)
-            merged[key] = was
+        merged[key] = was
 
 
 def run_metadata(
@@ -375,7 +379,9 @@ class Trainer(RunFiles):
         minutes / agent_steps: the budget of one ``train()`` call (either or both).
         out: a directory for ``checkpoint.ckpt``, ``learning_curve.csv``,
             ``learning_curve.png`` and ``config.json`` (optional).
-        resume: a checkpoint to continue from (network, optimiser, counters).
+        resume: a checkpoint to continue from (network, optimiser, counters); its
+            ``others``, ``render``, ``reward_mode`` and ``auc_weighted_reward`` carry over
+            unless named here (:data:`RESUME_CARRIED`, docs/training.md, "Resuming").
         eval_interval: seconds between learning-curve evaluations; eval_episodes: how many
             held-out seeded episodes each uses.
         seed: network initialisation and exploration seed.

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <set>
 #include <string>
 
@@ -34,6 +35,9 @@ TEST(FieldsTest, RolloutAndAdamOptionsAreTrainerFields) {
   }
   for (const std::string& name : a3c::TrainerConfig::AdamOptionNames()) {
     EXPECT_NE(FindField(a3c::TrainerConfig::Fields(), name), nullptr) << name;
+    // A GradientWorker never takes an optimiser option, a ParameterServer only those.
+    const auto& rollout = a3c::TrainerConfig::RolloutOptionNames();
+    EXPECT_EQ(std::find(rollout.begin(), rollout.end(), name), rollout.end()) << name;
   }
 }
 

@@ -26,7 +26,8 @@ declare -A ARGS=(
 )
 # boxes-n1 is the tuned preset's agent (RESULTS.md, "Learning study": the run of
 # benchmarks/time_to_quality.py, then 9.1M agent-steps more with --lr 3e-5 resumed from
-# that run's network, section 5; NAME.json lists both stages) and gaussian-n1 the tuned
+# that run's network, section 5, then 8.8M more with --lr 3e-5 --entropy-coef 0, section
+# 12; NAME.json lists the three stages) and gaussian-n1 the tuned
 # preset's 30-minute run (2026-12-18). Every other agent (2026-12-18, third session)
 # starts from one of those two shipped networks (SHIPPED_WARM below) or continues a run
 # beside it (WARM: its network and optimiser, its steps included). From

@@ -194,26 +194,31 @@ def checkpoint_metadata(path: Union[str, Path]) -> dict[str, Any]:
     return meta if isinstance(meta, dict) else {}
 
 
-def resolve_preset(preset: Optional[str], resume: Any, options: dict[str, Any]) -> str:
-    """The preset a run uses: the caller's; else, when resuming, the checkpoint's
-    (``paper`` for checkpoints from before presets existed); else :data:`DEFAULT_PRESET`."""
+def resolve_preset(
+    preset: Optional[str], trained: Optional[dict[str, Any]], options: dict[str, Any]
+) -> str:
+    """The preset a run uses: the caller's; else, when resuming (``trained``: the
+    checkpoint's metadata), the checkpoint's (``paper`` for checkpoints from before
+    presets existed); else :data:`DEFAULT_PRESET`."""
     if preset is not None:
         if not isinstance(preset, str):
             raise TypeError(f"preset must be a str ({', '.join(PRESETS)}), got {preset!r}")
         preset_options(preset)  # validates the name
         return preset
-    if resume is not None:
-        return str(checkpoint_metadata(resume).get("preset", "paper"))
+    if trained is not None:
+        return str(trained.get("preset", "paper"))
     return DEFAULT_PRESET
 
 
-def check_view(options: dict[str, Any], explicit: dict[str, Any], task: str, resume: Any) -> None:
+def check_view(
+    options: dict[str, Any], explicit: dict[str, Any], task: str, trained_env: Optional[dict]
+) -> None:
     """Clear errors for the two ways a preset's view can surprise: a resumed checkpoint
-    trained in another view, and an egocentric canvas too large for the observation."""
+    (``trained_env``: its environment fields) trained in another view, and an egocentric
+    canvas too large for the observation."""
     view = options.get("view", "global")
-    if resume is not None:
-        env = checkpoint_metadata(resume).get("env", {})
-        trained = env.get("view", "global")
+    if trained_env is not None:
+        trained = trained_env.get("view", "global")
         if trained != view:
             raise ValueError(
                 f"resume: the checkpoint was trained with view={trained!r}, this run would "
@@ -237,12 +242,17 @@ def run_options(
 ) -> tuple[str, dict[str, Any]]:
     """The preset a run uses and its options: the preset's, overridden by the caller's
     (both trainers)."""
-    preset = resolve_preset(preset, resume, options)
+    # The checkpoint is read once; its environment fields, if any, as a dict.
+    trained = checkpoint_metadata(resume) if resume is not None else None
+    trained_env = None
+    if trained is not None:
+        env = trained.get("env", {})
+        trained_env = env if isinstance(env, dict) else {}
+    preset = resolve_preset(preset, trained, options)
     merged = {**preset_options(preset), **options}
-    check_view(merged, options, task, resume)
-    if resume is not None:
-        env = checkpoint_metadata(resume).get("env", {})
-        carry_env_options(merged, options, env if isinstance(env, dict) else {}, task)
+    check_view(merged, options, task, trained_env)
+    if trained_env is not None:
+        carry_env_options(merged, options, trained_env, task)
     return preset, merged
 
 

@@ -18,7 +18,7 @@ Semantics fixed here (where the spec leaves details open):
 * Individual reward of robot m: ``clip(e_{t-1} - e_t^(m), 0, 1)`` where
   ``e_t^(m)`` uses all measurements up to t-1 plus only robot m's measurement
   at t. Team reward: ``clip(e_{t-1} - e_t, 0, 1)`` for every robot. A colliding
-  robot gets -1.0 in both modes.
+  robot gets -collision_penalty (default 1.0) in both modes.
 * Observation pixels come from a 256-entry lookup table (OpenCV VIRIDIS
   converted to gray, divided by 255); robots are black bars drawn on top.
 
@@ -115,6 +115,7 @@ class ReferenceEnv:
             the right edge of its cell).
         auc_weighted_reward: multiply step t's non-collision reward by
             ``(nt - t + 1) / nt``.
+        collision_penalty: a colliding robot's reward is ``-collision_penalty``.
     """
 
     def __init__(
@@ -133,6 +134,7 @@ class ReferenceEnv:
         view: str = "global",
         others: str = "alike",
         auc_weighted_reward: bool = False,
+        collision_penalty: float = 1.0,
     ) -> None:
         if rows < 1 or cols < 1:
             raise ValueError("rows and cols must be >= 1")
@@ -165,6 +167,7 @@ class ReferenceEnv:
         self.view = view
         self.others = others
         self.auc_weighted_reward = bool(auc_weighted_reward)
+        self.collision_penalty = float(collision_penalty)
 
         self._lut = viridis_gray_lut()
         # Pixel extent of every cell row / column, and the cell index of every
@@ -441,7 +444,7 @@ class ReferenceEnv:
         rewards = np.clip(gains, 0.0, 1.0)
         if self.auc_weighted_reward:
             rewards *= (self.nt - self._t + 1) / self.nt  # self._t is this step, 1..nt
-        rewards[collided] = -1.0
+        rewards[collided] = -self.collision_penalty
 
         truncated = self._t >= self.nt
         return self._observations(), rewards, float(e_t), collided, bool(truncated)

@@ -158,6 +158,8 @@ class Replay:
         self.hyper = dict(gamma=0.7, gae_lambda=1.0, value_coef=0.5, entropy_coef=0.01)
         self.hyper.update(hyper)
         self.max_grad_norm = 50.0
+        # The loss clips rewards to [-max(1, collision_penalty), 1] (docs/semantics.md).
+        self.reward_min = -max(1.0, config.collision_penalty)
         self.model = _module(params, self.h_in, self.w_in)
         self.worlds = []
         for u in range(units):
@@ -243,11 +245,12 @@ class Replay:
             values.append(v[:, 0])
             logps.append(lp[torch.arange(self.batch), torch.from_numpy(rec["actions"][t])])
             entropies.append(-(lp.exp() * lp).sum(1))
-        rewards = [np.clip(r, -1.0, 1.0) for r in rec["rewards"]]
+        low = -1.0 if variant == "penalty_clipped_to_one" else self.reward_min
+        rewards = [np.clip(r, low, 1.0) for r in rec["rewards"]]
         if variant == "reward_one_step_late":  # r_{t-1} credited to a_t
             first = np.zeros(self.batch)
             if not rec["first_in_episode"]:
-                first = np.clip(rec["prev_reward"], -1.0, 1.0)
+                first = np.clip(rec["prev_reward"], low, 1.0)
             rewards = [first] + rewards[:-1]
         bootstrap = not rec["done"]
         if variant == "no_bootstrap":
@@ -334,6 +337,34 @@ def test_worker_rollouts_equal_the_textbook_a3c_loop(nt, tmax):
     # smallest such move seen was 0.08).
     for variant, err in worst.items():
         assert err > 1e-2, (variant, err)
+
+
+def test_worker_pays_the_whole_collision_penalty():
+    """With collision_penalty = 3 the worker's gradient equals the replay's with rewards
+    clipped to [-3, 1], and not the one with the classic [-1, 1] clip."""
+    torch.set_num_threads(1)
+    h = w = 6
+    config = deepig.make_config(
+        rows=3, cols=3, nt=6, num_robots=3, obs_height=h, obs_width=w, collision_penalty=3.0
+    )
+    seed, index, units, tmax = 5, 0, 2, 3
+    params = _lively_params(3, h, w)
+    worker = _core.GradientWorker(config, index=index, seed=seed, units_per_thread=units, tmax=tmax)
+    worker.set_params(params)
+    replay = Replay(config, seed, index, units, tmax, params)
+    collisions, worst = 0, 0.0
+    for k in range(8):
+        grad, _, _, loss = worker.rollout()
+        rec = replay.rollout()
+        ours, our_loss = replay.gradient(rec)
+        assert _rel(ours, grad) < 2e-4, (k, _rel(ours, grad))
+        assert our_loss == pytest.approx(loss, rel=1e-4, abs=1e-5), k
+        hits = sum(int((r == -3.0).sum()) for r in rec["rewards"])
+        if hits:
+            worst = max(worst, _rel(replay.gradient(rec, "penalty_clipped_to_one")[0], grad))
+        collisions += hits
+    assert collisions > 0
+    assert worst > 1e-2, worst
 
 
 def test_worker_action_frequencies_follow_the_softmax():

@@ -24,6 +24,8 @@ CASES = [
     dict(num_robots=2, rows=3, cols=3, obs_height=5, obs_width=7, nt=30, others="ranked"),
     dict(num_robots=3, eta=1.5, auc_weighted_reward=True),
     dict(num_robots=2, reward_mode="team", nt=40, auc_weighted_reward=True),
+    dict(num_robots=4, eta=1.5, collision_penalty=3.5, auc_weighted_reward=True),
+    dict(num_robots=3, reward_mode="team", eta=1.5, collision_penalty=0.25),
 ]
 
 
@@ -43,6 +45,7 @@ def _reference_for(config: deepig.Config) -> ReferenceEnv:
         view=config.view,
         others=config.others,
         auc_weighted_reward=config.auc_weighted_reward,
+        collision_penalty=config.collision_penalty,
     )
 
 

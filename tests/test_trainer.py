@@ -106,8 +106,8 @@ def test_checkpoint_resume_and_rejections(tmp_path):
 
 def test_resume_carries_what_the_network_saw_and_was_paid(tmp_path, capsys):
     """A resumed run keeps the checkpoint's ``others`` / ``reward_mode`` /
-    ``auc_weighted_reward`` unless the caller names them; a named different value wins,
-    with a warning (docs/training.md, "Resuming")."""
+    ``auc_weighted_reward`` / ``collision_penalty`` unless the caller names them; a named
+    different value wins, with a warning (docs/training.md, "Resuming")."""
     t = deepig.Trainer(
         task="boxes",
         robots=2,
@@ -118,6 +118,7 @@ def test_resume_carries_what_the_network_saw_and_was_paid(tmp_path, capsys):
         others="ranked",
         reward_mode="team",
         auc_weighted_reward=True,
+        collision_penalty=4.0,
         **SMALL,
     )
     t.train()
@@ -126,6 +127,7 @@ def test_resume_carries_what_the_network_saw_and_was_paid(tmp_path, capsys):
     carried = deepig.Trainer(**kw)
     c = deepig.config_dict(carried.env_config)
     assert (c["others"], c["reward_mode"], c["auc_weighted_reward"]) == ("ranked", "team", True)
+    assert c["collision_penalty"] == 4.0
     assert "others='ranked' as the checkpoint was trained" in capsys.readouterr().err
     changed_note = "trained with others='ranked', this run uses others='alike'"
     with pytest.warns(UserWarning, match=changed_note):
@@ -136,7 +138,9 @@ def test_resume_carries_what_the_network_saw_and_was_paid(tmp_path, capsys):
     capsys.readouterr()
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        deepig.Trainer(**kw, others="ranked", reward_mode="team", auc_weighted_reward=True)
+        deepig.Trainer(
+            **kw, others="ranked", reward_mode="team", auc_weighted_reward=True, collision_penalty=4
+        )
     assert "resume:" not in capsys.readouterr().err
 
 
@@ -212,6 +216,8 @@ def test_cli_train_writes_outputs(tmp_path):
             "--eval-episodes",
             "2",
             "--auc-weighted-reward",
+            "--collision-penalty",
+            "2.5",
             "--out",
             str(out),
         ],
@@ -221,7 +227,8 @@ def test_cli_train_writes_outputs(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert "done:" in r.stdout
-    assert json.loads((out / "config.json").read_text())["env"]["auc_weighted_reward"] is True
+    trained_env = json.loads((out / "config.json").read_text())["env"]
+    assert trained_env["auc_weighted_reward"] is True and trained_env["collision_penalty"] == 2.5
     for name in ("checkpoint.ckpt", "learning_curve.csv", "learning_curve.png"):
         assert (out / name).exists()
     # Resumed, the weighted reward carries over unless switched off by name.
@@ -234,7 +241,7 @@ def test_cli_train_writes_outputs(tmp_path):
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         assert r.returncode == 0, r.stderr
         env = json.loads((again / "config.json").read_text())["env"]
-        assert env["auc_weighted_reward"] is expected
+        assert env["auc_weighted_reward"] is expected and env["collision_penalty"] == 2.5
         if flag:
             assert "trained with auc_weighted_reward=True" in r.stderr
     (out / "learning_curve.png").unlink()

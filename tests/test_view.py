@@ -96,6 +96,13 @@ def test_coverage_bonus_never_lifts_a_reward_above_one():
             assert -1.0 <= w.rewards[0] <= 1.0
 
 
+@pytest.mark.parametrize("value", [-0.1, 100.5, float("nan"), float("inf")])
+def test_collision_penalty_range(value):
+    """A bad collision_penalty names the field and its range (docs/semantics.md)."""
+    with pytest.raises(ValueError, match=r"'collision_penalty'.*\[0, 100\]"):
+        deepig.make_config(collision_penalty=value)
+
+
 def test_coverage_bonus_range():
     with pytest.raises(ValueError, match="coverage_bonus"):
         deepig.make_config(coverage_bonus=-0.1)

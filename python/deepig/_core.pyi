@@ -47,6 +47,7 @@ class Config:
     reward_mode: str
     coverage_bonus: float
     auc_weighted_reward: bool
+    collision_penalty: float
     render: str
     view: str
     others: str

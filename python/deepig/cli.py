@@ -153,6 +153,8 @@ def _train(args: argparse.Namespace) -> int:
         options["others"] = args.others
     if args.auc_weighted_reward is not None:
         options["auc_weighted_reward"] = args.auc_weighted_reward
+    if args.collision_penalty is not None:
+        options["collision_penalty"] = args.collision_penalty
     if args.noise_std is not None:
         options["noise_std"] = args.noise_std
     if args.rows:
@@ -347,6 +349,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         default=None,
         help="weight step t's reward by (nt - t + 1) / nt, as the AUC counts it "
         "(docs/semantics.md; default off, or the checkpoint's with --resume)",
+    )
+    t.add_argument(
+        "--collision-penalty",
+        type=float,
+        default=None,
+        help="a colliding robot's reward is -this (docs/semantics.md; default 1, the paper's, "
+        "or the checkpoint's with --resume)",
     )
     t.add_argument(
         "--tensorboard", type=Path, default=None, help="write TensorBoard logs to this directory"

@@ -262,7 +262,7 @@ def run_options(
 #: instead; the task's own fields (grid, generator) come from ``task``, so a run may
 #: continue on another task. The estimator and its GP hyperparameters, and the trainer
 #: options (gamma, lr, reward_scale, coverage_bonus, ...), come from the preset and the call.
-RESUME_CARRIED = ("others", "render", "reward_mode", "auc_weighted_reward")
+RESUME_CARRIED = ("others", "render", "reward_mode", "auc_weighted_reward", "collision_penalty")
 
 
 def carry_env_options(
@@ -390,7 +390,8 @@ class Trainer(RunFiles):
         out: a directory for ``checkpoint.ckpt``, ``learning_curve.csv``,
             ``learning_curve.png`` and ``config.json`` (optional).
         resume: a checkpoint to continue from (network, optimiser, counters); its
-            ``others``, ``render``, ``reward_mode`` and ``auc_weighted_reward`` carry over
+            ``others``, ``render``, ``reward_mode``, ``auc_weighted_reward`` and
+            ``collision_penalty`` carry over
             unless named here (:data:`RESUME_CARRIED`, docs/training.md, "Resuming").
         eval_interval: seconds between learning-curve evaluations; eval_episodes: how many
             held-out seeded episodes each uses.

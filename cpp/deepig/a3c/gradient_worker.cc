@@ -19,9 +19,13 @@ nn::ActorCriticConfig NetFor(const Config& env) {
   return net;
 }
 
-const TrainerConfig& Validated(const TrainerConfig& config) {
+// The validated config, with the loss's reward clip widened to the environment's
+// collision penalty (nn::RewardMinFor).
+TrainerConfig Validated(const TrainerConfig& config) {
   config.ValidateRollout();
-  return config;
+  TrainerConfig out = config;
+  out.hyper.reward_min = nn::RewardMinFor(config.env.collision_penalty);
+  return out;
 }
 
 }  // namespace

@@ -102,6 +102,7 @@ const std::vector<FieldSpec<Config>>& Config::Fields() {
                    "reward added for measuring a cell no robot has measured"),
       DEEPIG_FIELD(Config, auc_weighted_reward,
                    "weight step t's reward by (nt - t + 1) / nt, the AUC's weighting"),
+      DEEPIG_FIELD(Config, collision_penalty, "a colliding robot's reward is -collision_penalty"),
       DEEPIG_FIELD(Config, render, "measurements | estimate"),
       DEEPIG_FIELD(Config, view, "global | egocentric"),
       DEEPIG_FIELD(Config, others, "alike | ranked: how the other robots are drawn"),
@@ -250,6 +251,11 @@ void Config::Validate() const {
   others_kind();
   if (!std::isfinite(coverage_bonus) || coverage_bonus < 0 || coverage_bonus > 1) {
     Fail("coverage_bonus", "must be in [0, 1], got " + Str(coverage_bonus));
+  }
+  if (!std::isfinite(collision_penalty) || collision_penalty < 0 ||
+      collision_penalty > kMaxCollisionPenalty) {
+    Fail("collision_penalty",
+         "must be in [0, " + Str(kMaxCollisionPenalty) + "], got " + Str(collision_penalty));
   }
   if (obs_height < rows) {
     Fail("obs_height", "must be >= rows (" + Str(obs_height) + " < " + Str(rows) + ")");

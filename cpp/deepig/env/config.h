@@ -29,6 +29,7 @@ inline constexpr int kMaxSteps = 1'000'000;               // nt
 inline constexpr int64_t kMaxHistory = int64_t{1} << 24;  // (nt + 1) x num_robots
 inline constexpr int kMaxShapes = 1000;                   // boxes_max, bumps_max
 inline constexpr double kMaxRasterValue = 1e300;          // |dataset values|
+inline constexpr double kMaxCollisionPenalty = 100.0;     // collision_penalty
 
 struct Config {
   // World.
@@ -89,6 +90,10 @@ struct Config {
   // as the AUC counts it, early information worth more than late (a learning-study
   // option, docs/semantics.md). A collision's -1 is not weighted.
   bool auc_weighted_reward = false;
+  // A colliding robot's reward for that step is -collision_penalty, whatever else it
+  // earned (1 in the paper's simulation; a learning-study option, docs/semantics.md,
+  // "Collision penalty").
+  double collision_penalty = 1.0;
   std::string render = "measurements";  // measurements | estimate
   // global: the paper's picture of the whole grid; egocentric: the same cells on a
   // (2 rows - 1) x (2 cols - 1) canvas centred on the observing robot, cells beyond the

@@ -61,6 +61,9 @@ TEST(ConfigTest, RejectsBadFieldsByName) {
   ExpectRejected([](Config& c) { c.boxes_min = 6; }, "boxes_min");
   ExpectRejected([](Config& c) { c.gp_lengthscale = 0; }, "gp_lengthscale");
   ExpectRejected([](Config& c) { c.generator = "dataset"; }, "dataset");
+  ExpectRejected([](Config& c) { c.collision_penalty = -0.5; }, "collision_penalty");
+  ExpectRejected([](Config& c) { c.collision_penalty = 101; }, "collision_penalty");
+  ExpectRejected([=](Config& c) { c.collision_penalty = nan; }, "collision_penalty");
 }
 
 // The documented limits (docs/semantics.md, "Valid ranges"): finite but extreme values

@@ -206,7 +206,7 @@ void World::Step(const int* actions) {
   }
   for (int m = 0; m < n; ++m) {
     if (collided_[m]) {
-      rewards_[m] = -1.0f;
+      rewards_[m] = -static_cast<float>(config_.collision_penalty);
       ++collisions_;
     }
   }

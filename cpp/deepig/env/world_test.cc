@@ -165,6 +165,22 @@ TEST(WorldTest, CollisionGivesMinusOneToBothAndCountsBothMeasurements) {
   EXPECT_GE(w.rewards()[0], 0.0f);
 }
 
+TEST(WorldTest, CollisionPenaltyReplacesTheRewardOfBothRobots) {
+  for (const double penalty : {0.0, 0.25, 4.0}) {
+    Config c = Small(3, 3, 3);
+    c.collision_penalty = penalty;
+    c.coverage_bonus = 0.1;
+    World w(c);
+    w.ResetTo(Ramp(3, 3), {{0, 1}, {1, 0}, {2, 2}});
+    const int a[3] = {kDown, kRight, kUp};  // robots 0 and 1 onto (1,1); robot 2 to (1,2)
+    w.Step(a);
+    EXPECT_EQ(w.rewards()[0], static_cast<float>(-penalty));
+    EXPECT_EQ(w.rewards()[1], static_cast<float>(-penalty));
+    EXPECT_GT(w.rewards()[2], 0.0f);  // a new cell: IG plus the coverage bonus
+    EXPECT_EQ(w.collisions(), 2);
+  }
+}
+
 TEST(WorldTest, CollisionDistanceUsesDeltaAndEta) {
   Config c = Small(3, 3, 2);
   c.delta = 0.5;

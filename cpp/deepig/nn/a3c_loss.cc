@@ -8,7 +8,7 @@ namespace deepig::nn {
 
 namespace {
 
-inline double ClipReward(double r) { return std::clamp(r, -1.0, 1.0); }
+inline double ClipReward(double r, double lo) { return std::clamp(r, lo, 1.0); }
 
 // The one backward recursion of the n-step returns and GAE (in double, robot by robot,
 // last step first): calls f(k, clipped reward, return R_k, value V_k, GAE_k) for every
@@ -23,7 +23,7 @@ void ForEachTarget(int steps, int batch, const T* values, const T* rewards, cons
     double gae = 0.0;
     for (int t = steps - 1; t >= 0; --t) {
       const size_t k = static_cast<size_t>(t) * batch + b;
-      const double clipped = ClipReward(static_cast<double>(rewards[k]));
+      const double clipped = ClipReward(static_cast<double>(rewards[k]), hyper.reward_min);
       const double r = clipped * hyper.reward_scale;
       const double v = static_cast<double>(values[k]);
       ret = hyper.gamma * ret + r;

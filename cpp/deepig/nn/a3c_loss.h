@@ -7,8 +7,11 @@
 //     gae = gae * gamma * lambda + delta_t
 //     policy_loss -= log pi(a_t | s_t) * gae + entropy_coef * H(pi(. | s_t))
 //   loss = policy_loss + value_coef * value_loss
-// Rewards are clipped to [-1, 1] here, then multiplied by reward_scale (1 in Table I; the
-// collision penalty -1 scales with the IG reward, so their ratio is unchanged).
+// Rewards are clipped to [reward_min, 1] here, then multiplied by reward_scale (1 in Table
+// I; the collision penalty scales with the IG reward, so their ratio is unchanged).
+// reward_min is -1 (the classic clip) unless the environment's collision_penalty is
+// larger: the trainer sets it to -max(1, collision_penalty) so that the penalty arrives
+// whole (docs/semantics.md, "Collision penalty").
 #ifndef DEEPIG_NN_A3C_LOSS_H_
 #define DEEPIG_NN_A3C_LOSS_H_
 
@@ -22,7 +25,14 @@ struct A3cHyper {
   double value_coef = 0.5;
   double entropy_coef = 0.01;
   double reward_scale = 1.0;
+  double reward_min = -1.0;
 };
+
+// The lower end of the reward clip for an environment whose collision reward is
+// -collision_penalty.
+inline double RewardMinFor(double collision_penalty) {
+  return -(collision_penalty > 1.0 ? collision_penalty : 1.0);
+}
 
 // What one loss evaluation saw, summed over its robot-steps (for training logs):
 // policy_loss = -sum log pi(a_t|s_t) * gae_t, value_loss = sum 0.5 (R_t - V_t)^2,

@@ -100,6 +100,33 @@ TEST(A3cLossTest, EpisodeEndAndBatchSumsRobots) {
   EXPECT_NEAR(dz[6], -0.675, 1e-14);
 }
 
+// With reward_min = -3 (a collision penalty of 3) a reward of -3 arrives whole and -5 is
+// clipped to -3; the targets are those of the same recursion by hand.
+TEST(A3cLossTest, RewardMinWidensTheClipBelow) {
+  A3cHyper hyper = HandHyper();
+  EXPECT_EQ(RewardMinFor(0.5), -1.0);
+  EXPECT_EQ(RewardMinFor(3.0), -3.0);
+  hyper.reward_min = RewardMinFor(3.0);
+  const std::vector<double> values = {0.1, 0.7};  // [t], one robot
+  const std::vector<double> rewards = {-5.0, -3.0};
+  const std::vector<double> bootstrap = {0.2};
+  std::vector<double> returns(2), gae(2);
+  A3cTargets(2, 1, values.data(), rewards.data(), bootstrap.data(), hyper, returns.data(),
+             gae.data());
+  const double g = hyper.gamma, gl = hyper.gamma * hyper.gae_lambda;
+  const double r1 = -3.0 + g * 0.2, r0 = -3.0 + g * r1;
+  const double d1 = -3.0 + g * 0.2 - 0.7, d0 = -3.0 + g * 0.7 - 0.1;
+  EXPECT_NEAR(returns[1], r1, 1e-14);
+  EXPECT_NEAR(returns[0], r0, 1e-14);
+  EXPECT_NEAR(gae[1], d1, 1e-14);
+  EXPECT_NEAR(gae[0], d0 + gl * d1, 1e-14);
+  // The classic clip: -5 and -3 both become -1.
+  hyper.reward_min = -1.0;
+  A3cTargets(2, 1, values.data(), rewards.data(), bootstrap.data(), hyper, returns.data(),
+             gae.data());
+  EXPECT_NEAR(returns[1], -1.0 + g * 0.2, 1e-14);
+}
+
 TEST(A3cLossTest, LogitGradientMatchesFiniteDifferences) {
   const int steps = 5, batch = 3, na = 4;
   Rng rng(7);

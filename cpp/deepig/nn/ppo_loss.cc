@@ -31,7 +31,7 @@ T PpoLoss(int steps, int batch, int actions, const T* values, const T* log_probs
     const double error = static_cast<double>(returns[k]) - static_cast<double>(values[k]);
     value_loss += 0.5 * error * error;
     abs_error_sum += std::abs(error);
-    if (rewards) reward_sum += std::clamp(static_cast<double>(rewards[k]), -1.0, 1.0);
+    if (rewards) reward_sum += std::clamp(static_cast<double>(rewards[k]), hyper.reward_min, 1.0);
     dvalues[k] = static_cast<T>(-hyper.value_coef * error);
 
     const T* lp = log_probs + k * actions;

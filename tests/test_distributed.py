@@ -35,6 +35,20 @@ def _small_config(robots: int = 2) -> _core.Config:
     return deepig.make_config(num_robots=robots, **SMALL)
 
 
+def test_adam_options_split_table_i_with_the_rollout_options():
+    """The server takes exactly the C++ trainer's Adam options, every one a Table I name;
+    the workers take the rest of Table I."""
+    from deepig import distributed
+
+    adam = _core.adam_option_names()
+    assert set(adam) == {"lr", "beta1", "beta2", "eps"}
+    assert set(adam) <= set(deepig.TABLE_I)
+    assert set(distributed._ROLLOUT_OPTIONS) == set(deepig.TABLE_I) - set(adam)
+    _core.ParameterServer(**{k: deepig.TABLE_I[k] for k in adam})
+    with pytest.raises(TypeError, match="unknown ParameterServer option 'gamma'"):
+        _core.ParameterServer(gamma=0.9)  # a rollout option, refused by the server
+
+
 def test_first_adam_step_moves_every_parameter_with_a_gradient_by_lr():
     """A pushed gradient reaches the shared Adam: Adam's first step is lr * sign(g)."""
     server = _core.ParameterServer(8, 8, seed=0, lr=1e-3)

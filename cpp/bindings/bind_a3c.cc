@@ -216,6 +216,13 @@ void InitA3c(py::module_& mod) {
         return d;
       },
       "Every trainer option's C++ default (TrainerConfig::Fields(), docs/training.md).");
+  mod.def(
+      "adam_option_names",
+      [] {
+        const std::vector<std::string>& names = TrainerConfig::AdamOptionNames();
+        return py::tuple(py::cast(names));
+      },
+      "The trainer options that belong to Adam (the parameter server's), not to a rollout.");
   py::class_<PyPolicy>(mod, "Policy", "A trained actor-critic for batched acting.")
       .def(py::init<const py::handle&, int, int, uint64_t>(), py::arg("params"),
            py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("seed") = 0)

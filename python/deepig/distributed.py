@@ -55,7 +55,7 @@ from deepig.train import (
 MAX_WORKERS = 4096
 
 #: Table I's options of the parameter server's Adam, and (the rest) of a worker's rollout.
-_ADAM_OPTIONS = ("lr", "beta1", "beta2", "eps")
+_ADAM_OPTIONS = _core.adam_option_names()
 _ROLLOUT_OPTIONS = tuple(k for k in TABLE_I if k not in _ADAM_OPTIONS)
 _MASK64 = (1 << 64) - 1
 

@@ -87,3 +87,16 @@ def test_env_config_is_the_policys_own_environment_and_what_evaluate_runs() -> N
     np.testing.assert_array_equal(
         policy.evaluate(episodes=4, seed=5, num_robots=3)["auc"], by_config["auc"]
     )
+    # deepig.evaluate gives the policy its own picture over the caller's (the task is
+    # shared by every method there); Policy.env_config lets the caller's win.
+    from deepig.evaluate import _policy_config
+
+    shared = deepig.config_dict(_policy_config(policy, {"num_robots": 3, "view": "global"}))
+    assert shared["view"] == trained["view"] == "egocentric" and shared["num_robots"] == 3
+    assert deepig.config_dict(policy.env_config(view="global"))["view"] == "global"
+    bare = deepig.Policy(policy.params, policy.in_height, policy.in_width)  # no metadata
+    assert deepig.config_dict(_policy_config(bare, {"view": "egocentric"}))["view"] == "global"
+    assert bare.observation_fields() == {
+        "obs_height": policy.in_height,
+        "obs_width": policy.in_width,
+    }

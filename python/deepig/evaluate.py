@@ -371,21 +371,17 @@ def _resolve(method: Any) -> tuple[str, Any]:
 
 
 def _policy_config(policy: Any, task_kwargs: dict[str, Any]) -> _core.Config:
-    """The task's config with the policy's observation settings."""
-    env = dict(policy.metadata.get("env", {}))
-    kwargs = dict(task_kwargs)
-    kwargs["obs_height"] = policy.in_height
-    kwargs["obs_width"] = policy.in_width
-    render = env.get("render", "measurements")
-    if render == "estimate" and kwargs.get("estimator", "mean") != "gp":
+    """The task's config with the policy's observation settings (they win over the
+    task's: every method of one evaluation shares ``task_kwargs``, and a network can only
+    see what it was trained to see; :meth:`deepig.Policy.observation_fields`)."""
+    fields = {"render": "measurements", "view": "global", "others": "alike"}
+    fields.update(policy.observation_fields())
+    if fields["render"] == "estimate" and task_kwargs.get("estimator", "mean") != "gp":
         raise ValueError(
             "methods: this policy observes the GP estimate (render='estimate'); evaluate it "
             "with estimator='gp'"
         )
-    kwargs["render"] = render
-    kwargs["view"] = env.get("view", "global")
-    kwargs["others"] = env.get("others", "alike")
-    return make_config(**kwargs)
+    return make_config(**{**task_kwargs, **fields})
 
 
 def evaluate(

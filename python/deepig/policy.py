@@ -188,13 +188,20 @@ class Policy:
         if task is not None:
             fields.update(task_fields(task))
         # The policy's own observation settings unless the caller overrides them.
-        for key in ("view", "others", "obs_height", "obs_width", "render"):
-            if key in env:
-                fields[key] = env[key]
-        # Without recorded settings, the observation is the network's input size.
-        fields.setdefault("obs_height", self.in_height)
-        fields.setdefault("obs_width", self.in_width)
+        fields.update(self.observation_fields())
         return make_config(**{**fields, **config})
+
+    def observation_fields(self) -> dict[str, Any]:
+        """The config fields of what this network was trained to see: its input size
+        (``obs_height``, ``obs_width``) and the recorded ``view``, ``others`` and
+        ``render`` (each left out when the metadata does not record it, so the config's
+        default, the paper's picture, applies)."""
+        env = self.metadata.get("env")
+        env = env if isinstance(env, dict) else {}
+        fields = {k: env[k] for k in ("view", "others", "render") if k in env}
+        fields["obs_height"] = self.in_height
+        fields["obs_width"] = self.in_width
+        return fields
 
     def evaluate(
         self,

@@ -83,12 +83,12 @@ struct Config {
   std::string reward_mode = "individual";  // individual | team
   // Added to a robot's reward when the cell it measures had no measurement before this
   // step (0 in the paper; a shaping option of the learning study, docs/semantics.md).
-  // A collision's -1 still replaces the whole reward.
+  // A collision's -collision_penalty still replaces the whole reward.
   double coverage_bonus = 0.0;
   // Multiplies a robot's non-collision reward at step t (1..nt) by (nt - t + 1) / nt, so
   // that with gamma = 1 the return of an episode is e_0 - AUC / nt: the IG reward paid
   // as the AUC counts it, early information worth more than late (a learning-study
-  // option, docs/semantics.md). A collision's -1 is not weighted.
+  // option, docs/semantics.md). A collision's penalty is not weighted.
   bool auc_weighted_reward = false;
   // A colliding robot's reward for that step is -collision_penalty, whatever else it
   // earned (1 in the paper's simulation; a learning-study option, docs/semantics.md,

@@ -9,7 +9,8 @@
 //   team:       r_m = clip(e_{t-1} - e_t, 0, 1);
 // plus coverage_bonus if its cell had no measurement before the step (default 0);
 // times (nt - t + 1) / nt with auc_weighted_reward (default off);
-// and a robot within eta of another (delta * ||x_m - x_n|| <= eta) gets -1 instead.
+// and a robot within eta of another (delta * ||x_m - x_n|| <= eta) gets
+// -collision_penalty (default 1) instead.
 // The episode is truncated after step nt; there is no termination.
 #ifndef DEEPIG_ENV_WORLD_H_
 #define DEEPIG_ENV_WORLD_H_

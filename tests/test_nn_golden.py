@@ -87,9 +87,21 @@ class ActorCritic(nn.Module):
 
 
 def reference_loss(
-    model, obs, h0, c0, actions, rewards, done, gamma, gae_lambda, value_coef, entropy_coef
+    model,
+    obs,
+    h0,
+    c0,
+    actions,
+    rewards,
+    done,
+    gamma,
+    gae_lambda,
+    value_coef,
+    entropy_coef,
+    collision_penalty=1.0,
 ):
-    """ikostrikov train.py's loss for a batch of robots (each its own loss, summed)."""
+    """ikostrikov train.py's loss for a batch of robots (each its own loss, summed),
+    rewards clipped to [-max(1, collision_penalty), 1] (docs/semantics.md)."""
     steps, batch = actions.shape
     hx, cx = h0, c0
     values, log_probs, entropies, all_log_probs = [], [], [], []
@@ -107,7 +119,7 @@ def reference_loss(
         value, _, _ = model((obs[steps], (hx, cx)))
         R = value.detach()
     values.append(R)
-    clipped = rewards.clamp(-1, 1)
+    clipped = rewards.clamp(-max(1.0, collision_penalty), 1)
     policy_loss = 0
     value_loss = 0
     gae = torch.zeros(batch, 1, dtype=obs.dtype)
@@ -269,7 +281,9 @@ def reference_rollout(params, specs, obs, h0, c0, actions, rewards, done, hyper)
 def test_rollout_loss_and_gradients_match_torch(specs, done, perturbed):
     params = perturbed_params(11, specs) if perturbed else _core.nn_init(11)
     obs, h0, c0, actions, rewards = rollout_inputs(5)
-    hyper = dict(HYPER, gae_lambda=0.95) if perturbed else HYPER
+    # Perturbed: a collision penalty of 1.5 widens the clip to [-1.5, 1] (rewards are
+    # drawn in [-2, 2], so both clips bite).
+    hyper = dict(HYPER, gae_lambda=0.95, collision_penalty=1.5) if perturbed else HYPER
     loss, grads, values, log_probs = _core.nn_rollout_loss_and_grad(
         params, obs if not done else obs[:STEPS], h0, c0, actions, rewards, done, **hyper
     )

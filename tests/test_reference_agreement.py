@@ -55,6 +55,7 @@ def test_world_matches_numpy_reference(case):
     world = deepig.World(config)
     ref = _reference_for(config)
     rng = np.random.default_rng(0)
+    collisions = 0
     for episode in range(2):
         world.reset(seed=100 + episode)
         ref_obs = ref.reset(world.field, world.positions, z=world.measurements)
@@ -68,8 +69,11 @@ def test_world_matches_numpy_reference(case):
             np.testing.assert_allclose(world.rewards, rewards, rtol=0, atol=1e-6)
             assert world.nrmse == pytest.approx(nrmse, abs=1e-12)
             np.testing.assert_array_equal(world.collided, collided)
+            collisions += int(np.sum(collided))
             assert world.truncated == truncated
             np.testing.assert_allclose(world.estimate, ref.estimate, rtol=0, atol=1e-12)
+    if "collision_penalty" in case:  # the penalty was paid, not only configured
+        assert collisions > 0
 
 
 def test_noisy_measurements_match_reference_given_the_same_noise():

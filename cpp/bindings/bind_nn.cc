@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "bindings/bindings.h"
+#include "deepig/env/config.h"
 #include "deepig/nn/a3c_loss.h"
 #include "deepig/nn/actor_critic.h"
 #include "deepig/nn/adam.h"
@@ -111,7 +112,8 @@ void InitNn(py::module_& mod) {
       "nn_rollout_loss_and_grad",
       [](const py::object& params_obj, const py::object& obs_obj, const py::object& h0_obj,
          const py::object& c0_obj, const py::object& actions_obj, const py::object& rewards_obj,
-         bool done, double gamma, double gae_lambda, double value_coef, double entropy_coef) {
+         bool done, double gamma, double gae_lambda, double value_coef, double entropy_coef,
+         double collision_penalty) {
         // Shapes: T and B from actions.
         py::array actions_arr;
         try {
@@ -151,6 +153,8 @@ void InitNn(py::module_& mod) {
         hyper.gae_lambda = CheckedHyper(gae_lambda, "gae_lambda", 0.0, 1.0);
         hyper.value_coef = CheckedHyper(value_coef, "value_coef", 0.0, 1e6);
         hyper.entropy_coef = CheckedHyper(entropy_coef, "entropy_coef", 0.0, 1e6);
+        hyper.reward_min = nn::RewardMinFor(
+            CheckedHyper(collision_penalty, "collision_penalty", 0.0, kMaxCollisionPenalty));
 
         FloatArray grads({static_cast<py::ssize_t>(net.num_params())});
         FloatArray values({steps, batch}), log_probs({steps, batch, na});
@@ -194,9 +198,10 @@ void InitNn(py::module_& mod) {
       py::arg("rewards"), py::arg("done"), py::arg("gamma") = nn::A3cHyper{}.gamma,
       py::arg("gae_lambda") = nn::A3cHyper{}.gae_lambda,
       py::arg("value_coef") = nn::A3cHyper{}.value_coef,
-      py::arg("entropy_coef") = nn::A3cHyper{}.entropy_coef,
+      py::arg("entropy_coef") = nn::A3cHyper{}.entropy_coef, py::arg("collision_penalty") = 1.0,
       "The A3C loss of one rollout of T steps for B robots and its gradient by BPTT (the "
-      "classic pytorch-a3c train.py loss, rewards clipped to [-1, 1], summed over robots). "
+      "classic pytorch-a3c train.py loss, rewards clipped to [-max(1, collision_penalty), 1] "
+      "as the trainer clips them, summed over robots). "
       "obs (T + 1, B, 1, H, W): the T observations and the one after the rollout, whose value "
       "(from the state after step T) is the bootstrap R when done is False; when done is "
       "True the bootstrap is 0 and obs may also be (T, B, 1, H, W). h0, c0 (B, 256): the LSTM "

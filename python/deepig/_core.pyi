@@ -393,6 +393,7 @@ def nn_rollout_loss_and_grad(
     gae_lambda: float = 1.0,
     value_coef: float = 0.5,
     entropy_coef: float = 0.01,
+    collision_penalty: float = 1.0,
 ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]: ...
 def nn_adam_step(
     params: npt.ArrayLike,

@@ -173,7 +173,8 @@ class Policy:
         (``metadata["task"]``, with the robots and environment fields it was trained with)
         unless ``task=`` picks another, always with the policy's observation settings
         (view, others, observation size, render); ``config`` overrides any field."""
-        env = dict(self.metadata.get("env", {}))
+        env = self.metadata.get("env")
+        env = env if isinstance(env, dict) else {}
         fields: dict[str, Any] = {}
         if task is None and "task" in self.metadata:
             task = str(self.metadata["task"])

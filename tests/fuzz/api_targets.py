@@ -150,7 +150,10 @@ def _finite_episode(world_like) -> None:
     for _ in range(world_like.config.nt if hasattr(world_like, "config") else 5):
         world_like.step(rng.integers(0, 4, size=world_like.num_robots))
         r = np.asarray(world_like.rewards)
-        assert np.isfinite(r).all() and (np.abs(r) <= 1).all()
+        low = (
+            -max(1.0, world_like.config.collision_penalty) if hasattr(world_like, "config") else -1
+        )
+        assert np.isfinite(r).all() and (r >= low).all() and (r <= 1).all()
         assert math.isfinite(world_like.nrmse) and world_like.nrmse >= 0
         if world_like.truncated:
             break
@@ -428,7 +431,8 @@ def test_parallel_env(kw, seed, acts):
     except CLEAN as e:
         _clean(e)
         return
-    assert all(math.isfinite(r) and -1 <= r <= 1 for r in rewards.values())
+    low = -max(1.0, float(kw.get("collision_penalty", 1.0)))
+    assert all(math.isfinite(r) and low <= r <= 1 for r in rewards.values())
 
 
 PLANNERS = list(deepig.planners.NAMES)

@@ -109,6 +109,9 @@ TEST(ConfigTest, RejectsExtremeFiniteValuesByName) {
   edge.amplitude = 1e6;
   edge.noise_std = 1e6;
   edge.nt = kMaxSteps;
+  edge.collision_penalty = kMaxCollisionPenalty;
+  EXPECT_NO_THROW(edge.Validate());
+  edge.collision_penalty = 0;
   EXPECT_NO_THROW(edge.Validate());
 }
 

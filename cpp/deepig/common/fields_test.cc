@@ -26,7 +26,7 @@ void ExpectUniqueNamesWithDocs() {
 TEST(FieldsTest, NamesAreUniqueAndDocumented) {
   ExpectUniqueNamesWithDocs<Config>();
   ExpectUniqueNamesWithDocs<a3c::TrainerConfig>();
-  EXPECT_EQ(Config::Fields().size(), 39u);  // every Config member but dataset
+  EXPECT_EQ(Config::Fields().size(), 40u);  // every Config member but dataset
 }
 
 TEST(FieldsTest, RolloutAndAdamOptionsAreTrainerFields) {

@@ -374,7 +374,8 @@ def _policy_config(policy: Any, task_kwargs: dict[str, Any]) -> _core.Config:
     """The task's config with the policy's observation settings (they win over the
     task's: every method of one evaluation shares ``task_kwargs``, and a network can only
     see what it was trained to see; :meth:`deepig.Policy.observation_fields`)."""
-    fields = {"render": "measurements", "view": "global", "others": "alike"}
+    defaults = config_dict(_core.Config())  # the paper's picture, where none is recorded
+    fields = {k: defaults[k] for k in ("render", "view", "others")}
     fields.update(policy.observation_fields())
     if fields["render"] == "estimate" and task_kwargs.get("estimator", "mean") != "gp":
         raise ValueError(

@@ -51,6 +51,13 @@ def _parse_metadata(raw: Any, path: Path) -> dict[str, Any]:
     return metadata
 
 
+def trained_env(metadata: dict[str, Any]) -> dict[str, Any]:
+    """The environment fields a run's metadata records (``metadata["env"]``); empty when
+    it records none or something other than an object."""
+    env = metadata.get("env")
+    return env if isinstance(env, dict) else {}
+
+
 class Policy:
     """The actor-critic of paper Fig. 4 with trained weights.
 
@@ -173,8 +180,7 @@ class Policy:
         (``metadata["task"]``, with the robots and environment fields it was trained with)
         unless ``task=`` picks another, always with the policy's observation settings
         (view, others, observation size, render); ``config`` overrides any field."""
-        env = self.metadata.get("env")
-        env = env if isinstance(env, dict) else {}
+        env = trained_env(self.metadata)
         fields: dict[str, Any] = {}
         if task is None and "task" in self.metadata:
             task = str(self.metadata["task"])
@@ -197,8 +203,7 @@ class Policy:
         (``obs_height``, ``obs_width``) and the recorded ``view``, ``others`` and
         ``render`` (each left out when the metadata does not record it, so the config's
         default, the paper's picture, applies)."""
-        env = self.metadata.get("env")
-        env = env if isinstance(env, dict) else {}
+        env = trained_env(self.metadata)
         fields = {k: env[k] for k in ("view", "others", "render") if k in env}
         fields["obs_height"] = self.in_height
         fields["obs_width"] = self.in_width

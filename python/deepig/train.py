@@ -17,7 +17,7 @@ from deepig._checks import check_bool, check_float, check_int, check_seed
 from deepig.config import config_dict, make_config
 from deepig.curves import plot_run_curve
 from deepig.datasets import dataset_record, task_fields
-from deepig.policy import Policy
+from deepig.policy import Policy, trained_env
 from deepig.tensorboard import TensorBoardLogger
 
 #: The C++ trainer's defaults (``TrainerConfig::Fields()``, where each is written once).
@@ -211,14 +211,14 @@ def resolve_preset(
 
 
 def check_view(
-    options: dict[str, Any], explicit: dict[str, Any], task: str, trained_env: Optional[dict]
+    options: dict[str, Any], explicit: dict[str, Any], task: str, checkpoint_env: Optional[dict]
 ) -> None:
     """Clear errors for the two ways a preset's view can surprise: a resumed checkpoint
-    (``trained_env``: its environment fields) trained in another view, and an egocentric
+    (``checkpoint_env``: its environment fields) trained in another view, and an egocentric
     canvas too large for the observation."""
     view = options.get("view", "global")
-    if trained_env is not None:
-        trained = trained_env.get("view", "global")
+    if checkpoint_env is not None:
+        trained = checkpoint_env.get("view", "global")
         if trained != view:
             raise ValueError(
                 f"resume: the checkpoint was trained with view={trained!r}, this run would "
@@ -242,17 +242,14 @@ def run_options(
 ) -> tuple[str, dict[str, Any]]:
     """The preset a run uses and its options: the preset's, overridden by the caller's
     (both trainers)."""
-    # The checkpoint is read once; its environment fields, if any, as a dict.
+    # The checkpoint is read once.
     trained = checkpoint_metadata(resume) if resume is not None else None
-    trained_env = None
-    if trained is not None:
-        env = trained.get("env", {})
-        trained_env = env if isinstance(env, dict) else {}
+    env = trained_env(trained) if trained is not None else None
     preset = resolve_preset(preset, trained, options)
     merged = {**preset_options(preset), **options}
-    check_view(merged, options, task, trained_env)
-    if trained_env is not None:
-        carry_env_options(merged, options, trained_env, task)
+    check_view(merged, options, task, env)
+    if env is not None:
+        carry_env_options(merged, options, env, task)
     return preset, merged
 
 

@@ -15,6 +15,7 @@
 #ifndef DEEPIG_NN_A3C_LOSS_H_
 #define DEEPIG_NN_A3C_LOSS_H_
 
+#include <algorithm>
 #include <cmath>
 
 namespace deepig::nn {
@@ -30,9 +31,7 @@ struct A3cHyper {
 
 // The lower end of the reward clip for an environment whose collision reward is
 // -collision_penalty.
-inline double RewardMinFor(double collision_penalty) {
-  return -(collision_penalty > 1.0 ? collision_penalty : 1.0);
-}
+inline double RewardMinFor(double collision_penalty) { return -std::max(1.0, collision_penalty); }
 
 // What one loss evaluation saw, summed over its robot-steps (for training logs):
 // policy_loss = -sum log pi(a_t|s_t) * gae_t, value_loss = sum 0.5 (R_t - V_t)^2,

@@ -245,12 +245,12 @@ void InitA3c(py::module_& mod) {
   mod.def(
       "evaluate_policy",
       [](const PyPolicy& policy, const Config& config, const std::vector<uint64_t>& seeds,
-         bool greedy, uint64_t action_seed) {
+         bool greedy, uint64_t action_seed, bool shield) {
         config.Validate();
         a3c::EvalResult r;
         {
           py::gil_scoped_release release;
-          r = a3c::Evaluate(policy.policy(), config, seeds, greedy, action_seed);
+          r = a3c::Evaluate(policy.policy(), config, seeds, greedy, action_seed, shield);
         }
         py::dict d;
         d["auc"] = py::array_t<double>(static_cast<py::ssize_t>(r.auc.size()), r.auc.data());
@@ -263,11 +263,14 @@ void InitA3c(py::module_& mod) {
         return d;
       },
       py::arg("policy"), py::arg("config"), py::arg("seeds"), py::arg("greedy") = true,
-      py::arg("action_seed") = 0, "Runs one episode per seed; AUCs and collisions.");
+      py::arg("action_seed") = 0, py::arg("shield") = false,
+      "Runs one episode per seed; AUCs and collisions. shield: the rank-order collision "
+      "shield (docs/semantics.md).");
   mod.def(
       "evaluate_policy_episodes",
       [](const PyPolicy& policy, const Config& config, const std::vector<uint64_t>& seeds,
-         bool greedy, uint64_t action_seed, int num_threads, const py::object& entropy_gp) {
+         bool greedy, uint64_t action_seed, int num_threads, const py::object& entropy_gp,
+         bool shield) {
         config.Validate();
         if (seeds.empty()) throw py::value_error("seeds: give at least one seed");
         if (num_threads < 1) throw py::value_error("num_threads must be >= 1");
@@ -277,14 +280,16 @@ void InitA3c(py::module_& mod) {
         {
           py::gil_scoped_release release;
           e = a3c::EvaluateEpisodes(policy.policy(), config, seeds, greedy, action_seed,
-                                    num_threads, hp);
+                                    num_threads, hp, shield);
         }
         return EpisodeBatchToDict(e);
       },
       py::arg("policy"), py::arg("config"), py::arg("seeds"), py::arg("greedy") = true,
       py::arg("action_seed") = 0, py::arg("num_threads") = 1, py::arg("entropy_gp") = py::none(),
+      py::arg("shield") = false,
       "Runs one episode per seed in C++ (batched forwards, num_threads threads); the same "
-      "arrays as Planner.evaluate: nrmse, auc, collisions, coverage, cover_step[, entropy].");
+      "arrays as Planner.evaluate: nrmse, auc, collisions, coverage, cover_step[, entropy]. "
+      "shield: the rank-order collision shield (docs/semantics.md).");
 
   mod.def(
       "load_checkpoint",

@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "deepig/a3c/shield.h"
 #include "deepig/common/thread_pool.h"
 #include "deepig/env/world.h"
 
@@ -18,7 +19,7 @@ std::vector<uint64_t> EvalSeeds(int count, uint64_t base) {
 
 EpisodeBatch EvaluateEpisodes(const Policy& policy, const Config& env,
                               const std::vector<uint64_t>& seeds, bool greedy, uint64_t action_seed,
-                              int num_threads, const gp::Hyper* entropy_gp) {
+                              int num_threads, const gp::Hyper* entropy_gp, bool shield) {
   env.Validate();
   if (env.obs_height != policy.net().in_height || env.obs_width != policy.net().in_width) {
     throw std::invalid_argument(
@@ -79,6 +80,11 @@ EpisodeBatch EvaluateEpisodes(const Policy& policy, const Config& env,
                                     false, &rngs[j]);
             }
           }
+          if (shield) {
+            ShieldActions(env, worlds[j]->positions(),
+                          log_probs.data() + static_cast<size_t>(j) * n * na, na, greedy,
+                          &rngs[j], act);
+          }
           worlds[j]->Step(act);
           recorders[j].Step(*worlds[j]);
         }
@@ -97,10 +103,11 @@ uint64_t EpisodeActionSeed(uint64_t world_seed, uint64_t action_seed) {
 }
 
 EvalResult Evaluate(const Policy& policy, const Config& env, const std::vector<uint64_t>& seeds,
-                    bool greedy, uint64_t action_seed) {
+                    bool greedy, uint64_t action_seed, bool shield) {
   EvalResult result;
   if (seeds.empty()) return result;
-  const EpisodeBatch batch = EvaluateEpisodes(policy, env, seeds, greedy, action_seed, 1);
+  const EpisodeBatch batch =
+      EvaluateEpisodes(policy, env, seeds, greedy, action_seed, 1, nullptr, shield);
   const int episodes = batch.num_episodes;
   double sum = 0.0, sum2 = 0.0;
   int with_collision = 0, total_collisions = 0;

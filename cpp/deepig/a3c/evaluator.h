@@ -30,11 +30,12 @@ struct EvalResult {
 // episode samples from its own stream, seeded from its world seed and `action_seed`,
 // so results never depend on the thread count. Throws std::invalid_argument for a
 // config the policy cannot read (observation size), bad hyperparameters or
-// num_threads < 1.
+// num_threads < 1. shield: the robots' actions pass through the rank-order collision
+// shield (shield.h) before each step.
 EpisodeBatch EvaluateEpisodes(const Policy& policy, const Config& env,
                               const std::vector<uint64_t>& seeds, bool greedy,
                               uint64_t action_seed = 0, int num_threads = 1,
-                              const gp::Hyper* entropy_gp = nullptr);
+                              const gp::Hyper* entropy_gp = nullptr, bool shield = false);
 inline constexpr int kEvalBatch = 32;
 
 // The action stream seed of the episode with world seed `world_seed`.
@@ -42,7 +43,7 @@ uint64_t EpisodeActionSeed(uint64_t world_seed, uint64_t action_seed);
 
 // EvaluateEpisodes on one thread, summarised (the trainer's learning-curve rows).
 EvalResult Evaluate(const Policy& policy, const Config& env, const std::vector<uint64_t>& seeds,
-                    bool greedy, uint64_t action_seed = 0);
+                    bool greedy, uint64_t action_seed = 0, bool shield = false);
 
 // The fixed held-out evaluation seeds: base + i for i < count (base far from the
 // training seeds).

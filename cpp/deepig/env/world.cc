@@ -128,6 +128,16 @@ void World::StartEpisode() {
   started_ = true;
 }
 
+Cell World::MoveTarget(const Config& config, const Cell& from, int action) {
+  const int r = from.row + kDr[action], c = from.col + kDc[action];
+  return (r >= 0 && r < config.rows && c >= 0 && c < config.cols) ? Cell{r, c} : from;
+}
+
+bool World::WithinCollisionDistance(const Config& config, const Cell& a, const Cell& b) {
+  const double dr = a.row - b.row, dc = a.col - b.col;
+  return config.delta * std::sqrt(dr * dr + dc * dc) <= config.eta;
+}
+
 void World::Step(const int* actions) {
   const int n = config_.num_robots;
   for (int m = 0; m < n; ++m) {
@@ -141,11 +151,7 @@ void World::Step(const int* actions) {
     throw std::logic_error("step() called after the episode was truncated (t = nt = " +
                            std::to_string(config_.nt) + "); call reset() first");
   }
-  for (int m = 0; m < n; ++m) {
-    const Cell& p = positions_[m];
-    const int r = p.row + kDr[actions[m]], c = p.col + kDc[actions[m]];
-    next_[m] = (r >= 0 && r < config_.rows && c >= 0 && c < config_.cols) ? Cell{r, c} : p;
-  }
+  for (int m = 0; m < n; ++m) next_[m] = MoveTarget(config_, positions_[m], actions[m]);
   positions_.swap(next_);
 
   const double e_prev = nrmse_history_.back();
@@ -197,9 +203,7 @@ void World::Step(const int* actions) {
   std::fill(collided_.begin(), collided_.end(), 0);
   for (int m = 0; m < n; ++m) {
     for (int k = m + 1; k < n; ++k) {
-      const double dr = positions_[m].row - positions_[k].row;
-      const double dc = positions_[m].col - positions_[k].col;
-      if (config_.delta * std::sqrt(dr * dr + dc * dc) <= config_.eta) {
+      if (WithinCollisionDistance(config_, positions_[m], positions_[k])) {
         collided_[m] = collided_[k] = 1;
       }
     }

@@ -51,6 +51,12 @@ class World {
   // cases the state is unchanged.
   void Step(const int* actions);
 
+  // The cell a robot at `from` reaches with `action` (a move off the grid stays), and
+  // whether two cells are within the collision distance (delta * ||a - b|| <= eta): the
+  // rules Step applies, for code that plans moves (the collision shield).
+  static Cell MoveTarget(const Config& config, const Cell& from, int action);
+  static bool WithinCollisionDistance(const Config& config, const Cell& a, const Cell& b);
+
   // Renders every robot's observation into out (num_robots x obs_height x obs_width).
   void RenderObservations(float* out) const;
 

@@ -1,0 +1,172 @@
+#include "deepig/a3c/shield.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+#include "deepig/a3c/evaluator.h"
+#include "deepig/env/world.h"
+
+namespace deepig::a3c {
+namespace {
+
+Config Grid(int robots, double eta = 0.0) {
+  Config c;
+  c.rows = 5;
+  c.cols = 5;
+  c.num_robots = robots;
+  c.eta = eta;
+  return c;
+}
+
+// log pi for one robot from unnormalised preferences.
+std::vector<float> LogSoftmax(const std::vector<double>& p) {
+  double z = 0.0;
+  for (double v : p) z += v;
+  std::vector<float> out;
+  for (double v : p) out.push_back(static_cast<float>(std::log(v / z)));
+  return out;
+}
+
+std::vector<float> Concat(const std::vector<std::vector<float>>& rows) {
+  std::vector<float> out;
+  for (const auto& r : rows) out.insert(out.end(), r.begin(), r.end());
+  return out;
+}
+
+TEST(ShieldTest, TheHigherRankGivesWayWithItsNextBestMove) {
+  // Robots at (2,1) and (2,3) both choose the cell (2,2): robot 0 right, robot 1 left.
+  const Config c = Grid(2);
+  const std::vector<Cell> pos = {{2, 1}, {2, 3}};
+  // Robot 1 prefers left (1), then down (2), then up (0), then right (3).
+  const std::vector<float> lp =
+      Concat({LogSoftmax({0.1, 0.1, 0.1, 0.7}), LogSoftmax({0.2, 0.4, 0.3, 0.1})});
+  int actions[2] = {3, 1};
+  EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, /*greedy=*/true, nullptr, actions), 1);
+  EXPECT_EQ(actions[0], 3);  // robot 0 decides first and keeps its move
+  EXPECT_EQ(actions[1], 2);  // robot 1's most probable clear move: down
+}
+
+TEST(ShieldTest, ClearMovesAndSwapsAreKept) {
+  // Swapping two cells is not a collision (they never share a cell after the step).
+  const Config c = Grid(2);
+  const std::vector<Cell> pos = {{2, 1}, {2, 2}};
+  const std::vector<float> lp =
+      Concat({LogSoftmax({0.25, 0.25, 0.25, 0.25}), LogSoftmax({0.25, 0.25, 0.25, 0.25})});
+  int actions[2] = {3, 1};
+  EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, actions), 0);
+  EXPECT_EQ(actions[0], 3);
+  EXPECT_EQ(actions[1], 1);
+}
+
+TEST(ShieldTest, AStayingMoveOntoAClaimedCellIsReplaced) {
+  // Robot 1 in the corner (0,0): up and left leave the grid and keep it on (0,0), which
+  // robot 0 (at (0,1), moving left) claims; down and right are clear.
+  const Config c = Grid(2);
+  const std::vector<Cell> pos = {{0, 1}, {0, 0}};
+  const std::vector<float> lp =
+      Concat({LogSoftmax({0.1, 0.7, 0.1, 0.1}), LogSoftmax({0.6, 0.3, 0.06, 0.04})});
+  int actions[2] = {1, 0};
+  EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, actions), 1);
+  EXPECT_EQ(actions[1], 2);  // down to (1,0); right is (0,1), clear too but less probable
+}
+
+TEST(ShieldTest, ARobotWithNoClearMoveKeepsItsOwn) {
+  // Robot 3 in the corner (0,0) reaches (0,0) (up, left: off the grid), (1,0) and (0,1).
+  // Robot 0 claims (0,1), robot 1 (1,0) and robot 2 (0,0): robot 3 has no clear move.
+  const Config c = Grid(4);
+  const std::vector<Cell> pos = {{0, 2}, {2, 0}, {1, 0}, {0, 0}};
+  const std::vector<float> u = LogSoftmax({0.25, 0.25, 0.25, 0.25});
+  const std::vector<float> lp = Concat({u, u, u, u});
+  int actions[4] = {1, 0, 0, 3};
+  EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, actions), 0);
+  EXPECT_EQ(actions[0], 1);
+  EXPECT_EQ(actions[1], 0);
+  EXPECT_EQ(actions[2], 0);
+  EXPECT_EQ(actions[3], 3);
+  // With robot 1 heading elsewhere (right, to (2,1)), robot 3 takes (1,0).
+  int freed[4] = {1, 3, 0, 3};
+  EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, freed), 1);
+  EXPECT_EQ(freed[3], 2);
+}
+
+TEST(ShieldTest, TheCollisionDistanceIsTheWorlds) {
+  // eta = 2 delta (the paper's lab): cells two apart in a line collide, a knight's move
+  // (sqrt 5) does not.
+  const Config c = Grid(2, 2.0);
+  EXPECT_TRUE(World::WithinCollisionDistance(c, {0, 0}, {0, 2}));
+  EXPECT_FALSE(World::WithinCollisionDistance(c, {0, 0}, {1, 2}));
+  const std::vector<Cell> pos = {{2, 0}, {2, 4}};
+  const std::vector<float> lp =
+      Concat({LogSoftmax({0.1, 0.1, 0.1, 0.7}), LogSoftmax({0.3, 0.4, 0.2, 0.1})});
+  int actions[2] = {3, 1};  // (2,1) and (2,3): two apart, a collision at eta = 2
+  EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, actions), 1);
+  EXPECT_EQ(actions[1], 0);  // up to (1,4): sqrt(1 + 9) > 2
+}
+
+TEST(ShieldTest, SampledReplacementsFollowTheRenormalisedPolicy) {
+  const Config c = Grid(2);
+  const std::vector<Cell> pos = {{2, 1}, {2, 3}};
+  const std::vector<double> pref = {0.2, 0.5, 0.1, 0.2};  // robot 1: left is blocked
+  const std::vector<float> lp = Concat({LogSoftmax({0.1, 0.1, 0.1, 0.7}), LogSoftmax(pref)});
+  Rng rng(3);
+  int counts[4] = {0, 0, 0, 0};
+  const int draws = 40000;
+  for (int i = 0; i < draws; ++i) {
+    int actions[2] = {3, 1};
+    ShieldActions(c, pos, lp.data(), 4, /*greedy=*/false, &rng, actions);
+    ++counts[actions[1]];
+  }
+  EXPECT_EQ(counts[1], 0);
+  // Up 0.2 / 0.5, down 0.1 / 0.5, right 0.2 / 0.5; chi-square with 2 degrees of freedom
+  // below 13.8 (p = 0.001).
+  double chi2 = 0.0;
+  for (int a : {0, 2, 3}) {
+    const double expected = draws * pref[static_cast<size_t>(a)] / 0.5;
+    chi2 += (counts[a] - expected) * (counts[a] - expected) / expected;
+  }
+  EXPECT_LT(chi2, 13.8);
+}
+
+TEST(ShieldTest, RejectsAPolicyWithAnotherActionCount) {
+  const Config c = Grid(1);
+  const std::vector<float> lp(5, -1.6f);
+  int action = 0;
+  EXPECT_THROW(ShieldActions(c, {{0, 0}}, lp.data(), 5, true, nullptr, &action),
+               std::invalid_argument);
+}
+
+TEST(ShieldTest, ShieldedEvaluationsDoNotCollide) {
+  // An untrained policy at four robots on a small grid collides often; shielded, never
+  // (every robot has a clear move whenever a free cell is next to it or under it).
+  Config c = Grid(4);
+  c.rows = 6;
+  c.cols = 6;
+  c.nt = 30;
+  c.obs_height = 16;
+  c.obs_width = 16;
+  nn::ActorCriticConfig net;
+  net.in_height = c.obs_height;
+  net.in_width = c.obs_width;
+  nn::ActorCritic<float> model(net);
+  std::vector<float> params(model.num_params());
+  model.Initialize(11, params.data());
+  const Policy policy(net, params);
+  const std::vector<uint64_t> seeds = EvalSeeds(40, 500);
+  for (bool greedy : {true, false}) {
+    const EpisodeBatch plain = EvaluateEpisodes(policy, c, seeds, greedy, 9, 2);
+    const EpisodeBatch shielded = EvaluateEpisodes(policy, c, seeds, greedy, 9, 2, nullptr, true);
+    int plain_total = 0, shielded_total = 0;
+    for (int e = 0; e < 40; ++e) {
+      plain_total += plain.collisions[static_cast<size_t>(e)];
+      shielded_total += shielded.collisions[static_cast<size_t>(e)];
+    }
+    EXPECT_GT(plain_total, 0) << "greedy=" << greedy;
+    EXPECT_EQ(shielded_total, 0) << "greedy=" << greedy;
+  }
+}
+
+}  // namespace
+}  // namespace deepig::a3c

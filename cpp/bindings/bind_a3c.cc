@@ -15,7 +15,9 @@
 #include "deepig/a3c/checkpoint.h"
 #include "deepig/a3c/evaluator.h"
 #include "deepig/a3c/policy.h"
+#include "deepig/a3c/shield.h"
 #include "deepig/a3c/trainer.h"
+#include "deepig/env/world.h"
 
 namespace deepig::bindings {
 
@@ -242,6 +244,37 @@ void InitA3c(py::module_& mod) {
       .def_property_readonly("in_width",
                              [](const PyPolicy& p) { return p.policy().net().in_width; });
 
+  mod.def(
+      "shield_actions",
+      [](const World& world, const py::handle& log_probs, const py::handle& actions, bool greedy,
+         uint64_t seed) {
+        if (!world.started()) throw py::value_error("world: reset it before shielding actions");
+        const int n = world.num_robots();
+        const py::ssize_t na = World::kNumActions;
+        std::vector<int> acts = ActionsFromArray(actions, {n}, "actions");
+        const FloatArray lp = AsFloat(log_probs, "log_probs");
+        if (ShapeOf(lp) != std::vector<py::ssize_t>{n, na}) {
+          throw py::value_error("log_probs must have shape " + ShapeString({n, na}) + ", got " +
+                                ShapeString(ShapeOf(lp)));
+        }
+        for (py::ssize_t k = 0; k < lp.size(); ++k) {
+          const float v = lp.data()[k];
+          if (std::isnan(v) || v > 1e-3f) {
+            throw py::value_error("log_probs must be log-probabilities (<= 0, not NaN)");
+          }
+        }
+        Rng rng(seed);
+        a3c::ShieldActions(world.config(), world.positions(), lp.data(), static_cast<int>(na),
+                           greedy, &rng, acts.data());
+        py::array_t<int32_t> out(n);
+        std::copy(acts.begin(), acts.end(), out.mutable_data());
+        return out;
+      },
+      py::arg("world"), py::arg("log_probs"), py::arg("actions"), py::arg("greedy") = true,
+      py::arg("seed") = 0,
+      "The actions after the rank-order collision shield (docs/semantics.md): robots decide "
+      "in index order, and one whose move would collide with a cell a lower-ranked robot "
+      "moves to takes its most probable clear move (greedy) or a sample of pi over them.");
   mod.def(
       "evaluate_policy",
       [](const PyPolicy& policy, const Config& config, const std::vector<uint64_t>& seeds,

@@ -360,6 +360,7 @@ def evaluate_policy(
     seeds: Sequence[int],
     greedy: bool = True,
     action_seed: int = 0,
+    shield: bool = False,
 ) -> dict[str, Any]: ...
 def evaluate_policy_episodes(
     policy: Policy,
@@ -369,7 +370,15 @@ def evaluate_policy_episodes(
     action_seed: int = 0,
     num_threads: int = 1,
     entropy_gp: Optional[tuple[float, float, float]] = None,
+    shield: bool = False,
 ) -> dict[str, np.ndarray]: ...
+def shield_actions(
+    world: World,
+    log_probs: npt.ArrayLike,
+    actions: npt.ArrayLike,
+    greedy: bool = True,
+    seed: int = 0,
+) -> np.ndarray: ...
 def load_checkpoint(path: str) -> dict[str, Any]: ...
 def save_policy_checkpoint(
     path: str, params: npt.ArrayLike, in_height: int = 42, in_width: int = 42, metadata: str = ""

@@ -268,6 +268,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         greedy=not args.sample,
         num_threads=args.threads,
         progress=True,
+        shield=True if args.shield else None,
         **config,
     )
     print(ev.table(args.reference))
@@ -423,6 +424,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     e.add_argument("--rows", type=int, default=None, help="grid side (rows = cols)")
     e.add_argument("--entropy", action="store_true", help="record the GP posterior entropy")
     e.add_argument("--sample", action="store_true", help="sample policy actions (not greedy)")
+    e.add_argument(
+        "--shield",
+        action="store_true",
+        help="pass every policy's actions through the rank-order collision shield "
+        "(docs/semantics.md; or name one method NAME+shield)",
+    )
     e.add_argument("--threads", type=int, default=None)
     e.add_argument("--reference", default="meander", help="the table's ratio column")
     e.add_argument("--out", type=Path, default=None)

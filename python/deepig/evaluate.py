@@ -12,7 +12,9 @@ How a method is named in ``methods``:
 
 * a planner name (:data:`deepig.planners.NAMES`), or a :class:`deepig.planners.Planner`;
 * a :class:`deepig.Policy`, a checkpoint path (``.ckpt``), or ``"pretrained:NAME"``
-  for an agent shipped with the package (:func:`deepig.pretrained`).
+  for an agent shipped with the package (:func:`deepig.pretrained`);
+* any of these policy names followed by ``+shield`` (``"pretrained:boxes-n4+shield"``):
+  that policy with the rank-order collision shield on (docs/semantics.md).
 
 ``methods`` is a list (labels are the names above, or ``policy.metadata["name"]``) or a
 ``{label: method}`` dict. The task's config (``task``, ``robots`` and any
@@ -344,6 +346,11 @@ def _percent(share: float) -> str:
     return f"{pct:.1f}%" if 0 < pct < 1 or 99 < pct < 100 else f"{pct:.0f}%"
 
 
+#: A method name ending in this (``"pretrained:boxes-n4+shield"``) is that policy with
+#: its collision shield on (:meth:`deepig.Policy.with_shield`).
+SHIELD_SUFFIX = "+shield"
+
+
 def _resolve(method: Any) -> tuple[str, Any]:
     """(default label, Planner or Policy) for one entry of ``methods``."""
     if isinstance(method, Planner):
@@ -352,6 +359,15 @@ def _resolve(method: Any) -> tuple[str, Any]:
         return str(method.metadata.get("name", "DeepIG")), method
     if isinstance(method, (str, Path)):
         text = str(method)
+        if isinstance(method, str) and text.endswith(SHIELD_SUFFIX) and text != SHIELD_SUFFIX:
+            _, policy = _resolve(text[: -len(SHIELD_SUFFIX)])
+            if not isinstance(policy, Policy):
+                raise ValueError(
+                    f"methods: {text!r}: the collision shield applies to learned policies, "
+                    "not to planners"
+                )
+            shielded = policy.with_shield()
+            return str(shielded.metadata["name"]), shielded
         if text in NAMES:
             return text, make(text, seed=0)
         if text.startswith("pretrained:"):
@@ -395,6 +411,7 @@ def evaluate(
     greedy: bool = True,
     num_threads: Optional[int] = None,
     progress: bool = False,
+    shield: Optional[bool] = None,
     **config: Any,
 ) -> Evaluation:
     """Runs every method on the same ``episodes`` seeded episodes of a task.
@@ -416,6 +433,10 @@ def evaluate(
             episode from its own seeded stream).
         num_threads: C++ threads (default: every core).
         progress: print one line per method as it finishes.
+        shield: pass every policy's actions through the rank-order collision shield
+            (docs/semantics.md, "Collision shield"), or not; default: each policy's own
+            :attr:`deepig.Policy.shield` (off unless set, e.g. by ``Policy.with_shield``).
+            Planners are not shielded.
         **config: any :data:`deepig.CONFIG_FIELDS` (``rows``, ``noise_std``, ...).
 
     Returns:
@@ -429,6 +450,8 @@ def evaluate(
             raise ValueError(f"seed + episodes - 1 must be <= 2**64 - 1, got {seed + episodes - 1}")
     greedy = check_bool("greedy", greedy)
     progress = check_bool("progress", progress)
+    if shield is not None:
+        shield = check_bool("shield", shield)
     if entropy is not None:
         entropy = check_bool("entropy", entropy)
     if num_threads is None:
@@ -497,11 +520,13 @@ def evaluate(
             kind, info = "planner", {"planner": method.name, "options": method.options}
         else:
             cfg = _policy_config(method, task_kwargs)
+            shielded = method.shield if shield is None else shield
             out = _core.evaluate_policy_episodes(
-                method.core, cfg, seeds, greedy, 0, int(num_threads), entropy_gp
+                method.core, cfg, seeds, greedy, 0, int(num_threads), entropy_gp, shielded
             )
             kind = "policy"
             info = {k: v for k, v in method.metadata.items() if k in _POLICY_INFO}
+            info["shield"] = bool(shielded)
         results[label] = MethodResult(
             name=label,
             kind=kind,
@@ -562,7 +587,10 @@ def record_episode(
         state = agent.initial_state(world.num_robots)
     frames = [_core.render_rgb(world, 32, True)]
     while not world.truncated:
-        actions, state = agent.act(world.observations(), state, greedy=True)
+        if isinstance(agent, Planner):
+            actions, state = agent.act(world.observations(), state, greedy=True)
+        else:
+            actions, state = agent.act(world.observations(), state, greedy=True, world=world)
         world.step(np.asarray(actions, dtype=np.int32))
         frames.append(_core.render_rgb(world, 32, True))
     return world, frames

@@ -207,7 +207,10 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
         names.append(agent)
         methods: dict[str, Any] = {"meander": "meander", "smart_random": "smart_random"}
         if agent:
-            methods = {"DeepIG": load_named(agent), **methods}
+            policy = load_named(agent)
+            methods = {"DeepIG": policy, **methods}
+            if n >= 2:  # the same network with the collision shield (docs/semantics.md)
+                methods["DeepIG + shield"] = policy.with_shield()
 
             curves[f"N={n}"] = curve_path(agent)
         ev = evaluate(methods, task="boxes", robots=n, episodes=episodes, seed=seed, **kw)
@@ -225,7 +228,10 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
                 **kw,
             )
             sampled.save(out / f"scalability_n{n}_sampled.json")
-            for mode, d in (("greedy", ev["DeepIG"]), ("sampled", sampled["DeepIG"])):
+            modes = [("greedy", ev["DeepIG"]), ("sampled", sampled["DeepIG"])]
+            if n >= 2:
+                modes.append(("greedy + shield", ev["DeepIG + shield"]))
+            for mode, d in modes:
                 aucs.setdefault(mode, []).append((n, d.auc_mean, d.collision_rate))
                 rows.append(
                     f"| {n} | {mode} | {d.auc_mean:.1f} ± {d.auc_std:.1f} | "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 from typing import Any, Optional, Union
@@ -65,6 +66,10 @@ class Policy:
     LSTM state ``(h, c)`` of shape (..., 256) each give actions of shape (...). Each
     robot can hold its own ``Policy`` (decentralised execution, paper Sec. IV-A): the
     network has no state besides the ``(h, c)`` the caller passes in.
+
+    :attr:`shield` (off by default, the paper's execution) passes the robots' actions
+    through the rank-order collision shield (docs/semantics.md, "Collision shield") in
+    :meth:`act`, :meth:`evaluate` and :func:`deepig.evaluate`.
     """
 
     def __init__(
@@ -87,6 +92,36 @@ class Policy:
             raise TypeError("params must be a 1-D array of numbers") from None
         self._core = _core.Policy(flat, in_height, in_width, seed)
         self.metadata: dict[str, Any] = dict(metadata or {})
+        self._shield = False
+        self._shield_rng = np.random.default_rng(seed)
+
+    @property
+    def shield(self) -> bool:
+        """Whether the robots' actions pass through the rank-order collision shield
+        (docs/semantics.md, "Collision shield"): robots decide in index order, and a
+        robot whose move would collide with a cell a lower-ranked robot is moving to
+        takes its most probable clear move instead. Off by default (the paper)."""
+        return self._shield
+
+    @shield.setter
+    def shield(self, on: bool) -> None:
+        self._shield = check_bool("shield", on)
+
+    def with_shield(self, on: bool = True) -> Policy:
+        """A copy of this policy (sharing its network) with :attr:`shield` set; its
+        ``metadata["name"]`` gets a " + shield" suffix when on, so that both can be
+        evaluated side by side under their default labels."""
+        on = check_bool("on", on)
+        other = copy.copy(self)
+        other.metadata = dict(self.metadata)
+        other._shield_rng = np.random.default_rng(self._shield_rng.integers(2**63))
+        other._shield = on
+        name = str(self.metadata.get("name", "DeepIG"))
+        if on and not name.endswith(" + shield"):
+            other.metadata["name"] = f"{name} + shield"
+        elif not on and name.endswith(" + shield"):
+            other.metadata["name"] = name[: -len(" + shield")]
+        return other
 
     @property
     def in_height(self) -> int:
@@ -133,15 +168,45 @@ class Policy:
         return np.zeros(shape, np.float32), np.zeros(shape, np.float32)
 
     def act(
-        self, observations: np.ndarray, state: State, greedy: bool = True
+        self,
+        observations: np.ndarray,
+        state: State,
+        greedy: bool = True,
+        world: Optional[_core.World] = None,
     ) -> tuple[np.ndarray, State]:
         """Chooses actions for a batch of robots; returns (actions, new_state).
 
         ``greedy`` takes the most probable action; otherwise actions are sampled from
         the policy with the policy's own seeded stream. The GIL is released in C++.
+        With :attr:`shield` on, ``world`` (the :class:`deepig.World` whose
+        ``observations()`` these are, one row per robot) is required: the shield needs
+        the robots' positions.
         """
         h0, c0 = _state(state)
-        actions, h, c, _, _ = self._core.act(observations, h0, c0, greedy)
+        if self._shield and world is None:
+            raise ValueError(
+                "world: this policy's shield is on; pass world= (the deepig.World the robots "
+                "act in), whose robot positions the shield needs"
+            )
+        if world is not None and not isinstance(world, _core.World):
+            raise TypeError(f"world must be a deepig.World, got {type(world).__name__}")
+        actions, h, c, _, log_probs = self._core.act(observations, h0, c0, greedy)
+        if self._shield and world is not None:
+            n = world.num_robots
+            if np.asarray(actions).size != n:
+                raise ValueError(
+                    f"observations: with the shield, give one observation per robot of the "
+                    f"world ({n}), got {np.asarray(actions).size}"
+                )
+            seed = 0 if greedy else int(self._shield_rng.integers(2**63))
+            shielded = _core.shield_actions(
+                world,
+                np.asarray(log_probs).reshape(n, -1),
+                np.asarray(actions).reshape(n),
+                greedy,
+                seed,
+            )
+            actions = shielded.reshape(np.asarray(actions).shape)
         return actions, (h, c)
 
     def evaluate_outputs(self, observations: np.ndarray, state: State) -> dict[str, np.ndarray]:
@@ -215,6 +280,7 @@ class Policy:
         seed: Optional[int] = None,
         greedy: bool = True,
         task: Optional[str] = None,
+        shield: Optional[bool] = None,
         **config: Any,
     ) -> dict[str, Any]:
         """Mean AUC and collisions over ``episodes`` seeded episodes of a task.
@@ -224,15 +290,19 @@ class Policy:
         policy's observation settings still apply). ``config`` overrides any field.
         ``seed`` defaults to the trainer's held-out seeds (1_000_000_007 + i), or to 0 on
         a sequential dataset task (episode i on field i, as :func:`deepig.evaluate`).
+        ``shield`` overrides :attr:`shield` for this evaluation.
         """
         episodes = check_int("episodes", episodes, 1, MAX_EPISODES)
         seed = None if seed is None else check_seed("seed", seed)
         if seed is not None and seed + episodes - 1 > 2**64 - 1:
             raise ValueError("seed + episodes - 1 must be <= 2**64 - 1")
         greedy = check_bool("greedy", greedy)
+        shield = self._shield if shield is None else check_bool("shield", shield)
 
         cfg = self.env_config(task, **config)
         if seed is None:  # the trainer's held-out seeds; field i first on a sequential dataset
             sequential = cfg.generator == "dataset" and cfg.dataset_order == "sequential"
             seed = 0 if sequential else 1_000_000_007
-        return _core.evaluate_policy(self._core, cfg, list(range(seed, seed + episodes)), greedy)
+        return _core.evaluate_policy(
+            self._core, cfg, list(range(seed, seed + episodes)), greedy, 0, shield
+        )

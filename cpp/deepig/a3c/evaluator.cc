@@ -82,8 +82,8 @@ EpisodeBatch EvaluateEpisodes(const Policy& policy, const Config& env,
           }
           if (shield) {
             ShieldActions(env, worlds[j]->positions(),
-                          log_probs.data() + static_cast<size_t>(j) * n * na, na, greedy,
-                          &rngs[j], act);
+                          log_probs.data() + static_cast<size_t>(j) * n * na, na, greedy, &rngs[j],
+                          act);
           }
           worlds[j]->Step(act);
           recorders[j].Step(*worlds[j]);

@@ -19,8 +19,8 @@ bool Clear(const Config& config, const Cell& target, const std::vector<Cell>& cl
 
 }  // namespace
 
-int ShieldActions(const Config& config, const std::vector<Cell>& positions,
-                  const float* log_probs, int num_actions, bool greedy, Rng* rng, int* actions) {
+int ShieldActions(const Config& config, const std::vector<Cell>& positions, const float* log_probs,
+                  int num_actions, bool greedy, Rng* rng, int* actions) {
   if (num_actions != World::kNumActions) {
     throw std::invalid_argument("the collision shield needs a policy with " +
                                 std::to_string(World::kNumActions) + " actions, not " +

@@ -24,8 +24,8 @@ namespace deepig::a3c {
 // actions: the policy's choices, replaced in place where the shield overrides them.
 // rng is used only when !greedy and an action is replaced. Returns how many robots'
 // actions it replaced.
-int ShieldActions(const Config& config, const std::vector<Cell>& positions,
-                  const float* log_probs, int num_actions, bool greedy, Rng* rng, int* actions);
+int ShieldActions(const Config& config, const std::vector<Cell>& positions, const float* log_probs,
+                  int num_actions, bool greedy, Rng* rng, int* actions);
 
 }  // namespace deepig::a3c
 

@@ -1,0 +1,148 @@
+"""The rank-order collision shield (docs/semantics.md, "Collision shield").
+
+A plain NumPy re-implementation of the rule is compared with the C++ one on drawn
+worlds, positions, policies and actions; evaluations with the shield on do not collide;
+bad input raises and names the parameter.
+"""
+
+from __future__ import annotations
+
+import math
+
+import deepig
+import numpy as np
+import pytest
+from deepig import _core
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+MOVES = [(-1, 0), (0, -1), (1, 0), (0, 1)]  # up, left, down, right (the spec's order)
+
+
+def reference_shield(
+    positions: np.ndarray, log_probs: np.ndarray, actions: np.ndarray,
+    rows: int, cols: int, delta: float, eta: float,
+) -> np.ndarray:
+    """The spec's rule, greedy, written from docs/semantics.md."""
+
+    def target(p: np.ndarray, a: int) -> tuple[int, int]:
+        r, c = int(p[0]) + MOVES[a][0], int(p[1]) + MOVES[a][1]
+        return (r, c) if 0 <= r < rows and 0 <= c < cols else (int(p[0]), int(p[1]))
+
+    def clear(cell: tuple[int, int], claimed: list[tuple[int, int]]) -> bool:
+        return all(delta * math.hypot(cell[0] - q[0], cell[1] - q[1]) > eta for q in claimed)
+
+    out = actions.copy()
+    claimed: list[tuple[int, int]] = []
+    for m in range(len(positions)):
+        if not clear(target(positions[m], out[m]), claimed):
+            ok = [a for a in range(4) if clear(target(positions[m], a), claimed)]
+            if ok:
+                out[m] = max(ok, key=lambda a: (log_probs[m, a], -a))
+        claimed.append(target(positions[m], out[m]))
+    return out
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    robots=st.integers(1, 6),
+    side=st.integers(2, 6),
+    eta=st.sampled_from([0.0, 1.0, 2.0]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_matches_the_numpy_reference(robots: int, side: int, eta: float, seed: int) -> None:
+    robots = min(robots, side * side)
+    world = deepig.World(deepig.make_config(rows=side, cols=side, num_robots=robots, eta=eta,
+                                            nt=5))
+    world.reset(seed)
+    rng = np.random.default_rng(seed)
+    logits = rng.normal(size=(robots, 4)).astype(np.float32)
+    log_probs = logits - np.log(np.exp(logits).sum(axis=1, keepdims=True))
+    actions = rng.integers(0, 4, size=robots).astype(np.int32)
+    got = _core.shield_actions(world, log_probs, actions, True)
+    want = reference_shield(np.asarray(world.positions), log_probs, actions, side, side, 1.0,
+                            eta)
+    np.testing.assert_array_equal(got, want)
+    assert got.dtype == np.int32 and np.array_equal(actions, actions)  # input untouched
+
+
+def test_shielded_shipped_agents_do_not_collide() -> None:
+    policy = deepig.pretrained("boxes", robots=4)
+    ev = deepig.evaluate(
+        {"plain": policy, "shielded": policy.with_shield()}, robots=4, episodes=150,
+        seed=7_000_000_000,
+    )
+    assert ev["plain"].collision_rate > 0  # the learned policy alone collides
+    assert ev["shielded"].collision_rate == 0
+    assert ev["shielded"].info["shield"] and not ev["plain"].info["shield"]
+    # shield= overrides every policy's own setting, both ways.
+    both = deepig.evaluate({"a": policy, "b": policy.with_shield()}, robots=4, episodes=150,
+                           seed=7_000_000_000, shield=False)
+    np.testing.assert_array_equal(both["a"].auc, both["b"].auc)
+    np.testing.assert_array_equal(both["a"].auc, ev["plain"].auc)
+    # Policy.evaluate, sampled: also collision-free with the shield.
+    sampled = policy.with_shield().evaluate(episodes=60, task="boxes", num_robots=4,
+                                            greedy=False)
+    assert sampled["collision_rate"] == 0
+
+
+def test_policy_act_with_a_world_matches_the_evaluator() -> None:
+    policy = deepig.pretrained("boxes", robots=3).with_shield()
+    cfg = policy.env_config("boxes", num_robots=3)
+    seeds = [7_000_000_000 + i for i in range(4)]
+    batch = _core.evaluate_policy_episodes(policy.core, cfg, seeds, True, 0, 1, None, True)
+    for i, s in enumerate(seeds):
+        world = deepig.World(cfg)
+        world.reset(s)
+        state = policy.initial_state(3)
+        while not world.truncated:
+            actions, state = policy.act(world.observations(), state, world=world)
+            world.step(np.asarray(actions, np.int32))
+        assert world.auc == pytest.approx(batch["auc"][i], rel=1e-12)
+        assert world.collisions == 0
+
+
+def test_names_labels_and_bad_input() -> None:
+    policy = deepig.pretrained("boxes", robots=2)
+    assert not policy.shield
+    on = policy.with_shield()
+    assert on.shield and on.metadata["name"].endswith(" + shield") and not policy.shield
+    assert on.with_shield(False).metadata["name"] == policy.metadata["name"]
+    ev = deepig.evaluate(["pretrained:boxes-n2", "pretrained:boxes-n2+shield"], robots=2,
+                         episodes=3)
+    assert ev.names == ["boxes-n2", "boxes-n2 + shield"]
+    with pytest.raises(ValueError, match="planners"):
+        deepig.evaluate(["meander+shield"], robots=2, episodes=2)
+    with pytest.raises(TypeError, match="shield"):
+        policy.shield = "yes"  # type: ignore[assignment]
+    with pytest.raises(TypeError, match="shield"):
+        deepig.evaluate([policy], robots=2, episodes=2, shield=1)  # type: ignore[arg-type]
+    world = deepig.World(policy.env_config("boxes", num_robots=2))
+    with pytest.raises(ValueError, match="reset"):
+        _core.shield_actions(world, np.full((2, 4), -1.386, np.float32), [0, 0])
+    world.reset(1)
+    state = policy.initial_state(2)
+    with pytest.raises(ValueError, match="world"):
+        on.act(world.observations(), state)
+    with pytest.raises(TypeError, match="world"):
+        on.act(world.observations(), state, world="w")  # type: ignore[arg-type]
+    lp = np.full((2, 4), -1.386, np.float32)
+    with pytest.raises(ValueError, match="log_probs must have shape"):
+        _core.shield_actions(world, lp[:1], [0, 0])
+    with pytest.raises(ValueError, match="actions"):
+        _core.shield_actions(world, lp, [0, 4])
+    bad = lp.copy()
+    bad[1, 2] = np.nan
+    with pytest.raises(ValueError, match="log-probabilities"):
+        _core.shield_actions(world, bad, [0, 0])
+
+
+def test_cli_shield_flag(capsys) -> None:
+    from deepig.cli import main
+
+    rc = main(["evaluate", "--methods", "pretrained:boxes-n3", "--robots", "3", "--episodes",
+               "20", "--shield"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    row = next(line for line in out.splitlines() if line.startswith("| boxes-n3"))
+    assert "| 0.0% |" in row

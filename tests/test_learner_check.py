@@ -147,11 +147,51 @@ def _lively_params(seed: int, h: int, w: int) -> np.ndarray:
 # 1b. Replaying GradientWorker rollouts.
 
 
+MOVES = [(-1, 0), (0, -1), (1, 0), (0, 1)]
+
+
+def shield_sampled(world, log_probs: np.ndarray, actions: np.ndarray, rng: Rng) -> np.ndarray:
+    """The collision shield (docs/semantics.md) for sampled actions, drawing a
+    replacement from ``rng`` as the C++ worker draws it from its action stream."""
+    cfg = world.config
+    pos = np.asarray(world.positions)
+
+    def target(m: int, a: int) -> tuple[int, int]:
+        r, c = int(pos[m, 0]) + MOVES[a][0], int(pos[m, 1]) + MOVES[a][1]
+        if 0 <= r < cfg.rows and 0 <= c < cfg.cols:
+            return (r, c)
+        return (int(pos[m, 0]), int(pos[m, 1]))
+
+    def clear(cell, claimed) -> bool:
+        return all(cfg.delta * np.hypot(cell[0] - q[0], cell[1] - q[1]) > cfg.eta for q in claimed)
+
+    out = np.array(actions, dtype=np.int64)
+    claimed: list = []
+    for m in range(len(out)):
+        if not clear(target(m, out[m]), claimed):
+            ok = [a for a in range(4) if clear(target(m, a), claimed)]
+            if ok:
+                p = [float(np.exp(np.float64(log_probs[m, a]))) for a in ok]
+                u = rng.uniform() * sum(p)
+                cumulative, chosen = 0.0, ok[-1]
+                for a, pa in zip(ok, p):
+                    cumulative += pa
+                    if u < cumulative:
+                        chosen = a
+                        break
+                out[m] = chosen
+        claimed.append(target(m, out[m]))
+    return out
+
+
 class Replay:
     """A Python GradientWorker: the same worlds, action stream and network (in torch)."""
 
-    def __init__(self, config, seed: int, index: int, units: int, tmax: int, params, **hyper):
+    def __init__(
+        self, config, seed: int, index: int, units: int, tmax: int, params, shield=False, **hyper
+    ):
         self.config, self.units, self.tmax = config, units, tmax
+        self.shield = shield
         self.n = config.num_robots
         self.batch = units * self.n
         self.h_in, self.w_in = config.obs_height, config.obs_width
@@ -190,6 +230,7 @@ class Replay:
             actions=[],
             rewards=[],
             probs=[],
+            executed=[],
         )
         h, c = self.h, self.c
         with torch.no_grad():
@@ -201,8 +242,13 @@ class Replay:
                 actions = np.array(
                     [sample_inverse_cdf(lp[b], self.rng.uniform()) for b in range(self.batch)]
                 )
+                executed = actions.copy()
                 for u, world in enumerate(self.worlds):
-                    world.step(actions[u * self.n : (u + 1) * self.n])
+                    part = slice(u * self.n, (u + 1) * self.n)
+                    if self.shield:
+                        executed[part] = shield_sampled(world, lp[part], actions[part], self.rng)
+                    world.step(executed[part])
+                rec["executed"].append(executed)
                 rewards = np.concatenate([w.rewards for w in self.worlds]).astype(np.float64)
                 rec["obs"].append(obs)
                 rec["actions"].append(actions)
@@ -243,7 +289,8 @@ class Replay:
             v, logits, (h, c) = self.model(obs, (h, c))
             lp = F.log_softmax(logits, -1)
             values.append(v[:, 0])
-            logps.append(lp[torch.arange(self.batch), torch.from_numpy(rec["actions"][t])])
+            scored = rec["executed" if variant == "loss_on_shielded_actions" else "actions"][t]
+            logps.append(lp[torch.arange(self.batch), torch.from_numpy(scored)])
             entropies.append(-(lp.exp() * lp).sum(1))
         low = -1.0 if variant == "penalty_clipped_to_one" else self.reward_min
         rewards = [np.clip(r, low, 1.0) for r in rec["rewards"]]
@@ -364,6 +411,36 @@ def test_worker_pays_the_whole_collision_penalty():
             worst = max(worst, _rel(replay.gradient(rec, "penalty_clipped_to_one")[0], grad))
         collisions += hits
     assert collisions > 0
+    assert worst > 1e-2, worst
+
+
+def test_shielded_worker_scores_the_sampled_actions():
+    """With shield=True the worker steps its worlds with the shielded actions (replacements
+    drawn from its action stream) and scores the sampled ones: its gradient equals the
+    replay's, not the one of a loss on the shielded actions, and nobody collides."""
+    torch.set_num_threads(1)
+    h = w = 6
+    config = deepig.make_config(rows=3, cols=3, nt=6, num_robots=3, obs_height=h, obs_width=w)
+    seed, index, units, tmax = 5, 0, 2, 3
+    params = _lively_params(3, h, w)
+    worker = _core.GradientWorker(
+        config, index=index, seed=seed, units_per_thread=units, tmax=tmax, shield=True
+    )
+    worker.set_params(params)
+    replay = Replay(config, seed, index, units, tmax, params, shield=True)
+    replaced, worst = 0, 0.0
+    for k in range(8):
+        grad, _, _, loss = worker.rollout()
+        rec = replay.rollout()
+        ours, our_loss = replay.gradient(rec)
+        assert _rel(ours, grad) < 2e-4, (k, _rel(ours, grad))
+        assert our_loss == pytest.approx(loss, rel=1e-4, abs=1e-5), k
+        assert all((r > -1).all() for r in rec["rewards"]), k  # no collision
+        moved = sum(int((a != e).sum()) for a, e in zip(rec["actions"], rec["executed"]))
+        if moved:
+            worst = max(worst, _rel(replay.gradient(rec, "loss_on_shielded_actions")[0], grad))
+        replaced += moved
+    assert replaced > 0
     assert worst > 1e-2, worst
 
 

@@ -146,3 +146,28 @@ def test_cli_shield_flag(capsys) -> None:
     out = capsys.readouterr().out
     row = next(line for line in out.splitlines() if line.startswith("| boxes-n3"))
     assert "| 0.0% |" in row
+
+
+def test_training_through_the_shield(tmp_path) -> None:
+    """shield=True: no training or held-out collisions, the policy acts with the shield,
+    the CLI flag reaches the trainer; the default run collides."""
+    small = dict(task="boxes", robots=4, agent_steps=6000, threads=1, units=2, eval_episodes=8,
+                 rows=6, cols=6, obs_height=16, obs_width=16, progress=False)
+    on = deepig.Trainer(shield=True, **small)
+    on.train()
+    off = deepig.Trainer(**small)
+    off.train()
+    assert on.rows[-1]["train_collision_rate"] == 0 and on.rows[-1]["collision_rate"] == 0
+    assert off.rows[-1]["train_collision_rate"] > 0
+    assert on.policy().shield and not off.policy().shield
+    assert on.metadata["trainer"]["shield"] is True
+    from deepig.cli import main
+
+    rc = main(["train", "--robots", "2", "--agent-steps", "2000", "--threads", "1", "--units",
+               "2", "--rows", "6", "--eval-episodes", "2", "--shield", "--out",
+               str(tmp_path / "run")])
+    assert rc == 0
+    policy = deepig.Policy.load(tmp_path / "run" / "checkpoint.ckpt")
+    assert policy.shield
+    with pytest.raises(TypeError, match="shield"):
+        deepig.Trainer(shield="on", **small)

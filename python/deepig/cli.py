@@ -137,6 +137,7 @@ def _train(args: argparse.Namespace) -> int:
         "epochs",
         "clip_ratio",
         "normalize_advantage",
+        "shield",
     ):
         value = getattr(args, name)
         if value is not None:
@@ -378,6 +379,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     t.add_argument("--clip-ratio", type=float, default=None, help="PPO ratio clip (epochs > 1)")
     t.add_argument(
         "--normalize-advantage", action="store_true", default=None, help="per-rollout advantages"
+    )
+    t.add_argument(
+        "--shield",
+        action="store_true",
+        default=None,
+        help="train (and evaluate the curve) through the rank-order collision shield "
+        "(docs/semantics.md); the agent then acts with it by default",
     )
     t.add_argument(
         "--ray",

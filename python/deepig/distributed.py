@@ -397,6 +397,12 @@ class DistributedTrainer(RunFiles):
             )
         for k in several:
             options.pop(k)
+        if "shield" in options:
+            if check_option("shield", options.pop("shield")):
+                raise ValueError(
+                    "shield: the collision shield is an option of the local trainer only "
+                    "(deepig.Trainer)"
+                )
         unsupported = {"threads", "units_per_thread", "eval_greedy"} & set(options)
         if unsupported:
             raise ValueError(

@@ -67,7 +67,8 @@ class Policy:
     robot can hold its own ``Policy`` (decentralised execution, paper Sec. IV-A): the
     network has no state besides the ``(h, c)`` the caller passes in.
 
-    :attr:`shield` (off by default, the paper's execution) passes the robots' actions
+    :attr:`shield` (off by default, the paper's execution; on for a policy trained
+    with it) passes the robots' actions
     through the rank-order collision shield (docs/semantics.md, "Collision shield") in
     :meth:`act`, :meth:`evaluate` and :func:`deepig.evaluate`.
     """
@@ -92,7 +93,9 @@ class Policy:
             raise TypeError("params must be a 1-D array of numbers") from None
         self._core = _core.Policy(flat, in_height, in_width, seed)
         self.metadata: dict[str, Any] = dict(metadata or {})
-        self._shield = False
+        # A policy trained through the shield acts with it unless told otherwise.
+        trainer = self.metadata.get("trainer")
+        self._shield = isinstance(trainer, dict) and trainer.get("shield") is True
         self._shield_rng = np.random.default_rng(seed)
 
     @property
@@ -100,7 +103,8 @@ class Policy:
         """Whether the robots' actions pass through the rank-order collision shield
         (docs/semantics.md, "Collision shield"): robots decide in index order, and a
         robot whose move would collide with a cell a lower-ranked robot is moving to
-        takes its most probable clear move instead. Off by default (the paper)."""
+        takes its most probable clear move instead. Off by default (the paper), on for a
+        policy trained with ``shield=True`` (``metadata["trainer"]["shield"]``)."""
         return self._shield
 
     @shield.setter

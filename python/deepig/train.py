@@ -58,10 +58,10 @@ PRESETS: dict[str, dict[str, Any]] = {
 #: The preset that ``deepig.Trainer`` and ``deepig train`` use unless told otherwise.
 DEFAULT_PRESET = "tuned"
 
-#: Options beside Table I: several epochs per rollout (a PPO-style update, 1 = A3C) and
-#: advantage normalisation (docs/training.md).
+#: Options beside Table I: several epochs per rollout (a PPO-style update, 1 = A3C),
+#: advantage normalisation and the collision shield (docs/training.md).
 EXTRA_OPTIONS: dict[str, Any] = {
-    k: _CORE_DEFAULTS[k] for k in ("epochs", "clip_ratio", "normalize_advantage")
+    k: _CORE_DEFAULTS[k] for k in ("epochs", "clip_ratio", "normalize_advantage", "shield")
 }
 
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "deepig/a3c/policy.h"
+#include "deepig/a3c/shield.h"
 #include "deepig/nn/a3c_loss.h"
 #include "deepig/nn/adam.h"
 #include "deepig/nn/ppo_loss.h"
@@ -65,6 +66,7 @@ GradientWorker::GradientWorker(const TrainerConfig& config, int index)
   dvalues_.resize(tm * b);
   dlogits_.resize(tm * b * actions_);
   actions_taken_.resize(tm * b);
+  shielded_.resize(static_cast<size_t>(robots_));
   bootstrap_.resize(b);
   step_logp_.resize(b * actions_);
   if (config.epochs > 1 || config.normalize_advantage) {
@@ -117,7 +119,16 @@ RolloutResult GradientWorker::Rollout() {
     float* rew_t = rewards_.data() + t * b;
     for (int u = 0; u < units_; ++u) {
       World& w = *worlds_[u];
-      w.Step(act_t + u * robots_);
+      const int* unit_actions = act_t + u * robots_;
+      if (config_.shield) {
+        // The world executes the shielded moves; the loss keeps the sampled ones.
+        std::copy(unit_actions, unit_actions + robots_, shielded_.begin());
+        ShieldActions(w.config(), w.positions(),
+                      logp_t + static_cast<size_t>(u) * robots_ * actions_, actions_,
+                      /*greedy=*/false, &rng_, shielded_.data());
+        unit_actions = shielded_.data();
+      }
+      w.Step(unit_actions);
       std::copy(w.rewards().begin(), w.rewards().end(), rew_t + u * robots_);
       for (uint8_t hit : w.collided()) collisions += hit ? 1 : 0;
     }

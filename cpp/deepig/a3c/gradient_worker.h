@@ -88,6 +88,7 @@ class GradientWorker {
   int last_steps_ = 0;
   std::vector<const nn::ActorCriticCache<float>*> cache_ptrs_;
   std::vector<int> actions_taken_;
+  std::vector<int> shielded_;  // one unit's actions after the collision shield
 };
 
 }  // namespace deepig::a3c

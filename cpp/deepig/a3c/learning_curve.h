@@ -34,6 +34,7 @@ struct CurveOptions {
   int eval_episodes = 20;  // held-out episodes per row (0: rows without an evaluation)
   uint64_t eval_seed_base = 1'000'000'007ULL;
   bool eval_greedy = true;
+  bool shield = false;         // held-out evaluations through the collision shield
   std::string path;            // CSV; empty: rows are only returned
   bool training_stats = true;  // the training columns (a trainer that collects them)
 };

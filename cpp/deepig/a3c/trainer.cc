@@ -31,6 +31,7 @@ Trainer::Trainer(const TrainerConfig& config) : config_(config) {
   curve.eval_episodes = config_.eval_episodes;
   curve.eval_seed_base = config_.eval_seed_base;
   curve.eval_greedy = config_.eval_greedy;
+  curve.shield = config_.shield;
   curve.path = config_.curve_path;
   curve_ = std::make_unique<LearningCurve>(config_.env, net_, curve);
 }

@@ -52,6 +52,8 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
       DEEPIG_FIELD_AS(TrainerConfig, "clip_ratio", clip_ratio, "PPO ratio clip (epochs > 1)"),
       DEEPIG_FIELD_AS(TrainerConfig, "normalize_advantage", normalize_advantage,
                       "per-rollout advantage normalisation"),
+      DEEPIG_FIELD_AS(TrainerConfig, "shield", shield,
+                      "actions pass through the rank-order collision shield"),
       DEEPIG_FIELD_AS(TrainerConfig, "threads", threads, "worker threads"),
       DEEPIG_FIELD_AS(TrainerConfig, "units_per_thread", units_per_thread,
                       "basic units (environments) per thread"),
@@ -78,9 +80,9 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
 }
 
 const std::vector<std::string>& TrainerConfig::RolloutOptionNames() {
-  static const std::vector<std::string> names = {"units_per_thread", "tmax",        "gamma",
-                                                 "gae_lambda",       "value_coef",  "entropy_coef",
-                                                 "max_grad_norm",    "reward_scale"};
+  static const std::vector<std::string> names = {"units_per_thread", "tmax",         "gamma",
+                                                 "gae_lambda",       "value_coef",   "entropy_coef",
+                                                 "max_grad_norm",    "reward_scale", "shield"};
   return names;
 }
 

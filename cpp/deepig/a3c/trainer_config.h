@@ -25,6 +25,10 @@ struct TrainerConfig {
   int epochs = 1;
   double clip_ratio = 0.2;
   bool normalize_advantage = false;
+  // The rank-order collision shield (shield.h, docs/semantics.md) between the sampled
+  // actions and the worlds, in training and in the held-out evaluations; the loss still
+  // scores the sampled actions (the shield acts as part of the environment).
+  bool shield = false;
   int threads = 2;           // worker threads
   int units_per_thread = 8;  // basic units (environments) each thread steps together (the study's)
   uint64_t seed = 0;

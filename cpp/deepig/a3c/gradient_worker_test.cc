@@ -139,6 +139,27 @@ TEST(GradientWorkerTest, DeterministicInSeedIndexAndParams) {
   EXPECT_EQ(a.params(), p);  // a rollout does not change the local parameters
 }
 
+TEST(GradientWorkerTest, TheShieldRemovesTrainingCollisions) {
+  // Four robots of an untrained network on a 6 x 6 grid collide; through the collision
+  // shield they do not (each has a clear move in these rollouts), and the rollout still
+  // yields a gradient.
+  int collisions[2] = {0, 0};
+  for (int shield = 0; shield < 2; ++shield) {
+    TrainerConfig c = Small(4);
+    c.shield = shield == 1;
+    ParameterServer server(NetOf(c), c.adam, c.seed);
+    GradientWorker worker(c, 0);
+    worker.SetParams(server.Params().data());
+    for (int k = 0; k < 6; ++k) {
+      const RolloutResult r = worker.Rollout();
+      collisions[shield] += r.collisions;
+      EXPECT_GT(Norm(worker.grads()), 0.0);
+    }
+  }
+  EXPECT_GT(collisions[0], 0);
+  EXPECT_EQ(collisions[1], 0);
+}
+
 TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
   TrainerConfig c = Small(1);
   c.tmax = 0;

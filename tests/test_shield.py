@@ -49,21 +49,28 @@ def reference_shield(
     side=st.integers(2, 6),
     eta=st.sampled_from([0.0, 1.0, 2.0]),
     seed=st.integers(0, 2**32 - 1),
+    uniform=st.booleans(),
 )
-def test_matches_the_numpy_reference(robots: int, side: int, eta: float, seed: int) -> None:
+def test_matches_the_numpy_reference(
+    robots: int, side: int, eta: float, seed: int, uniform: bool
+) -> None:
     robots = min(robots, side * side)
     world = deepig.World(deepig.make_config(rows=side, cols=side, num_robots=robots, eta=eta,
                                             nt=5))
     world.reset(seed)
     rng = np.random.default_rng(seed)
-    logits = rng.normal(size=(robots, 4)).astype(np.float32)
+    # Uniform policies make every replacement a tie (the first clear action wins).
+    logits = np.zeros((robots, 4), np.float32) if uniform else rng.normal(size=(robots, 4))
+    logits = logits.astype(np.float32)
     log_probs = logits - np.log(np.exp(logits).sum(axis=1, keepdims=True))
     actions = rng.integers(0, 4, size=robots).astype(np.int32)
+    before = actions.copy()
     got = _core.shield_actions(world, log_probs, actions, True)
     want = reference_shield(np.asarray(world.positions), log_probs, actions, side, side, 1.0,
                             eta)
     np.testing.assert_array_equal(got, want)
-    assert got.dtype == np.int32 and np.array_equal(actions, actions)  # input untouched
+    assert got.dtype == np.int32
+    np.testing.assert_array_equal(actions, before)  # the input is not changed in place
 
 
 def test_shielded_shipped_agents_do_not_collide() -> None:
@@ -87,19 +94,28 @@ def test_shielded_shipped_agents_do_not_collide() -> None:
 
 
 def test_policy_act_with_a_world_matches_the_evaluator() -> None:
-    policy = deepig.pretrained("boxes", robots=3).with_shield()
-    cfg = policy.env_config("boxes", num_robots=3)
+    policy = deepig.pretrained("boxes", robots=4).with_shield()
+    plain = policy.with_shield(False)
+    # The lab's safety distance (eta = 2 delta) makes the shield step in often.
+    cfg = policy.env_config("boxes", num_robots=4, eta=2.0)
     seeds = [7_000_000_000 + i for i in range(4)]
     batch = _core.evaluate_policy_episodes(policy.core, cfg, seeds, True, 0, 1, None, True)
+    replaced = 0
     for i, s in enumerate(seeds):
         world = deepig.World(cfg)
         world.reset(s)
-        state = policy.initial_state(3)
+        state = policy.initial_state(1, 4)  # a leading batch dimension of 1
         while not world.truncated:
-            actions, state = policy.act(world.observations(), state, world=world)
-            world.step(np.asarray(actions, np.int32))
+            obs = world.observations()[None]
+            unshielded, _ = plain.act(obs, state)
+            actions, state = policy.act(obs, state, world=world)
+            assert actions.shape == (1, 4)
+            replaced += int((actions != unshielded).sum())
+            world.step(np.asarray(actions[0], np.int32))
         assert world.auc == pytest.approx(batch["auc"][i], rel=1e-12)
-        assert world.collisions == 0
+        # At eta = 2 a robot can be boxed in (every move within 2 of a claimed cell).
+        assert world.collisions == batch["collisions"][i]
+    assert replaced > 0
 
 
 def test_names_labels_and_bad_input() -> None:
@@ -108,6 +124,17 @@ def test_names_labels_and_bad_input() -> None:
     on = policy.with_shield()
     assert on.shield and on.metadata["name"].endswith(" + shield") and not policy.shield
     assert on.with_shield(False).metadata["name"] == policy.metadata["name"]
+    # The shield survives a save and load; a default label says it, shield= included.
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        assert deepig.Policy.load(on.save(f"{d}/p.ckpt")).shield
+        assert not deepig.Policy.load(policy.save(f"{d}/q.ckpt")).shield
+    forced = deepig.evaluate([policy, "meander"], robots=2, episodes=2, shield=True)
+    assert forced.names == ["boxes-n2 + shield", "meander"]
+    assert forced["boxes-n2 + shield"].info["shield"]
+    unforced = deepig.evaluate({"mine": on}, robots=2, episodes=2, shield=False)
+    assert not unforced["mine"].info["shield"]
     ev = deepig.evaluate(["pretrained:boxes-n2", "pretrained:boxes-n2+shield"], robots=2,
                          episodes=3)
     assert ev.names == ["boxes-n2", "boxes-n2 + shield"]
@@ -169,5 +196,9 @@ def test_training_through_the_shield(tmp_path) -> None:
     assert rc == 0
     policy = deepig.Policy.load(tmp_path / "run" / "checkpoint.ckpt")
     assert policy.shield
+    with pytest.warns(UserWarning, match="trained through the collision shield"):
+        deepig.Trainer(resume=tmp_path / "run" / "checkpoint.ckpt", **{
+            k: v for k, v in small.items() if k not in ("robots", "obs_height", "obs_width")
+        }, robots=2)
     with pytest.raises(TypeError, match="shield"):
         deepig.Trainer(shield="on", **small)

@@ -274,7 +274,9 @@ void InitA3c(py::module_& mod) {
       py::arg("seed") = 0,
       "The actions after the rank-order collision shield (docs/semantics.md): robots decide "
       "in index order, and one whose move would collide with a cell a lower-ranked robot "
-      "moves to takes its most probable clear move (greedy) or a sample of pi over them.");
+      "moves to takes its most probable clear move (greedy) or a sample of pi over them. "
+      "seed: the stream of the sampled replacements (greedy=False); pass a new one on "
+      "every call, or the draws repeat.");
   mod.def(
       "evaluate_policy",
       [](const PyPolicy& policy, const Config& config, const std::vector<uint64_t>& seeds,

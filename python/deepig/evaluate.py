@@ -349,6 +349,8 @@ def _percent(share: float) -> str:
 #: A method name ending in this (``"pretrained:boxes-n4+shield"``) is that policy with
 #: its collision shield on (:meth:`deepig.Policy.with_shield`).
 SHIELD_SUFFIX = "+shield"
+#: What a shielded policy's default label ends with.
+SHIELD_LABEL = " + shield"
 
 
 def _resolve(method: Any) -> tuple[str, Any]:
@@ -384,6 +386,23 @@ def _resolve(method: Any) -> tuple[str, Any]:
         f"methods: cannot evaluate a {type(method).__name__}; give a planner name, a "
         "deepig.planners.Planner, a deepig.Policy, a checkpoint path or 'pretrained:NAME'"
     )
+
+
+def _with_shield(
+    label: str, method: Any, shield: Optional[bool], default_label: bool
+) -> tuple[str, Any]:
+    """A policy with ``shield`` applied (None: its own setting); a default label says
+    " + shield" exactly when the policy is shielded (a caller's own label is kept)."""
+    if not isinstance(method, Policy):
+        return label, method
+    if shield is not None and method.shield != shield:
+        method = method.with_shield(shield)
+    if default_label:
+        if method.shield and not label.endswith(SHIELD_LABEL):
+            label += SHIELD_LABEL
+        elif not method.shield and label.endswith(SHIELD_LABEL):
+            label = label[: -len(SHIELD_LABEL)]
+    return label, method
 
 
 def _policy_config(policy: Any, task_kwargs: dict[str, Any]) -> _core.Config:
@@ -464,9 +483,9 @@ def evaluate(
         )
     if isinstance(methods, Mapping):
         items = [(str(k), v) for k, v in methods.items()]
-        resolved = [(label, _resolve(m)[1]) for label, m in items]
+        resolved = [_with_shield(label, _resolve(m)[1], shield, False) for label, m in items]
     else:
-        resolved = [_resolve(m) for m in methods]
+        resolved = [_with_shield(*_resolve(m), shield, True) for m in methods]
     if not resolved:
         raise ValueError("methods: give at least one method")
     labels = [label for label, _ in resolved]
@@ -520,13 +539,12 @@ def evaluate(
             kind, info = "planner", {"planner": method.name, "options": method.options}
         else:
             cfg = _policy_config(method, task_kwargs)
-            shielded = method.shield if shield is None else shield
             out = _core.evaluate_policy_episodes(
-                method.core, cfg, seeds, greedy, 0, int(num_threads), entropy_gp, shielded
+                method.core, cfg, seeds, greedy, 0, int(num_threads), entropy_gp, method.shield
             )
             kind = "policy"
             info = {k: v for k, v in method.metadata.items() if k in _POLICY_INFO}
-            info["shield"] = bool(shielded)
+            info["shield"] = bool(method.shield)
         results[label] = MethodResult(
             name=label,
             kind=kind,

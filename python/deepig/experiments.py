@@ -207,7 +207,8 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
         names.append(agent)
         methods: dict[str, Any] = {"meander": "meander", "smart_random": "smart_random"}
         if agent:
-            policy = load_named(agent)
+            # The network as the paper runs it, and (N >= 2) with the collision shield.
+            policy = load_named(agent).with_shield(False)
             methods = {"DeepIG": policy, **methods}
             if n >= 2:  # the same network with the collision shield (docs/semantics.md)
                 methods["DeepIG + shield"] = policy.with_shield()

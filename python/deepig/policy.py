@@ -67,10 +67,10 @@ class Policy:
     robot can hold its own ``Policy`` (decentralised execution, paper Sec. IV-A): the
     network has no state besides the ``(h, c)`` the caller passes in.
 
-    :attr:`shield` (off by default, the paper's execution; on for a policy trained
-    with it) passes the robots' actions
-    through the rank-order collision shield (docs/semantics.md, "Collision shield") in
-    :meth:`act`, :meth:`evaluate` and :func:`deepig.evaluate`.
+    :attr:`shield` (off by default, the paper's execution; on for a policy trained or
+    saved with it) passes the robots' actions through the rank-order collision shield
+    (docs/semantics.md, "Collision shield") in :meth:`act`, :meth:`evaluate` and
+    :func:`deepig.evaluate`.
     """
 
     def __init__(
@@ -93,9 +93,14 @@ class Policy:
             raise TypeError("params must be a 1-D array of numbers") from None
         self._core = _core.Policy(flat, in_height, in_width, seed)
         self.metadata: dict[str, Any] = dict(metadata or {})
-        # A policy trained through the shield acts with it unless told otherwise.
+        # The shield as saved (metadata["shield"]); else on for a policy trained through
+        # it, unless told otherwise.
         trainer = self.metadata.get("trainer")
-        self._shield = isinstance(trainer, dict) and trainer.get("shield") is True
+        saved = self.metadata.get("shield")
+        if isinstance(saved, bool):
+            self._shield = saved
+        else:
+            self._shield = isinstance(trainer, dict) and trainer.get("shield") is True
         self._shield_rng = np.random.default_rng(seed)
 
     @property
@@ -104,12 +109,14 @@ class Policy:
         (docs/semantics.md, "Collision shield"): robots decide in index order, and a
         robot whose move would collide with a cell a lower-ranked robot is moving to
         takes its most probable clear move instead. Off by default (the paper), on for a
-        policy trained with ``shield=True`` (``metadata["trainer"]["shield"]``)."""
+        policy trained with ``shield=True`` (``metadata["trainer"]["shield"]``); setting it
+        records it in ``metadata["shield"]``, so that :meth:`save` keeps it."""
         return self._shield
 
     @shield.setter
     def shield(self, on: bool) -> None:
         self._shield = check_bool("shield", on)
+        self.metadata["shield"] = self._shield
 
     def with_shield(self, on: bool = True) -> Policy:
         """A copy of this policy (sharing its network) with :attr:`shield` set; its
@@ -118,8 +125,11 @@ class Policy:
         on = check_bool("on", on)
         other = copy.copy(self)
         other.metadata = dict(self.metadata)
-        other._shield_rng = np.random.default_rng(self._shield_rng.integers(2**63))
+        # A stream of its own, drawn from a copy so that this policy's stays as it was.
+        seed = copy.deepcopy(self._shield_rng).integers(2**63)
+        other._shield_rng = np.random.default_rng(seed)
         other._shield = on
+        other.metadata["shield"] = on
         name = str(self.metadata.get("name", "DeepIG"))
         if on and not name.endswith(" + shield"):
             other.metadata["name"] = f"{name} + shield"
@@ -190,7 +200,8 @@ class Policy:
         if self._shield and world is None:
             raise ValueError(
                 "world: this policy's shield is on; pass world= (the deepig.World the robots "
-                "act in), whose robot positions the shield needs"
+                "act in), whose robot positions the shield needs, or act with "
+                "policy.with_shield(False)"
             )
         if world is not None and not isinstance(world, _core.World):
             raise TypeError(f"world must be a deepig.World, got {type(world).__name__}")

@@ -250,6 +250,13 @@ def run_options(
     check_view(merged, options, task, env)
     if env is not None:
         carry_env_options(merged, options, env, task)
+    was = trained.get("trainer") if trained is not None else None
+    if isinstance(was, dict) and was.get("shield") is True and "shield" not in options:
+        warnings.warn(
+            "resume: the checkpoint was trained through the collision shield; this run "
+            "trains without it (pass shield=True / --shield to keep it)",
+            stacklevel=3,
+        )
     return preset, merged
 
 
@@ -399,9 +406,11 @@ class Trainer(RunFiles):
         preset: ``"tuned"`` (the learning study's best) or ``"paper"`` (Table I and the
             paper's observation); see :data:`PRESETS`. Default: the checkpoint's preset
             when resuming (``"paper"`` for older checkpoints), else ``"tuned"``.
-        **options: Table I hyperparameters (:data:`TABLE_I` names) and environment
-            config fields (``rows``, ``reward_mode``, ``noise_std``, ``view``, ...); they
-            override the preset's.
+        **options: Table I hyperparameters (:data:`TABLE_I` names), the options of
+            :data:`EXTRA_OPTIONS` (``epochs``, ``clip_ratio``, ``normalize_advantage``,
+            ``shield``: training through the collision shield, docs/training.md) and
+            environment config fields (``rows``, ``reward_mode``, ``noise_std``, ``view``,
+            ...); they override the preset's.
     """
 
     def __init__(

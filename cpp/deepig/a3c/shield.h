@@ -22,8 +22,10 @@ namespace deepig::a3c {
 
 // positions: every robot's cell (num_robots); log_probs: num_robots x num_actions;
 // actions: the policy's choices, replaced in place where the shield overrides them.
-// rng is used only when !greedy and an action is replaced. Returns how many robots'
-// actions it replaced.
+// rng (required when !greedy) draws one number for each blocked robot that has a clear
+// move, when !greedy. Returns how many robots' actions it replaced. Throws
+// std::invalid_argument for an action outside [0, 4), another action count, or a null
+// rng with !greedy.
 int ShieldActions(const Config& config, const std::vector<Cell>& positions, const float* log_probs,
                   int num_actions, bool greedy, Rng* rng, int* actions);
 

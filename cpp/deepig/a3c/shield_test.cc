@@ -130,11 +130,35 @@ TEST(ShieldTest, SampledReplacementsFollowTheRenormalisedPolicy) {
   EXPECT_LT(chi2, 13.8);
 }
 
-TEST(ShieldTest, RejectsAPolicyWithAnotherActionCount) {
+TEST(ShieldTest, TiesGoToTheFirstClearAction) {
+  // Uniform policy: robot 1's blocked left move is replaced by up (0), the first of the
+  // equally probable clear moves, as greedy ChooseAction breaks ties.
+  const Config c = Grid(2);
+  const std::vector<Cell> pos = {{2, 1}, {2, 3}};
+  const std::vector<float> u = LogSoftmax({0.25, 0.25, 0.25, 0.25});
+  const std::vector<float> lp = Concat({u, u});
+  int actions[2] = {3, 1};
+  EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, actions), 1);
+  EXPECT_EQ(actions[1], 0);
+  // In the corner (0,0) with (0,1) and (1,0) claimed, up and left (both staying) tie:
+  // up, the first.
+  const std::vector<Cell> corner = {{0, 2}, {2, 0}, {0, 0}};
+  const std::vector<float> lp3 = Concat({u, u, u});
+  int acts[3] = {1, 0, 3};  // (0,1), (1,0); robot 2's right -> (0,1) is claimed
+  EXPECT_EQ(ShieldActions(Grid(3), corner, lp3.data(), 4, true, nullptr, acts), 1);
+  EXPECT_EQ(acts[2], 0);
+}
+
+TEST(ShieldTest, RejectsBadArguments) {
   const Config c = Grid(1);
   const std::vector<float> lp(5, -1.6f);
   int action = 0;
   EXPECT_THROW(ShieldActions(c, {{0, 0}}, lp.data(), 5, true, nullptr, &action),
+               std::invalid_argument);
+  int bad = 4;
+  EXPECT_THROW(ShieldActions(c, {{0, 0}}, lp.data(), 4, true, nullptr, &bad),
+               std::invalid_argument);
+  EXPECT_THROW(ShieldActions(c, {{0, 0}}, lp.data(), 4, false, nullptr, &action),
                std::invalid_argument);
 }
 

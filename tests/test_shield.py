@@ -164,6 +164,22 @@ def test_names_labels_and_bad_input() -> None:
         _core.shield_actions(world, bad, [0, 0])
 
 
+def test_pretrained_with_the_shield() -> None:
+    from deepig.shipped import agent_name, available
+
+    assert agent_name("boxes", 4, shield=True) == "boxes-n4-shield"
+    for n in (2, 3, 4):
+        policy = deepig.pretrained("boxes", robots=n, shield=True)
+        assert policy.shield
+        if agent_name("boxes", n, shield=True) in available():  # trained through it
+            assert policy.metadata["trainer"]["shield"] is True
+        else:  # the plain network with the shield on
+            assert policy.metadata["name"] == f"boxes-n{n} + shield"
+    assert not deepig.pretrained("boxes", robots=4).shield
+    with pytest.raises(TypeError, match="shield"):
+        deepig.pretrained("boxes", robots=4, shield="yes")  # type: ignore[arg-type]
+
+
 def test_cli_shield_flag(capsys) -> None:
     from deepig.cli import main
 

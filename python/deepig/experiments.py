@@ -232,6 +232,20 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
             modes = [("greedy", ev["DeepIG"]), ("sampled", sampled["DeepIG"])]
             if n >= 2:
                 modes.append(("greedy + shield", ev["DeepIG + shield"]))
+            trained = agent_name("boxes", n, shield=True)
+            if n >= 2 and trained in available():
+                # The network trained through the shield (it acts with it).
+                names.append(trained)
+                through = evaluate(
+                    {"DeepIG": load_named(trained)},
+                    task="boxes",
+                    robots=n,
+                    episodes=episodes,
+                    seed=seed,
+                    **kw,
+                )
+                through.save(out / f"scalability_n{n}_trained_shield.json")
+                modes.append(("trained through the shield, greedy", through["DeepIG"]))
             for mode, d in modes:
                 aucs.setdefault(mode, []).append((n, d.auc_mean, d.collision_rate))
                 rows.append(

@@ -4,8 +4,11 @@ Every agent is three files: ``NAME.ckpt`` (a policy checkpoint, read with the tr
 format version and checksum verification), ``NAME.json`` (how it was trained: task,
 robots, estimator, trainer options, agent-steps, wall time, machine) and
 ``NAME_curve.csv`` (its learning curve, the trainer's CSV). Names are
-``TASK-nROBOTS`` with ``-gp`` for MB-DeepIG (GP estimator), e.g. ``boxes-n1``,
-``boxes-n1-gp``. ``tools/publish_pretrained.py`` copies a finished training run here.
+``TASK-nROBOTS`` with ``-gp`` for MB-DeepIG (GP estimator) and ``-shield`` for a network
+trained through the collision shield (docs/semantics.md; it acts with it), e.g.
+``boxes-n1``, ``boxes-n1-gp``, ``boxes-n4-shield``. ``tools/publish_pretrained.py``
+copies a finished training run here (``tools/publish_continuation.py`` a run that
+continued a shipped agent).
 """
 
 from __future__ import annotations
@@ -14,21 +17,25 @@ import json
 from pathlib import Path
 from typing import Any
 
-from deepig._checks import check_int
+from deepig._checks import check_bool, check_int
 from deepig.policy import Policy
 
 #: Where the shipped agents live.
 AGENTS_DIR = Path(__file__).resolve().parent / "agents"
 
 
-def agent_name(task: str, robots: int = 1, estimator: str = "mean") -> str:
-    """The shipped agent's name for a task, robot count and estimator."""
+def agent_name(task: str, robots: int = 1, estimator: str = "mean", shield: bool = False) -> str:
+    """The shipped agent's name for a task, robot count and estimator (``shield``: the
+    network trained through the collision shield)."""
     if not isinstance(task, str):
         raise TypeError(f"task must be a task name (str), got {type(task).__name__}")
     robots = check_int("robots", robots, 1, 2**31 - 1)
     if not isinstance(estimator, str) or estimator not in ("mean", "gp"):
         raise ValueError(f"estimator must be 'mean' or 'gp', got {estimator!r}")
-    return f"{task}-n{robots}" + ("-gp" if estimator == "gp" else "")
+    shield = check_bool("shield", shield)
+    return (
+        f"{task}-n{robots}" + ("-gp" if estimator == "gp" else "") + ("-shield" if shield else "")
+    )
 
 
 def available() -> list[str]:
@@ -56,13 +63,20 @@ def load_named(name: str) -> Policy:
     return policy
 
 
-def pretrained(task: str = "boxes", robots: int = 1, estimator: str = "mean") -> Policy:
+def pretrained(
+    task: str = "boxes", robots: int = 1, estimator: str = "mean", shield: bool = False
+) -> Policy:
     """The shipped agent for a task: ``deepig.pretrained("boxes", robots=1)``.
 
-    ``estimator="gp"`` gives the MB-DeepIG agent. ValueError (listing what ships) when
-    there is none for that combination.
+    ``estimator="gp"`` gives the MB-DeepIG agent. ``shield=True`` gives an agent that
+    acts through the collision shield (docs/semantics.md): the network trained through it
+    (``TASK-nN-shield``) where one ships, else the plain network with the shield on.
+    ValueError (listing what ships) when there is none for that combination.
     """
-    return load_named(agent_name(task, robots, estimator))
+    name = agent_name(task, robots, estimator, shield)
+    if shield and name not in available():
+        return load_named(agent_name(task, robots, estimator)).with_shield()
+    return load_named(name)
 
 
 def _check(name: str) -> None:

@@ -1,0 +1,105 @@
+"""Ships a run that continued a shipped agent from its policy-only checkpoint.
+
+    python tools/publish_continuation.py boxes-n1 runs/s8/n1-g98-lr3e5 [runs/s8/more ...] \
+        --what "continued with gamma 0.98, lr 3e-5 (fresh Adam moments)" \
+        --command "deepig train --task boxes --robots 1 --resume ... --out runs/s8/..."
+
+A shipped checkpoint holds no optimiser state and the trainer's counters restart at 0
+when a run resumes from it, so the run's agent-steps, updates and wall time come on top
+of the shipped agent's: this sums them, appends the stage to ``stages`` and the command,
+and appends the run's learning curve (without its first row, the start's evaluation) to
+the shipped curve with the counters shifted. Writes python/deepig/agents/NAME.ckpt,
+NAME.json and NAME_curve.csv (docs/training.md, "Shipped agents"). Further runs, each
+resumed from the previous one's full checkpoint (counters go on), are one stage: the
+last one's network is shipped and their curves are appended in turn.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+import deepig
+from deepig.shipped import AGENTS_DIR
+
+#: Curve columns that count from the first run's start.
+_SHIFTED = ("wall_seconds", "env_steps", "updates")
+
+
+def publish(name: str, runs: list[Path], what: str, command: str, session: str) -> Path:
+    """Publishes the last of ``runs`` as the new ``name``; returns the checkpoint written."""
+    old = json.loads((AGENTS_DIR / f"{name}.json").read_text())
+    run = runs[-1]
+    policy = deepig.Policy.load(run / "checkpoint.ckpt")
+    meta = json.loads((run / "config.json").read_text())
+    steps = int(policy.metadata["env_steps"])
+    updates = int(policy.metadata["updates"])
+    wall = float(policy.metadata["wall_seconds"])
+    stages = list(old.get("stages") or [])
+    if not stages:
+        stages.append(
+            {
+                "what": "as shipped before",
+                "agent_steps": old["env_steps"],
+                "wall_seconds": old["wall_seconds"],
+            }
+        )
+    stages.append({"what": what, "agent_steps": steps, "wall_seconds": wall})
+    record = {
+        **old,
+        "env": meta["env"],
+        "trainer": meta["trainer"],
+        "env_steps": int(old["env_steps"]) + steps,
+        "updates": int(old["updates"]) + updates,
+        "wall_seconds": float(old["wall_seconds"]) + wall,
+        "command": f"{old['command']}; then ({session}) {command}",
+        "stages": stages,
+    }
+    with open(AGENTS_DIR / f"{name}_curve.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    header = rows[0]
+    # Each run's first row evaluates its start: the previous curve's last network.
+    appended: list[list[str]] = []
+    for r in runs:
+        with open(r / "learning_curve.csv", newline="") as f:
+            part = list(csv.reader(f))
+        if part[0] != header:
+            raise ValueError(f"{r}: its learning curve's columns differ from the shipped one's")
+        appended += part[2:]
+    offsets = {
+        "wall_seconds": float(old["wall_seconds"]),
+        "env_steps": float(old["env_steps"]),
+        "updates": float(old["updates"]),
+    }
+    for row in appended:
+        out = list(row)
+        for c in _SHIFTED:
+            k = header.index(c)
+            value = float(row[k]) + offsets[c]
+            out[k] = f"{value:.3f}" if c == "wall_seconds" else str(int(round(value)))
+        rows.append(out)
+    policy.metadata = {**meta, **record}
+    path = policy.save(AGENTS_DIR / f"{name}.ckpt")
+    (AGENTS_DIR / f"{name}.json").write_text(json.dumps(record, indent=2) + "\n")
+    with open(AGENTS_DIR / f"{name}_curve.csv", "w", newline="") as f:
+        csv.writer(f, lineterminator="\n").writerows(rows)
+    return path
+
+
+def main() -> None:
+    """Command-line entry point."""
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("name")
+    p.add_argument("runs", type=Path, nargs="+")
+    p.add_argument("--what", required=True, help="the stage, for NAME.json's stages")
+    p.add_argument("--command", required=True, help="how the run was made (recorded)")
+    p.add_argument("--session", default="eighth session")
+    args = p.parse_args()
+    out = publish(args.name, args.runs, args.what, args.command, args.session)
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB)")
+
+
+if __name__ == "__main__":
+    main()

@@ -2,16 +2,18 @@
 
     python tools/publish_continuation.py boxes-n1 runs/s8/n1-g98-lr3e5 [runs/s8/more ...] \
         --what "continued with gamma 0.98, lr 3e-5 (fresh Adam moments)" \
-        --command "deepig train --task boxes --robots 1 --resume ... --out runs/s8/..."
+        --command "deepig train --task boxes --robots 1 --resume ... --out runs/s8/..." \
+        [--to NEW]
 
 A shipped checkpoint holds no optimiser state and the trainer's counters restart at 0
 when a run resumes from it, so the run's agent-steps, updates and wall time come on top
 of the shipped agent's: this sums them, appends the stage to ``stages`` and the command,
 and appends the run's learning curve (without its first row, the start's evaluation) to
-the shipped curve with the counters shifted. Writes python/deepig/agents/NAME.ckpt,
-NAME.json and NAME_curve.csv (docs/training.md, "Shipped agents"). Further runs, each
-resumed from the previous one's full checkpoint (counters go on), are one stage: the
-last one's network is shipped and their curves are appended in turn.
+the shipped curve with the counters shifted. Further runs, each resumed from the
+previous one's full checkpoint (counters go on), are one stage: the last one's network
+is shipped and their curves are appended in turn. Writes python/deepig/agents/NAME.ckpt,
+NAME.json and NAME_curve.csv, or with ``--to NEW`` NEW.* (NAME stays as it is);
+docs/training.md, "Shipped agents".
 """
 
 from __future__ import annotations
@@ -28,9 +30,14 @@ from deepig.shipped import AGENTS_DIR
 _SHIFTED = ("wall_seconds", "env_steps", "updates")
 
 
-def publish(name: str, runs: list[Path], what: str, command: str, session: str) -> Path:
-    """Publishes the last of ``runs`` as the new ``name``; returns the checkpoint written."""
+def publish(
+    name: str, runs: list[Path], what: str, command: str, session: str, to: str = ""
+) -> Path:
+    """Publishes the last of ``runs``, which continued the shipped ``name``, as the new
+    ``to`` (default: ``name`` itself); returns the checkpoint written."""
     old = json.loads((AGENTS_DIR / f"{name}.json").read_text())
+    source = name
+    name = to or name
     run = runs[-1]
     policy = deepig.Policy.load(run / "checkpoint.ckpt")
     meta = json.loads((run / "config.json").read_text())
@@ -57,7 +64,10 @@ def publish(name: str, runs: list[Path], what: str, command: str, session: str) 
         "command": f"{old['command']}; then ({session}) {command}",
         "stages": stages,
     }
-    with open(AGENTS_DIR / f"{name}_curve.csv", newline="") as f:
+    record["name"] = name
+    if name != source:
+        record["continues"] = source
+    with open(AGENTS_DIR / f"{source}_curve.csv", newline="") as f:
         rows = list(csv.reader(f))
     header = rows[0]
     # Each run's first row evaluates its start: the previous curve's last network.
@@ -96,8 +106,9 @@ def main() -> None:
     p.add_argument("--what", required=True, help="the stage, for NAME.json's stages")
     p.add_argument("--command", required=True, help="how the run was made (recorded)")
     p.add_argument("--session", default="eighth session")
+    p.add_argument("--to", default="", help="ship under this name (default: NAME)")
     args = p.parse_args()
-    out = publish(args.name, args.runs, args.what, args.command, args.session)
+    out = publish(args.name, args.runs, args.what, args.command, args.session, args.to)
     print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB)")
 
 

@@ -25,11 +25,14 @@ declare -A ARGS=(
   [boxes-n4-lo1]="--task boxes --robots 4 --lr 3e-5 --agent-steps 5000000 --preset tuned"
   [boxes-n4-hi2]="--task boxes --robots 4 --agent-steps 10000000 --preset tuned"
   [boxes-n4]="--task boxes --robots 4 --lr 3e-5 --agent-steps 5000000 --preset tuned"
+  [boxes-n4-shield]="--task boxes --robots 4 --lr 3e-5 --agent-steps 5000000 --preset tuned --shield"
 )
 # boxes-n1 is the tuned preset's agent (RESULTS.md, "Learning study": the run of
 # benchmarks/time_to_quality.py, then 9.1M agent-steps more with --lr 3e-5 resumed from
 # that run's network, section 5, then 8.8M more with --lr 3e-5 --entropy-coef 0, section
-# 12; NAME.json lists the three stages) and gaussian-n1 the tuned
+# 12, then (eighth session) 24M more with --lr 3e-5 --gamma 0.98, section 15, resumed from
+# the shipped network and then from that run's own checkpoint; NAME.json lists the
+# stages and their commands; tools/publish_continuation.py ships such a stage) and gaussian-n1 the tuned
 # preset's 30-minute run (2026-12-18). Every other agent (2026-12-18, third session)
 # starts from one of those two shipped networks (SHIPPED_WARM below) or continues a run
 # beside it (WARM: its network and optimiser, its steps included). From
@@ -51,10 +54,12 @@ declare -A WARM=([boxes-n2-hi]=boxes-n2-30m [boxes-n2]=boxes-n2-hi [boxes-n3-hi]
 # policy only: Adam restarts from zero moments and the counters from 0, so the budget is
 # this run's alone). terrain-n1 (2026-12-18): the tuned boxes-n1, then 6M agent-steps on
 # terrain windows.
+# boxes-n4-shield (eighth session, section 14): the shipped boxes-n4 trained 5M agent-steps
+# more through the collision shield.
 declare -A SHIPPED_WARM=([terrain-n1]=boxes-n1 [boxes-n2-30m]=boxes-n1 [boxes-n1-gp]=boxes-n1
-  [gaussian-n1-gp]=gaussian-n1)
+  [gaussian-n1-gp]=gaussian-n1 [boxes-n4-shield]=boxes-n4)
 ORDER=(boxes-n1 gaussian-n1 terrain-n1 boxes-n1-gp gaussian-n1-gp boxes-n2-30m boxes-n2-hi boxes-n2
-  boxes-n3-hi boxes-n3 boxes-n4-hi boxes-n4-lo1 boxes-n4-hi2 boxes-n4)
+  boxes-n3-hi boxes-n3 boxes-n4-hi boxes-n4-lo1 boxes-n4-hi2 boxes-n4 boxes-n4-shield)
 [ $# -gt 0 ] && ORDER=("$@")
 
 # One training at a time: wait for any run already going (e.g. an earlier queue's).

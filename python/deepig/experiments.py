@@ -261,15 +261,18 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
             )
     parts = ["## 4. Scalability: N = 1-4 robots on boxes (paper Sec. V-D)\n", "\n".join(rows), ""]
     for mode, got in aucs.items():
-        line = f"- {mode} actions: "
+        said = []
         if len(got) >= 2:
             falls = all(b[1] < a[1] for a, b in zip(got, got[1:]))
-            line += f"AUC falls with every added robot (target): {'yes' if falls else '**no**'}"
+            verdict = "yes" if falls else "**no**"
+            said.append(f"AUC falls with every added robot (target): {verdict}")
         four = [c for n, _, c in got if n == 4]
         if four:
             ok = "met" if four[0] <= 0.04 else "**missed**"
-            line += f"; collision rate at N = 4: {100 * four[0]:.1f}% (target <= 4%, aim 2%: {ok})"
-        parts.append(line + ".")
+            said.append(
+                f"collision rate at N = 4: {100 * four[0]:.1f}% (target <= 4%, aim 2%: {ok})"
+            )
+        parts.append(f"- {mode} actions: " + "; ".join(said) + ".")
     parts.append("")
     if curves:
         fig = plots.plot_learning_curves(

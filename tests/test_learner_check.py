@@ -386,26 +386,35 @@ def test_worker_rollouts_equal_the_textbook_a3c_loop(nt, tmax):
         assert err > 1e-2, (variant, err)
 
 
-def test_worker_pays_the_whole_collision_penalty():
-    """With collision_penalty = 3 the worker's gradient equals the replay's with rewards
-    clipped to [-3, 1], and not the one with the classic [-1, 1] clip."""
+def _agreeing_rollouts(config, rollouts: int, **options):
+    """A worker and its replay (3 x 3 grid worlds, 2 units, tmax 3, lively parameters):
+    for each of ``rollouts`` rollouts, checks that the worker's gradient and loss equal
+    the replay's and yields ``(k, record, worker gradient, replay)``."""
     torch.set_num_threads(1)
-    h = w = 6
-    config = deepig.make_config(
-        rows=3, cols=3, nt=6, num_robots=3, obs_height=h, obs_width=w, collision_penalty=3.0
-    )
     seed, index, units, tmax = 5, 0, 2, 3
-    params = _lively_params(3, h, w)
-    worker = _core.GradientWorker(config, index=index, seed=seed, units_per_thread=units, tmax=tmax)
+    params = _lively_params(3, config.obs_height, config.obs_width)
+    worker = _core.GradientWorker(
+        config, index=index, seed=seed, units_per_thread=units, tmax=tmax, **options
+    )
     worker.set_params(params)
-    replay = Replay(config, seed, index, units, tmax, params)
-    collisions, worst = 0, 0.0
-    for k in range(8):
+    replay = Replay(config, seed, index, units, tmax, params, **options)
+    for k in range(rollouts):
         grad, _, _, loss = worker.rollout()
         rec = replay.rollout()
         ours, our_loss = replay.gradient(rec)
         assert _rel(ours, grad) < 2e-4, (k, _rel(ours, grad))
         assert our_loss == pytest.approx(loss, rel=1e-4, abs=1e-5), k
+        yield k, rec, grad, replay
+
+
+def test_worker_pays_the_whole_collision_penalty():
+    """With collision_penalty = 3 the worker's gradient equals the replay's with rewards
+    clipped to [-3, 1], and not the one with the classic [-1, 1] clip."""
+    config = deepig.make_config(
+        rows=3, cols=3, nt=6, num_robots=3, obs_height=6, obs_width=6, collision_penalty=3.0
+    )
+    collisions, worst = 0, 0.0
+    for _, rec, grad, replay in _agreeing_rollouts(config, 8):
         hits = sum(int((r == -3.0).sum()) for r in rec["rewards"])
         if hits:
             worst = max(worst, _rel(replay.gradient(rec, "penalty_clipped_to_one")[0], grad))
@@ -418,23 +427,9 @@ def test_shielded_worker_scores_the_sampled_actions():
     """With shield=True the worker steps its worlds with the shielded actions (replacements
     drawn from its action stream) and scores the sampled ones: its gradient equals the
     replay's, not the one of a loss on the shielded actions, and nobody collides."""
-    torch.set_num_threads(1)
-    h = w = 6
-    config = deepig.make_config(rows=3, cols=3, nt=6, num_robots=3, obs_height=h, obs_width=w)
-    seed, index, units, tmax = 5, 0, 2, 3
-    params = _lively_params(3, h, w)
-    worker = _core.GradientWorker(
-        config, index=index, seed=seed, units_per_thread=units, tmax=tmax, shield=True
-    )
-    worker.set_params(params)
-    replay = Replay(config, seed, index, units, tmax, params, shield=True)
+    config = deepig.make_config(rows=3, cols=3, nt=6, num_robots=3, obs_height=6, obs_width=6)
     replaced, worst = 0, 0.0
-    for k in range(8):
-        grad, _, _, loss = worker.rollout()
-        rec = replay.rollout()
-        ours, our_loss = replay.gradient(rec)
-        assert _rel(ours, grad) < 2e-4, (k, _rel(ours, grad))
-        assert our_loss == pytest.approx(loss, rel=1e-4, abs=1e-5), k
+    for k, rec, grad, replay in _agreeing_rollouts(config, 8, shield=True):
         assert all((r > -1).all() for r in rec["rewards"]), k  # no collision
         moved = sum(int((a != e).sum()) for a, e in zip(rec["actions"], rec["executed"]))
         if moved:

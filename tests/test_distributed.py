@@ -154,6 +154,8 @@ def test_bad_input_is_a_value_error_naming_the_parameter(tmp_path):
         DistributedTrainer(minutes=1, threads=4)
     with pytest.raises(ValueError, match="shield: the collision shield is an option of the local"):
         DistributedTrainer(minutes=1, shield=True)
+    with pytest.raises(ValueError, match="shield_penalty: the collision shield is an option"):
+        DistributedTrainer(minutes=1, shield_penalty=1.0)
     other = tmp_path / "16x16.ckpt"
     _core.ParameterServer(16, 16).save(str(other))
     with pytest.raises(ValueError, match="resume: checkpoint is for another architecture"):

@@ -188,18 +188,28 @@ class Replay:
     """A Python GradientWorker: the same worlds, action stream and network (in torch)."""
 
     def __init__(
-        self, config, seed: int, index: int, units: int, tmax: int, params, shield=False, **hyper
+        self,
+        config,
+        seed: int,
+        index: int,
+        units: int,
+        tmax: int,
+        params,
+        shield=False,
+        shield_penalty=0.0,
+        **hyper,
     ):
         self.config, self.units, self.tmax = config, units, tmax
-        self.shield = shield
+        self.shield, self.shield_penalty = shield, shield_penalty
         self.n = config.num_robots
         self.batch = units * self.n
         self.h_in, self.w_in = config.obs_height, config.obs_width
         self.hyper = dict(gamma=0.7, gae_lambda=1.0, value_coef=0.5, entropy_coef=0.01)
         self.hyper.update(hyper)
         self.max_grad_norm = 50.0
-        # The loss clips rewards to [-max(1, collision_penalty), 1] (docs/semantics.md).
-        self.reward_min = -max(1.0, config.collision_penalty)
+        # The loss clips rewards to [-max(1, collision_penalty, shield_penalty), 1]
+        # (docs/semantics.md, docs/training.md).
+        self.reward_min = -max(1.0, config.collision_penalty, shield_penalty)
         self.model = _module(params, self.h_in, self.w_in)
         self.worlds = []
         for u in range(units):
@@ -231,6 +241,7 @@ class Replay:
             rewards=[],
             probs=[],
             executed=[],
+            world_rewards=[],
         )
         h, c = self.h, self.c
         with torch.no_grad():
@@ -250,6 +261,10 @@ class Replay:
                     world.step(executed[part])
                 rec["executed"].append(executed)
                 rewards = np.concatenate([w.rewards for w in self.worlds]).astype(np.float64)
+                rec["world_rewards"].append(rewards.copy())
+                if self.shield_penalty > 0:  # a replaced move pays for its would-be collision
+                    gave_way = executed != actions
+                    rewards[gave_way] = np.minimum(rewards[gave_way], -self.shield_penalty)
                 rec["obs"].append(obs)
                 rec["actions"].append(actions)
                 rec["rewards"].append(rewards)
@@ -293,7 +308,8 @@ class Replay:
             logps.append(lp[torch.arange(self.batch), torch.from_numpy(scored)])
             entropies.append(-(lp.exp() * lp).sum(1))
         low = -1.0 if variant == "penalty_clipped_to_one" else self.reward_min
-        rewards = [np.clip(r, low, 1.0) for r in rec["rewards"]]
+        paid = rec["world_rewards" if variant == "shield_replacements_free" else "rewards"]
+        rewards = [np.clip(r, low, 1.0) for r in paid]
         if variant == "reward_one_step_late":  # r_{t-1} credited to a_t
             first = np.zeros(self.batch)
             if not rec["first_in_episode"]:
@@ -437,6 +453,36 @@ def test_shielded_worker_scores_the_sampled_actions():
         replaced += moved
     assert replaced > 0
     assert worst > 1e-2, worst
+
+
+def test_shield_penalty_pays_the_robots_that_gave_way():
+    """With shield=True and shield_penalty = 2 a robot whose sampled move the shield
+    replaced is paid -2 for that step: the worker's gradient equals the replay's with
+    those rewards (clipped to [-2, 1]), and not the one with the worlds' own rewards."""
+    config = deepig.make_config(rows=3, cols=3, nt=6, num_robots=3, obs_height=6, obs_width=6)
+    replaced, worst = 0, 0.0
+    for k, rec, grad, replay in _agreeing_rollouts(config, 8, shield=True, shield_penalty=2.0):
+        moved = sum(int((a != e).sum()) for a, e in zip(rec["actions"], rec["executed"]))
+        paid = sum(int((r == -2.0).sum()) for r in rec["rewards"])
+        assert paid == moved, k  # nobody collides, so exactly the replaced ones pay
+        if moved:
+            worst = max(worst, _rel(replay.gradient(rec, "shield_replacements_free")[0], grad))
+        replaced += moved
+    assert replaced > 0
+    assert worst > 1e-2, worst
+
+
+def test_shield_penalty_needs_the_shield():
+    """shield_penalty without shield=True, or outside [0, 100], is refused by name."""
+    config = deepig.make_config(rows=3, cols=3, nt=6, num_robots=2, obs_height=6, obs_width=6)
+    for options in (
+        {"shield_penalty": 1.0},
+        {"shield": True, "shield_penalty": -1.0},
+        {"shield": True, "shield_penalty": float("nan")},
+        {"shield": True, "shield_penalty": 101.0},
+    ):
+        with pytest.raises(ValueError, match="shield_penalty"):
+            _core.GradientWorker(config, index=0, seed=1, **options)
 
 
 def test_worker_action_frequencies_follow_the_softmax():

@@ -207,11 +207,14 @@ def test_training_through_the_shield(tmp_path) -> None:
     from deepig.cli import main
 
     rc = main(["train", "--robots", "2", "--agent-steps", "2000", "--threads", "1", "--units",
-               "2", "--rows", "6", "--eval-episodes", "2", "--shield", "--out",
-               str(tmp_path / "run")])
+               "2", "--rows", "6", "--eval-episodes", "2", "--shield", "--shield-penalty",
+               "2.5", "--out", str(tmp_path / "run")])
     assert rc == 0
     policy = deepig.Policy.load(tmp_path / "run" / "checkpoint.ckpt")
     assert policy.shield
+    assert policy.metadata["trainer"]["shield_penalty"] == 2.5
+    with pytest.raises(ValueError, match="shield_penalty.*needs shield=True"):
+        deepig.Trainer(shield_penalty=1.0, **small)
     with pytest.warns(UserWarning, match="trained through the collision shield"):
         deepig.Trainer(resume=tmp_path / "run" / "checkpoint.ckpt", **{
             k: v for k, v in small.items() if k not in ("robots", "obs_height", "obs_width")

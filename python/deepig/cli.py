@@ -138,6 +138,7 @@ def _train(args: argparse.Namespace) -> int:
         "clip_ratio",
         "normalize_advantage",
         "shield",
+        "shield_penalty",
     ):
         value = getattr(args, name)
         if value is not None:
@@ -386,6 +387,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         default=None,
         help="train (and evaluate the curve) through the rank-order collision shield "
         "(docs/semantics.md); the agent then acts with it by default",
+    )
+    t.add_argument(
+        "--shield-penalty",
+        type=float,
+        default=None,
+        metavar="C",
+        help="with --shield: a robot whose sampled move the shield replaced is paid -C for "
+        "that step, so the network learns to avoid what the shield would stop (docs/training.md)",
     )
     t.add_argument(
         "--ray",

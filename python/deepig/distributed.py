@@ -403,6 +403,12 @@ class DistributedTrainer(RunFiles):
                     "shield: the collision shield is an option of the local trainer only "
                     "(deepig.Trainer)"
                 )
+        if "shield_penalty" in options:
+            if check_option("shield_penalty", options.pop("shield_penalty")) != 0:
+                raise ValueError(
+                    "shield_penalty: the collision shield is an option of the local trainer "
+                    "only (deepig.Trainer)"
+                )
         unsupported = {"threads", "units_per_thread", "eval_greedy"} & set(options)
         if unsupported:
             raise ValueError(

@@ -59,9 +59,11 @@ PRESETS: dict[str, dict[str, Any]] = {
 DEFAULT_PRESET = "tuned"
 
 #: Options beside Table I: several epochs per rollout (a PPO-style update, 1 = A3C),
-#: advantage normalisation and the collision shield (docs/training.md).
+#: advantage normalisation, the collision shield and the reward for the moves it replaces
+#: (docs/training.md).
 EXTRA_OPTIONS: dict[str, Any] = {
-    k: _CORE_DEFAULTS[k] for k in ("epochs", "clip_ratio", "normalize_advantage", "shield")
+    k: _CORE_DEFAULTS[k]
+    for k in ("epochs", "clip_ratio", "normalize_advantage", "shield", "shield_penalty")
 }
 
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
@@ -408,7 +410,8 @@ class Trainer(RunFiles):
             when resuming (``"paper"`` for older checkpoints), else ``"tuned"``.
         **options: Table I hyperparameters (:data:`TABLE_I` names), the options of
             :data:`EXTRA_OPTIONS` (``epochs``, ``clip_ratio``, ``normalize_advantage``,
-            ``shield``: training through the collision shield, docs/training.md) and
+            ``shield``: training through the collision shield, ``shield_penalty``: the
+            reward -shield_penalty for a sampled move the shield replaced; docs/training.md) and
             environment config fields (``rows``, ``reward_mode``, ``noise_std``, ``view``,
             ...); they override the preset's.
     """

@@ -21,11 +21,12 @@ nn::ActorCriticConfig NetFor(const Config& env) {
 }
 
 // The validated config, with the loss's reward clip widened to the environment's
-// collision penalty (nn::RewardMinFor).
+// collision penalty or the shield's, whichever is larger (nn::RewardMinFor).
 TrainerConfig Validated(const TrainerConfig& config) {
   config.ValidateRollout();
   TrainerConfig out = config;
-  out.hyper.reward_min = nn::RewardMinFor(config.env.collision_penalty);
+  out.hyper.reward_min =
+      nn::RewardMinFor(std::max(config.env.collision_penalty, config.shield_penalty));
   return out;
 }
 
@@ -129,7 +130,17 @@ RolloutResult GradientWorker::Rollout() {
         unit_actions = shielded_.data();
       }
       w.Step(unit_actions);
-      std::copy(w.rewards().begin(), w.rewards().end(), rew_t + u * robots_);
+      float* unit_rewards = rew_t + u * robots_;
+      std::copy(w.rewards().begin(), w.rewards().end(), unit_rewards);
+      if (config_.shield_penalty > 0) {
+        // The robots the shield made give way pay for the collision they would have had.
+        const float pay = -static_cast<float>(config_.shield_penalty);
+        for (int m = 0; m < robots_; ++m) {
+          if (shielded_[m] != act_t[u * robots_ + m]) {
+            unit_rewards[m] = std::min(unit_rewards[m], pay);
+          }
+        }
+      }
       for (uint8_t hit : w.collided()) collisions += hit ? 1 : 0;
     }
     h_.swap(h_next_);

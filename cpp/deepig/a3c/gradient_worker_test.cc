@@ -160,8 +160,42 @@ TEST(GradientWorkerTest, TheShieldRemovesTrainingCollisions) {
   EXPECT_EQ(collisions[1], 0);
 }
 
+TEST(GradientWorkerTest, TheShieldPenaltyChangesOnlyTheRewards) {
+  // The same worker with shield_penalty 5 steps the same worlds (the penalty draws
+  // nothing from the action stream and the parameters stay put), so over six rollouts it
+  // sees what the one without sees, except that the robots the shield made give way are
+  // paid -5: a lower reward sum.
+  double reward[2] = {0.0, 0.0};
+  int64_t steps[2] = {0, 0};
+  for (int paid = 0; paid < 2; ++paid) {
+    TrainerConfig c = Small(4);
+    c.shield = true;
+    c.shield_penalty = paid == 1 ? 5.0 : 0.0;
+    ParameterServer server(NetOf(c), c.adam, c.seed);
+    GradientWorker worker(c, 0);
+    worker.SetParams(server.Params().data());
+    for (int k = 0; k < 6; ++k) {
+      const RolloutResult r = worker.Rollout();
+      EXPECT_EQ(r.collisions, 0);
+      reward[paid] += r.stats.reward;
+      steps[paid] += r.agent_steps;
+    }
+  }
+  EXPECT_EQ(steps[0], steps[1]);
+  // At least one replacement (TheShieldRemovesTrainingCollisions: these rollouts collide
+  // without the shield), each lowering the sum by 5 plus what the move would have earned.
+  EXPECT_LT(reward[1], reward[0] - 4.0);
+}
+
 TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
   TrainerConfig c = Small(1);
+  c.shield_penalty = 1;  // needs the shield
+  EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  c.shield = true;
+  EXPECT_NO_THROW(GradientWorker(c, 0));
+  c.shield_penalty = -1;
+  EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  c = Small(1);
   c.tmax = 0;
   EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
   c = Small(1);

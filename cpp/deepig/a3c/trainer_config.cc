@@ -54,6 +54,8 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
                       "per-rollout advantage normalisation"),
       DEEPIG_FIELD_AS(TrainerConfig, "shield", shield,
                       "actions pass through the rank-order collision shield"),
+      DEEPIG_FIELD_AS(TrainerConfig, "shield_penalty", shield_penalty,
+                      "reward -shield_penalty for a sampled action the shield replaced"),
       DEEPIG_FIELD_AS(TrainerConfig, "threads", threads, "worker threads"),
       DEEPIG_FIELD_AS(TrainerConfig, "units_per_thread", units_per_thread,
                       "basic units (environments) per thread"),
@@ -80,9 +82,9 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
 }
 
 const std::vector<std::string>& TrainerConfig::RolloutOptionNames() {
-  static const std::vector<std::string> names = {"units_per_thread", "tmax",         "gamma",
-                                                 "gae_lambda",       "value_coef",   "entropy_coef",
-                                                 "max_grad_norm",    "reward_scale", "shield"};
+  static const std::vector<std::string> names = {
+      "units_per_thread", "tmax",          "gamma",        "gae_lambda", "value_coef",
+      "entropy_coef",     "max_grad_norm", "reward_scale", "shield",     "shield_penalty"};
   return names;
 }
 
@@ -103,6 +105,10 @@ void TrainerConfig::ValidateRollout() const {
   if (tmax < 1 || tmax > 10000) Fail("tmax", "must be in [1, 10000]");
   if (epochs < 1 || epochs > 100) Fail("epochs", "must be in [1, 100]");
   RequireInRange("clip_ratio", clip_ratio, 1e-6, 10.0);
+  RequireInRange("shield_penalty", shield_penalty, 0.0, kMaxCollisionPenalty);
+  if (shield_penalty > 0 && !shield) {
+    Fail("shield_penalty", "pays for the shield's replacements, so it needs shield=True");
+  }
   if (units_per_thread < 1 || units_per_thread > 4096)
     Fail("units_per_thread", "must be in [1, 4096]");
   const double need = RolloutBytes(*this);

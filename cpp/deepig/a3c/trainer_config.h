@@ -29,6 +29,11 @@ struct TrainerConfig {
   // actions and the worlds, in training and in the held-out evaluations; the loss still
   // scores the sampled actions (the shield acts as part of the environment).
   bool shield = false;
+  // With the shield on, a robot whose sampled action the shield replaced is paid
+  // -shield_penalty for that step (or its collision's lower reward) in the loss: the
+  // would-be collision is scored while the world steps without it (docs/training.md,
+  // "Training through the shield"). 0: the shield's replacements cost nothing.
+  double shield_penalty = 0.0;
   int threads = 2;           // worker threads
   int units_per_thread = 8;  // basic units (environments) each thread steps together (the study's)
   uint64_t seed = 0;

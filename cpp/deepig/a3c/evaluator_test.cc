@@ -6,8 +6,12 @@
 #include <stdexcept>
 #include <vector>
 
+#include "deepig/a3c/test_support.h"
+
 namespace deepig::a3c {
 namespace {
+
+using testing::RandomPolicy;
 
 Config SmallTask(int robots) {
   Config c;
@@ -19,16 +23,6 @@ Config SmallTask(int robots) {
   c.obs_height = 16;
   c.obs_width = 16;
   return c;
-}
-
-Policy RandomPolicy(const Config& c) {
-  nn::ActorCriticConfig net;
-  net.in_height = c.obs_height;
-  net.in_width = c.obs_width;
-  nn::ActorCritic<float> model(net);
-  std::vector<float> params(model.num_params());
-  model.Initialize(7, params.data());
-  return Policy(net, params);
 }
 
 TEST(EvaluatorTest, ResultsDoNotDependOnTheThreadCount) {

@@ -27,12 +27,7 @@ int ShieldActions(const Config& config, const std::vector<Cell>& positions, cons
                                 std::to_string(num_actions));
   }
   const int n = static_cast<int>(positions.size());
-  for (int m = 0; m < n; ++m) {
-    if (actions[m] < 0 || actions[m] >= World::kNumActions) {
-      throw std::invalid_argument("action of robot " + std::to_string(m) + " is " +
-                                  std::to_string(actions[m]) + "; valid actions are 0..3");
-    }
-  }
+  World::CheckActions(n, actions);
   if (!greedy && rng == nullptr) {
     throw std::invalid_argument("the collision shield needs a random stream for sampled actions");
   }

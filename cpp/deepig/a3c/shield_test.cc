@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "deepig/a3c/evaluator.h"
+#include "deepig/a3c/test_support.h"
 #include "deepig/env/world.h"
 
 namespace deepig::a3c {
@@ -171,13 +172,7 @@ TEST(ShieldTest, ShieldedEvaluationsDoNotCollide) {
   c.nt = 30;
   c.obs_height = 16;
   c.obs_width = 16;
-  nn::ActorCriticConfig net;
-  net.in_height = c.obs_height;
-  net.in_width = c.obs_width;
-  nn::ActorCritic<float> model(net);
-  std::vector<float> params(model.num_params());
-  model.Initialize(11, params.data());
-  const Policy policy(net, params);
+  const Policy policy = testing::RandomPolicy(c, 11);
   const std::vector<uint64_t> seeds = EvalSeeds(40, 500);
   for (bool greedy : {true, false}) {
     const EpisodeBatch plain = EvaluateEpisodes(policy, c, seeds, greedy, 9, 2);

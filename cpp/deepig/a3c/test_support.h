@@ -1,11 +1,13 @@
 // Shared fixtures of the a3c tests (test-only, header-only): a tiny task, the network of
-// a trainer config, and a deterministic gradient-like vector.
+// a trainer config, an untrained policy, and a deterministic gradient-like vector.
 #ifndef DEEPIG_A3C_TEST_SUPPORT_H_
 #define DEEPIG_A3C_TEST_SUPPORT_H_
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
+#include "deepig/a3c/policy.h"
 #include "deepig/a3c/trainer_config.h"
 #include "deepig/nn/actor_critic.h"
 
@@ -32,6 +34,17 @@ inline nn::ActorCriticConfig NetOf(const TrainerConfig& c) {
   net.in_height = c.env.obs_height;
   net.in_width = c.env.obs_width;
   return net;
+}
+
+// An untrained policy on c's observations, its parameters initialised from `seed`.
+inline Policy RandomPolicy(const Config& c, uint64_t seed = 7) {
+  nn::ActorCriticConfig net;
+  net.in_height = c.obs_height;
+  net.in_width = c.obs_width;
+  nn::ActorCritic<float> model(net);
+  std::vector<float> params(model.num_params());
+  model.Initialize(seed, params.data());
+  return Policy(net, params);
 }
 
 // scale * ((37 i) mod 11 - 5): entries of both signs, no two neighbours equal.

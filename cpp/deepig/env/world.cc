@@ -138,14 +138,18 @@ bool World::WithinCollisionDistance(const Config& config, const Cell& a, const C
   return config.delta * std::sqrt(dr * dr + dc * dc) <= config.eta;
 }
 
-void World::Step(const int* actions) {
-  const int n = config_.num_robots;
-  for (int m = 0; m < n; ++m) {
+void World::CheckActions(int num_robots, const int* actions) {
+  for (int m = 0; m < num_robots; ++m) {
     if (actions[m] < 0 || actions[m] >= kNumActions) {
       throw std::invalid_argument("action of robot " + std::to_string(m) + " is " +
                                   std::to_string(actions[m]) + "; valid actions are 0..3");
     }
   }
+}
+
+void World::Step(const int* actions) {
+  const int n = config_.num_robots;
+  CheckActions(n, actions);
   if (!started_) throw std::logic_error("step() called before reset()");
   if (truncated()) {
     throw std::logic_error("step() called after the episode was truncated (t = nt = " +

@@ -56,6 +56,9 @@ class World {
   // rules Step applies, for code that plans moves (the collision shield).
   static Cell MoveTarget(const Config& config, const Cell& from, int action);
   static bool WithinCollisionDistance(const Config& config, const Cell& a, const Cell& b);
+  // Throws std::invalid_argument naming the first of num_robots actions outside [0, 4)
+  // (Step's check, shared with the collision shield).
+  static void CheckActions(int num_robots, const int* actions);
 
   // Renders every robot's observation into out (num_robots x obs_height x obs_width).
   void RenderObservations(float* out) const;

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Optional
 
 import deepig
 import numpy as np
@@ -33,13 +34,23 @@ def compare(
     seed: int,
     baselines: list[str],
     greedy: bool,
+    shield: Optional[bool] = None,
     **config: object,
 ) -> dict[str, object]:
-    """Evaluates the methods on one set of episodes; returns the summary printed."""
+    """Evaluates the methods on one set of episodes; returns the summary printed.
+    ``shield``: both agents with the collision shield on (True) or off (False); None:
+    each as saved (on for one trained through the shield)."""
     methods = {"candidate": candidate, "incumbent": incumbent}
     methods.update({b: b for b in baselines})
     ev = deepig.evaluate(
-        methods, task=task, robots=robots, episodes=episodes, seed=seed, greedy=greedy, **config
+        methods,
+        task=task,
+        robots=robots,
+        episodes=episodes,
+        seed=seed,
+        greedy=greedy,
+        shield=shield,
+        **config,
     )
     summary: dict[str, object] = {
         "task": task,
@@ -47,6 +58,7 @@ def compare(
         "episodes": episodes,
         "seed": seed,
         "greedy": greedy,
+        "shield": {None: "as saved", True: "on", False: "off"}[shield],
         "config": config,
     }
     for name in ev.names:
@@ -74,6 +86,12 @@ def main() -> None:
     p.add_argument("--estimator", choices=["mean", "gp"], default=None)
     p.add_argument("--sampled", action="store_true", help="sampled actions (default greedy)")
     p.add_argument("--baselines", nargs="*", default=["meander"])
+    p.add_argument(
+        "--shield",
+        choices=["saved", "on", "off"],
+        default="saved",
+        help="the collision shield for both agents: each as saved (default), on or off",
+    )
     p.add_argument("--json", type=Path, help="also write the summary here")
     args = p.parse_args()
     config = {"estimator": args.estimator} if args.estimator else {}
@@ -86,12 +104,14 @@ def main() -> None:
         args.seed,
         args.baselines,
         not args.sampled,
+        {"saved": None, "on": True, "off": False}[args.shield],
         **config,
     )
     print(
         f"{args.task}, N={args.robots}, {args.episodes} episodes from seed {args.seed}"
         f"{', estimator ' + args.estimator if args.estimator else ''}"
         f"{', sampled' if args.sampled else ', greedy'}"
+        f"{'' if args.shield == 'saved' else ', shield ' + args.shield}"
     )
     for name in ["candidate", "incumbent", *args.baselines]:
         m = s[name]

@@ -21,9 +21,10 @@ MOVES = [(-1, 0), (0, -1), (1, 0), (0, 1)]  # up, left, down, right (the spec's 
 
 def reference_shield(
     positions: np.ndarray, log_probs: np.ndarray, actions: np.ndarray,
-    rows: int, cols: int, delta: float, eta: float,
+    rows: int, cols: int, delta: float, eta: float, rule: str = "intent",
 ) -> np.ndarray:
-    """The spec's rule, greedy, written from docs/semantics.md."""
+    """The spec's rule, greedy, written from docs/semantics.md: a lower-ranked robot
+    claims the cell it moves to (intent) or every cell it can reach (positions)."""
 
     def target(p: np.ndarray, a: int) -> tuple[int, int]:
         r, c = int(p[0]) + MOVES[a][0], int(p[1]) + MOVES[a][1]
@@ -39,7 +40,10 @@ def reference_shield(
             ok = [a for a in range(4) if clear(target(positions[m], a), claimed)]
             if ok:
                 out[m] = max(ok, key=lambda a: (log_probs[m, a], -a))
-        claimed.append(target(positions[m], out[m]))
+        if rule == "intent":
+            claimed.append(target(positions[m], out[m]))
+        else:
+            claimed.extend(target(positions[m], a) for a in range(4))
     return out
 
 
@@ -50,9 +54,10 @@ def reference_shield(
     eta=st.sampled_from([0.0, 1.0, 2.0]),
     seed=st.integers(0, 2**32 - 1),
     uniform=st.booleans(),
+    rule=st.sampled_from(["intent", "positions"]),
 )
 def test_matches_the_numpy_reference(
-    robots: int, side: int, eta: float, seed: int, uniform: bool
+    robots: int, side: int, eta: float, seed: int, uniform: bool, rule: str
 ) -> None:
     robots = min(robots, side * side)
     world = deepig.World(deepig.make_config(rows=side, cols=side, num_robots=robots, eta=eta,
@@ -65,9 +70,9 @@ def test_matches_the_numpy_reference(
     log_probs = logits - np.log(np.exp(logits).sum(axis=1, keepdims=True))
     actions = rng.integers(0, 4, size=robots).astype(np.int32)
     before = actions.copy()
-    got = _core.shield_actions(world, log_probs, actions, True)
+    got = _core.shield_actions(world, log_probs, actions, True, 0, rule)
     want = reference_shield(np.asarray(world.positions), log_probs, actions, side, side, 1.0,
-                            eta)
+                            eta, rule)
     np.testing.assert_array_equal(got, want)
     assert got.dtype == np.int32
     np.testing.assert_array_equal(actions, before)  # the input is not changed in place
@@ -91,6 +96,68 @@ def test_shielded_shipped_agents_do_not_collide() -> None:
     sampled = policy.with_shield().evaluate(episodes=60, task="boxes", num_robots=4,
                                             greedy=False)
     assert sampled["collision_rate"] == 0
+
+
+def test_positions_rule_evaluations_labels_and_act() -> None:
+    """The decentralised rule: the method name NAME+shield:positions, shield_rule=,
+    labels, info, save/load and Policy.act agree with the C++ evaluator."""
+    policy = deepig.pretrained("boxes", robots=4)
+    ev = deepig.evaluate(["pretrained:boxes-n4", "pretrained:boxes-n4+shield:positions",
+                          "pretrained:boxes-n4+shield"], robots=4, episodes=100,
+                         seed=7_000_000_000)
+    plain, pos, intent = ev.names
+    assert pos.endswith(" + shield (positions)") and intent.endswith(" + shield")
+    assert ev[plain].collision_rate > 0 and ev[pos].collision_rate == 0
+    assert ev[pos].info["shield_rule"] == "positions" and "shield_rule" not in ev[plain].info
+    assert not np.array_equal(ev[pos].auc, ev[intent].auc)  # the rules differ
+    # shield_rule= shields every policy with that rule (shield left at None).
+    again = deepig.evaluate({"p": policy}, robots=4, episodes=100, seed=7_000_000_000,
+                            shield_rule="positions")
+    np.testing.assert_array_equal(again["p"].auc, ev[pos].auc)
+    shielded = policy.with_shield(rule="positions")
+    assert shielded.shield and shielded.shield_rule == "positions"
+    assert shielded.with_shield(False).metadata["name"] == policy.metadata["name"]
+    assert shielded.with_shield(rule="intent").metadata["name"].endswith(" + shield")
+    assert policy.shield_rule == "intent"  # the original is untouched
+    cfg = policy.env_config("boxes", num_robots=4)
+    seeds = [7_000_000_000 + i for i in range(3)]
+    batch = _core.evaluate_policy_episodes(shielded.core, cfg, seeds, True, 0, 1, None, True,
+                                           "positions")
+    for i, s in enumerate(seeds):
+        world = deepig.World(cfg)
+        world.reset(s)
+        state = shielded.initial_state(4)
+        while not world.truncated:
+            actions, state = shielded.act(world.observations(), state, world=world)
+            world.step(np.asarray(actions, np.int32))
+        assert world.auc == pytest.approx(batch["auc"][i], rel=1e-12)
+    assert shielded.evaluate(episodes=20, num_robots=4)["mean_auc"] == pytest.approx(
+        shielded.with_shield(rule="positions").evaluate(episodes=20, num_robots=4)["mean_auc"])
+
+
+def test_positions_rule_survives_save_and_load(tmp_path) -> None:
+    policy = deepig.pretrained("boxes", robots=2).with_shield(rule="positions")
+    loaded = deepig.Policy.load(policy.save(tmp_path / "p.ckpt"))
+    assert loaded.shield and loaded.shield_rule == "positions"
+    p = deepig.pretrained("boxes", robots=2)
+    p.shield_rule = "positions"
+    assert p.metadata["shield_rule"] == "positions" and not p.shield
+
+
+def test_bad_shield_rule_is_refused_by_name() -> None:
+    policy = deepig.pretrained("boxes", robots=2)
+    with pytest.raises(ValueError, match="shield_rule must be one of intent, positions"):
+        policy.with_shield(rule="nearest")
+    with pytest.raises(ValueError, match="shield_rule"):
+        policy.shield_rule = 3  # type: ignore[assignment]
+    with pytest.raises(ValueError, match="shield_rule"):
+        deepig.evaluate(["meander"], robots=2, episodes=2, shield_rule="all")
+    with pytest.raises(ValueError, match="shield_rule must be 'intent' or 'positions'"):
+        world = deepig.World(deepig.make_config(rows=4, cols=4, num_robots=2))
+        world.reset(1)
+        _core.shield_actions(world, np.full((2, 4), -np.log(4), np.float32),
+                             np.zeros(2, np.int32), True, 0, "all")
+    assert policy.shield_rule == "intent"
 
 
 def test_policy_act_with_a_world_matches_the_evaluator() -> None:
@@ -188,6 +255,12 @@ def test_cli_shield_flag(capsys) -> None:
     assert rc == 0
     out = capsys.readouterr().out
     row = next(line for line in out.splitlines() if line.startswith("| boxes-n3"))
+    assert "| 0.0% |" in row
+    rc = main(["evaluate", "--methods", "pretrained:boxes-n3", "--robots", "3", "--episodes",
+               "20", "--shield-rule", "positions"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    row = next(line for line in out.splitlines() if line.startswith("| boxes-n3 + shield (p"))
     assert "| 0.0% |" in row
 
 

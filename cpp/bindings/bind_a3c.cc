@@ -247,7 +247,8 @@ void InitA3c(py::module_& mod) {
   mod.def(
       "shield_actions",
       [](const World& world, const py::handle& log_probs, const py::handle& actions, bool greedy,
-         uint64_t seed) {
+         uint64_t seed, const std::string& shield_rule) {
+        const a3c::ShieldRule rule = a3c::ParseShieldRule(shield_rule);
         if (!world.started()) throw py::value_error("world: reset it before shielding actions");
         const int n = world.num_robots();
         const py::ssize_t na = World::kNumActions;
@@ -265,27 +266,30 @@ void InitA3c(py::module_& mod) {
         }
         Rng rng(seed);
         a3c::ShieldActions(world.config(), world.positions(), lp.data(), static_cast<int>(na),
-                           greedy, &rng, acts.data());
+                           greedy, &rng, acts.data(), rule);
         py::array_t<int32_t> out(n);
         std::copy(acts.begin(), acts.end(), out.mutable_data());
         return out;
       },
       py::arg("world"), py::arg("log_probs"), py::arg("actions"), py::arg("greedy") = true,
-      py::arg("seed") = 0,
+      py::arg("seed") = 0, py::arg("shield_rule") = "intent",
       "The actions after the rank-order collision shield (docs/semantics.md): robots decide "
       "in index order, and one whose move would collide with a cell a lower-ranked robot "
-      "moves to takes its most probable clear move (greedy) or a sample of pi over them. "
+      "claims takes its most probable clear move (greedy) or a sample of pi over them. "
+      "shield_rule: 'intent' (a robot claims the cell it moves to) or 'positions' (every "
+      "cell it can reach: needs only the robots' positions). "
       "seed: the stream of the sampled replacements (greedy=False); pass a new one on "
       "every call, or the draws repeat.");
   mod.def(
       "evaluate_policy",
       [](const PyPolicy& policy, const Config& config, const std::vector<uint64_t>& seeds,
-         bool greedy, uint64_t action_seed, bool shield) {
+         bool greedy, uint64_t action_seed, bool shield, const std::string& shield_rule) {
+        const a3c::ShieldRule rule = a3c::ParseShieldRule(shield_rule);
         config.Validate();
         a3c::EvalResult r;
         {
           py::gil_scoped_release release;
-          r = a3c::Evaluate(policy.policy(), config, seeds, greedy, action_seed, shield);
+          r = a3c::Evaluate(policy.policy(), config, seeds, greedy, action_seed, shield, rule);
         }
         py::dict d;
         d["auc"] = py::array_t<double>(static_cast<py::ssize_t>(r.auc.size()), r.auc.data());
@@ -298,14 +302,15 @@ void InitA3c(py::module_& mod) {
         return d;
       },
       py::arg("policy"), py::arg("config"), py::arg("seeds"), py::arg("greedy") = true,
-      py::arg("action_seed") = 0, py::arg("shield") = false,
+      py::arg("action_seed") = 0, py::arg("shield") = false, py::arg("shield_rule") = "intent",
       "Runs one episode per seed; AUCs and collisions. shield: the rank-order collision "
-      "shield (docs/semantics.md).");
+      "shield (docs/semantics.md) with shield_rule 'intent' or 'positions'.");
   mod.def(
       "evaluate_policy_episodes",
       [](const PyPolicy& policy, const Config& config, const std::vector<uint64_t>& seeds,
          bool greedy, uint64_t action_seed, int num_threads, const py::object& entropy_gp,
-         bool shield) {
+         bool shield, const std::string& shield_rule) {
+        const a3c::ShieldRule rule = a3c::ParseShieldRule(shield_rule);
         config.Validate();
         if (seeds.empty()) throw py::value_error("seeds: give at least one seed");
         if (num_threads < 1) throw py::value_error("num_threads must be >= 1");
@@ -315,16 +320,17 @@ void InitA3c(py::module_& mod) {
         {
           py::gil_scoped_release release;
           e = a3c::EvaluateEpisodes(policy.policy(), config, seeds, greedy, action_seed,
-                                    num_threads, hp, shield);
+                                    num_threads, hp, shield, rule);
         }
         return EpisodeBatchToDict(e);
       },
       py::arg("policy"), py::arg("config"), py::arg("seeds"), py::arg("greedy") = true,
       py::arg("action_seed") = 0, py::arg("num_threads") = 1, py::arg("entropy_gp") = py::none(),
-      py::arg("shield") = false,
+      py::arg("shield") = false, py::arg("shield_rule") = "intent",
       "Runs one episode per seed in C++ (batched forwards, num_threads threads); the same "
       "arrays as Planner.evaluate: nrmse, auc, collisions, coverage, cover_step[, entropy]. "
-      "shield: the rank-order collision shield (docs/semantics.md).");
+      "shield: the rank-order collision shield (docs/semantics.md) with shield_rule "
+      "'intent' or 'positions'.");
 
   mod.def(
       "load_checkpoint",

@@ -361,6 +361,7 @@ def evaluate_policy(
     greedy: bool = True,
     action_seed: int = 0,
     shield: bool = False,
+    shield_rule: str = "intent",
 ) -> dict[str, Any]: ...
 def evaluate_policy_episodes(
     policy: Policy,
@@ -371,6 +372,7 @@ def evaluate_policy_episodes(
     num_threads: int = 1,
     entropy_gp: Optional[tuple[float, float, float]] = None,
     shield: bool = False,
+    shield_rule: str = "intent",
 ) -> dict[str, np.ndarray]: ...
 def shield_actions(
     world: World,
@@ -378,6 +380,7 @@ def shield_actions(
     actions: npt.ArrayLike,
     greedy: bool = True,
     seed: int = 0,
+    shield_rule: str = "intent",
 ) -> np.ndarray: ...
 def load_checkpoint(path: str) -> dict[str, Any]: ...
 def save_policy_checkpoint(

@@ -271,6 +271,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         num_threads=args.threads,
         progress=True,
         shield=True if args.shield else None,
+        shield_rule=args.shield_rule,
         **config,
     )
     print(ev.table(args.reference))
@@ -446,6 +447,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         action="store_true",
         help="pass every policy's actions through the rank-order collision shield "
         "(docs/semantics.md; or name one method NAME+shield)",
+    )
+    e.add_argument(
+        "--shield-rule",
+        choices=["intent", "positions"],
+        default=None,
+        help="the shield's rule for every policy (implies --shield): intent (a robot "
+        "claims the cell it moves to) or positions (every cell it can reach; decentralised)",
     )
     e.add_argument("--threads", type=int, default=None)
     e.add_argument("--reference", default="meander", help="the table's ratio column")

@@ -14,7 +14,8 @@ How a method is named in ``methods``:
 * a :class:`deepig.Policy`, a checkpoint path (``.ckpt``), or ``"pretrained:NAME"``
   for an agent shipped with the package (:func:`deepig.pretrained`);
 * any of these policy names followed by ``+shield`` (``"pretrained:boxes-n4+shield"``):
-  that policy with the rank-order collision shield on (docs/semantics.md).
+  that policy with the rank-order collision shield on (docs/semantics.md); followed by
+  ``+shield:positions``, with the shield's decentralised rule.
 
 ``methods`` is a list (labels are the names above, or ``policy.metadata["name"]``) or a
 ``{label: method}`` dict. The task's config (``task``, ``robots`` and any
@@ -49,7 +50,13 @@ from deepig._checks import (
 from deepig.config import config_dict, make_config
 from deepig.datasets import dataset_record, task_fields
 from deepig.planners import NAMES, Planner, make
-from deepig.policy import Policy
+from deepig.policy import (
+    SHIELD_RULES,
+    Policy,
+    check_shield_rule,
+    shield_label,
+    strip_shield_label,
+)
 from deepig.shipped import load_named
 
 #: Seeds of the final evaluations: episode i uses DEFAULT_SEED + i. Far from the
@@ -347,10 +354,23 @@ def _percent(share: float) -> str:
 
 
 #: A method name ending in this (``"pretrained:boxes-n4+shield"``) is that policy with
-#: its collision shield on (:meth:`deepig.Policy.with_shield`).
+#: its collision shield on (:meth:`deepig.Policy.with_shield`); ``+shield:RULE``
+#: (``"pretrained:boxes-n4+shield:positions"``) also sets the rule.
 SHIELD_SUFFIX = "+shield"
-#: What a shielded policy's default label ends with.
+#: What a policy's default label ends with when it is shielded with the intent rule
+#: (with another rule: " + shield (RULE)").
 SHIELD_LABEL = " + shield"
+
+
+def _split_shield(text: str) -> tuple[str, Optional[str], bool]:
+    """(method name, rule or None, whether a shield suffix was given) of a method name."""
+    for rule in SHIELD_RULES:
+        suffix = f"{SHIELD_SUFFIX}:{rule}"
+        if text.endswith(suffix) and text != suffix:
+            return text[: -len(suffix)], rule, True
+    if text.endswith(SHIELD_SUFFIX) and text != SHIELD_SUFFIX:
+        return text[: -len(SHIELD_SUFFIX)], None, True
+    return text, None, False
 
 
 def _resolve(method: Any) -> tuple[str, Any]:
@@ -361,14 +381,17 @@ def _resolve(method: Any) -> tuple[str, Any]:
         return str(method.metadata.get("name", "DeepIG")), method
     if isinstance(method, (str, Path)):
         text = str(method)
-        if isinstance(method, str) and text.endswith(SHIELD_SUFFIX) and text != SHIELD_SUFFIX:
-            _, policy = _resolve(text[: -len(SHIELD_SUFFIX)])
+        base, rule, shielded_name = (
+            _split_shield(text) if isinstance(method, str) else (text, None, False)
+        )
+        if shielded_name:
+            _, policy = _resolve(base)
             if not isinstance(policy, Policy):
                 raise ValueError(
                     f"methods: {text!r}: the collision shield applies to learned policies, "
                     "not to planners"
                 )
-            shielded = policy.with_shield()
+            shielded = policy.with_shield(True, rule)
             return str(shielded.metadata["name"]), shielded
         if text in NAMES:
             return text, make(text, seed=0)
@@ -389,19 +412,25 @@ def _resolve(method: Any) -> tuple[str, Any]:
 
 
 def _with_shield(
-    label: str, method: Any, shield: Optional[bool], default_label: bool
+    label: str,
+    method: Any,
+    shield: Optional[bool],
+    default_label: bool,
+    shield_rule: Optional[str] = None,
 ) -> tuple[str, Any]:
-    """A policy with ``shield`` applied (None: its own setting); a default label says
-    " + shield" exactly when the policy is shielded (a caller's own label is kept)."""
+    """A policy with ``shield`` and ``shield_rule`` applied (None: its own setting); a
+    default label ends in the shield's label exactly when the policy is shielded (a
+    caller's own label is kept)."""
     if not isinstance(method, Policy):
         return label, method
-    if shield is not None and method.shield != shield:
-        method = method.with_shield(shield)
+    on = method.shield if shield is None else shield
+    rule = method.shield_rule if shield_rule is None else shield_rule
+    if on != method.shield or (on and rule != method.shield_rule):
+        method = method.with_shield(on, rule)
     if default_label:
-        if method.shield and not label.endswith(SHIELD_LABEL):
-            label += SHIELD_LABEL
-        elif not method.shield and label.endswith(SHIELD_LABEL):
-            label = label[: -len(SHIELD_LABEL)]
+        label = strip_shield_label(label)
+        if method.shield:
+            label += shield_label(method.shield_rule)
     return label, method
 
 
@@ -431,6 +460,7 @@ def evaluate(
     num_threads: Optional[int] = None,
     progress: bool = False,
     shield: Optional[bool] = None,
+    shield_rule: Optional[str] = None,
     **config: Any,
 ) -> Evaluation:
     """Runs every method on the same ``episodes`` seeded episodes of a task.
@@ -456,6 +486,9 @@ def evaluate(
             (docs/semantics.md, "Collision shield"), or not; default: each policy's own
             :attr:`deepig.Policy.shield` (off unless set, e.g. by ``Policy.with_shield``).
             Planners are not shielded.
+        shield_rule: the rule of every shielded policy, ``"intent"`` or ``"positions"``
+            (:attr:`deepig.Policy.shield_rule`); default: each policy's own. Giving it
+            with ``shield`` left at None shields every policy.
         **config: any :data:`deepig.CONFIG_FIELDS` (``rows``, ``noise_std``, ...).
 
     Returns:
@@ -471,6 +504,10 @@ def evaluate(
     progress = check_bool("progress", progress)
     if shield is not None:
         shield = check_bool("shield", shield)
+    if shield_rule is not None:
+        shield_rule = check_shield_rule(shield_rule)
+        if shield is None:
+            shield = True
     if entropy is not None:
         entropy = check_bool("entropy", entropy)
     if num_threads is None:
@@ -483,9 +520,11 @@ def evaluate(
         )
     if isinstance(methods, Mapping):
         items = [(str(k), v) for k, v in methods.items()]
-        resolved = [_with_shield(label, _resolve(m)[1], shield, False) for label, m in items]
+        resolved = [
+            _with_shield(label, _resolve(m)[1], shield, False, shield_rule) for label, m in items
+        ]
     else:
-        resolved = [_with_shield(*_resolve(m), shield, True) for m in methods]
+        resolved = [_with_shield(*_resolve(m), shield, True, shield_rule) for m in methods]
     if not resolved:
         raise ValueError("methods: give at least one method")
     labels = [label for label, _ in resolved]
@@ -540,11 +579,21 @@ def evaluate(
         else:
             cfg = _policy_config(method, task_kwargs)
             out = _core.evaluate_policy_episodes(
-                method.core, cfg, seeds, greedy, 0, int(num_threads), entropy_gp, method.shield
+                method.core,
+                cfg,
+                seeds,
+                greedy,
+                0,
+                int(num_threads),
+                entropy_gp,
+                method.shield,
+                method.shield_rule,
             )
             kind = "policy"
             info = {k: v for k, v in method.metadata.items() if k in _POLICY_INFO}
             info["shield"] = bool(method.shield)
+            if method.shield:
+                info["shield_rule"] = method.shield_rule
         results[label] = MethodResult(
             name=label,
             kind=kind,

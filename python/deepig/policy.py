@@ -59,6 +59,30 @@ def trained_env(metadata: dict[str, Any]) -> dict[str, Any]:
     return env if isinstance(env, dict) else {}
 
 
+#: The collision shield's rules (:attr:`Policy.shield_rule`, docs/semantics.md).
+SHIELD_RULES = ("intent", "positions")
+
+
+def check_shield_rule(rule: Any) -> str:
+    """One of :data:`SHIELD_RULES`, or a ValueError naming shield_rule."""
+    if not isinstance(rule, str) or rule not in SHIELD_RULES:
+        raise ValueError(f"shield_rule must be one of {', '.join(SHIELD_RULES)}; got {rule!r}")
+    return rule
+
+
+def shield_label(rule: str) -> str:
+    """What the default label of a policy shielded with ``rule`` ends with."""
+    return " + shield" if rule == "intent" else f" + shield ({rule})"
+
+
+def strip_shield_label(label: str) -> str:
+    """``label`` without a trailing :func:`shield_label` of any rule."""
+    for rule in SHIELD_RULES:
+        if label.endswith(shield_label(rule)):
+            return label[: -len(shield_label(rule))]
+    return label
+
+
 class Policy:
     """The actor-critic of paper Fig. 4 with trained weights.
 
@@ -70,7 +94,7 @@ class Policy:
     :attr:`shield` (off by default, the paper's execution; on for a policy trained or
     saved with it) passes the robots' actions through the rank-order collision shield
     (docs/semantics.md, "Collision shield") in :meth:`act`, :meth:`evaluate` and
-    :func:`deepig.evaluate`.
+    :func:`deepig.evaluate`, with the rule :attr:`shield_rule`.
     """
 
     def __init__(
@@ -101,6 +125,8 @@ class Policy:
             self._shield = saved
         else:
             self._shield = isinstance(trainer, dict) and trainer.get("shield") is True
+        rule = self.metadata.get("shield_rule", "intent")
+        self._shield_rule = rule if rule in SHIELD_RULES else "intent"
         self._shield_rng = np.random.default_rng(seed)
 
     @property
@@ -118,23 +144,40 @@ class Policy:
         self._shield = check_bool("shield", on)
         self.metadata["shield"] = self._shield
 
-    def with_shield(self, on: bool = True) -> Policy:
-        """A copy of this policy (sharing its network) with :attr:`shield` set; its
-        ``metadata["name"]`` gets a " + shield" suffix when on, so that both can be
-        evaluated side by side under their default labels."""
+    @property
+    def shield_rule(self) -> str:
+        """What a robot ranked above claims when the shield is on (docs/semantics.md,
+        "Collision shield"): ``"intent"`` (default; the cell it is moving to this step,
+        so each robot must know the moves of the robots ranked above it) or
+        ``"positions"`` (every cell it can reach this step: each robot needs only the
+        others' positions, which its picture already shows, so execution stays
+        decentralised). Setting it records it in ``metadata["shield_rule"]``."""
+        return self._shield_rule
+
+    @shield_rule.setter
+    def shield_rule(self, rule: str) -> None:
+        self._shield_rule = check_shield_rule(rule)
+        self.metadata["shield_rule"] = self._shield_rule
+
+    def with_shield(self, on: bool = True, rule: Optional[str] = None) -> Policy:
+        """A copy of this policy (sharing its network) with :attr:`shield` set and, if
+        given, :attr:`shield_rule`; its ``metadata["name"]`` ends in " + shield" (intent
+        rule) or " + shield (positions)" when on, so that the variants can be evaluated
+        side by side under their default labels."""
         on = check_bool("on", on)
+        rule = self._shield_rule if rule is None else check_shield_rule(rule)
         other = copy.copy(self)
         other.metadata = dict(self.metadata)
         # A stream of its own, drawn from a copy so that this policy's stays as it was.
         seed = copy.deepcopy(self._shield_rng).integers(2**63)
         other._shield_rng = np.random.default_rng(seed)
         other._shield = on
+        other._shield_rule = rule
         other.metadata["shield"] = on
-        name = str(self.metadata.get("name", "DeepIG"))
-        if on and not name.endswith(" + shield"):
-            other.metadata["name"] = f"{name} + shield"
-        elif not on and name.endswith(" + shield"):
-            other.metadata["name"] = name[: -len(" + shield")]
+        if rule != "intent" or "shield_rule" in other.metadata:
+            other.metadata["shield_rule"] = rule
+        name = strip_shield_label(str(self.metadata.get("name", "DeepIG")))
+        other.metadata["name"] = name + shield_label(rule) if on else name
         return other
 
     @property
@@ -220,6 +263,7 @@ class Policy:
                 np.asarray(actions).reshape(n),
                 greedy,
                 seed,
+                self._shield_rule,
             )
             actions = shielded.reshape(np.asarray(actions).shape)
         return actions, (h, c)
@@ -305,7 +349,8 @@ class Policy:
         policy's observation settings still apply). ``config`` overrides any field.
         ``seed`` defaults to the trainer's held-out seeds (1_000_000_007 + i), or to 0 on
         a sequential dataset task (episode i on field i, as :func:`deepig.evaluate`).
-        ``shield`` overrides :attr:`shield` for this evaluation.
+        ``shield`` overrides :attr:`shield` for this evaluation (with the rule
+        :attr:`shield_rule`).
         """
         episodes = check_int("episodes", episodes, 1, MAX_EPISODES)
         seed = None if seed is None else check_seed("seed", seed)
@@ -319,5 +364,11 @@ class Policy:
             sequential = cfg.generator == "dataset" and cfg.dataset_order == "sequential"
             seed = 0 if sequential else 1_000_000_007
         return _core.evaluate_policy(
-            self._core, cfg, list(range(seed, seed + episodes)), greedy, 0, shield
+            self._core,
+            cfg,
+            list(range(seed, seed + episodes)),
+            greedy,
+            0,
+            shield,
+            self._shield_rule,
         )

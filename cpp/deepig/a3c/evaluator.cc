@@ -19,7 +19,8 @@ std::vector<uint64_t> EvalSeeds(int count, uint64_t base) {
 
 EpisodeBatch EvaluateEpisodes(const Policy& policy, const Config& env,
                               const std::vector<uint64_t>& seeds, bool greedy, uint64_t action_seed,
-                              int num_threads, const gp::Hyper* entropy_gp, bool shield) {
+                              int num_threads, const gp::Hyper* entropy_gp, bool shield,
+                              ShieldRule shield_rule) {
   env.Validate();
   if (env.obs_height != policy.net().in_height || env.obs_width != policy.net().in_width) {
     throw std::invalid_argument(
@@ -83,7 +84,7 @@ EpisodeBatch EvaluateEpisodes(const Policy& policy, const Config& env,
           if (shield) {
             ShieldActions(env, worlds[j]->positions(),
                           log_probs.data() + static_cast<size_t>(j) * n * na, na, greedy, &rngs[j],
-                          act);
+                          act, shield_rule);
           }
           worlds[j]->Step(act);
           recorders[j].Step(*worlds[j]);
@@ -103,11 +104,11 @@ uint64_t EpisodeActionSeed(uint64_t world_seed, uint64_t action_seed) {
 }
 
 EvalResult Evaluate(const Policy& policy, const Config& env, const std::vector<uint64_t>& seeds,
-                    bool greedy, uint64_t action_seed, bool shield) {
+                    bool greedy, uint64_t action_seed, bool shield, ShieldRule shield_rule) {
   EvalResult result;
   if (seeds.empty()) return result;
   const EpisodeBatch batch =
-      EvaluateEpisodes(policy, env, seeds, greedy, action_seed, 1, nullptr, shield);
+      EvaluateEpisodes(policy, env, seeds, greedy, action_seed, 1, nullptr, shield, shield_rule);
   const int episodes = batch.num_episodes;
   double sum = 0.0, sum2 = 0.0;
   int with_collision = 0, total_collisions = 0;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "deepig/a3c/policy.h"
+#include "deepig/a3c/shield.h"
 #include "deepig/env/config.h"
 #include "deepig/env/episode_recorder.h"
 #include "deepig/gp/kernel.h"
@@ -31,11 +32,12 @@ struct EvalResult {
 // so results never depend on the thread count. Throws std::invalid_argument for a
 // config the policy cannot read (observation size), bad hyperparameters or
 // num_threads < 1. shield: the robots' actions pass through the rank-order collision
-// shield (shield.h) before each step.
+// shield (shield.h) with the rule shield_rule before each step.
 EpisodeBatch EvaluateEpisodes(const Policy& policy, const Config& env,
                               const std::vector<uint64_t>& seeds, bool greedy,
                               uint64_t action_seed = 0, int num_threads = 1,
-                              const gp::Hyper* entropy_gp = nullptr, bool shield = false);
+                              const gp::Hyper* entropy_gp = nullptr, bool shield = false,
+                              ShieldRule shield_rule = ShieldRule::kIntent);
 inline constexpr int kEvalBatch = 32;
 
 // The action stream seed of the episode with world seed `world_seed`.
@@ -43,7 +45,8 @@ uint64_t EpisodeActionSeed(uint64_t world_seed, uint64_t action_seed);
 
 // EvaluateEpisodes on one thread, summarised (the trainer's learning-curve rows).
 EvalResult Evaluate(const Policy& policy, const Config& env, const std::vector<uint64_t>& seeds,
-                    bool greedy, uint64_t action_seed = 0, bool shield = false);
+                    bool greedy, uint64_t action_seed = 0, bool shield = false,
+                    ShieldRule shield_rule = ShieldRule::kIntent);
 
 // The fixed held-out evaluation seeds: base + i for i < count (base far from the
 // training seeds).

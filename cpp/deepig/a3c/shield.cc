@@ -19,8 +19,18 @@ bool Clear(const Config& config, const Cell& target, const std::vector<Cell>& cl
 
 }  // namespace
 
+const char* ShieldRuleName(ShieldRule rule) {
+  return rule == ShieldRule::kPositions ? "positions" : "intent";
+}
+
+ShieldRule ParseShieldRule(const std::string& name) {
+  if (name == "intent") return ShieldRule::kIntent;
+  if (name == "positions") return ShieldRule::kPositions;
+  throw std::invalid_argument("shield_rule must be 'intent' or 'positions', got '" + name + "'");
+}
+
 int ShieldActions(const Config& config, const std::vector<Cell>& positions, const float* log_probs,
-                  int num_actions, bool greedy, Rng* rng, int* actions) {
+                  int num_actions, bool greedy, Rng* rng, int* actions, ShieldRule rule) {
   if (num_actions != World::kNumActions) {
     throw std::invalid_argument("the collision shield needs a policy with " +
                                 std::to_string(World::kNumActions) + " actions, not " +
@@ -32,7 +42,7 @@ int ShieldActions(const Config& config, const std::vector<Cell>& positions, cons
     throw std::invalid_argument("the collision shield needs a random stream for sampled actions");
   }
   std::vector<Cell> claimed;
-  claimed.reserve(positions.size());
+  claimed.reserve(positions.size() * World::kNumActions);
   int replaced = 0;
   bool clear[World::kNumActions];
   for (int m = 0; m < n; ++m) {
@@ -67,7 +77,13 @@ int ShieldActions(const Config& config, const std::vector<Cell>& positions, cons
         }
       }
     }
-    claimed.push_back(World::MoveTarget(config, from, actions[m]));
+    if (rule == ShieldRule::kIntent) {
+      claimed.push_back(World::MoveTarget(config, from, actions[m]));
+    } else {
+      for (int a = 0; a < World::kNumActions; ++a) {
+        claimed.push_back(World::MoveTarget(config, from, a));
+      }
+    }
   }
   return replaced;
 }

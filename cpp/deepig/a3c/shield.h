@@ -3,15 +3,21 @@
 // robots collide, keeping the policy's own preference among the moves that remain.
 //
 // Robots decide in index order. Robot m keeps the action the policy chose unless the
-// cell it leads to is within the collision distance of a cell that a lower-indexed
-// robot is moving to (World::WithinCollisionDistance, the test World::Step applies);
-// then it takes, among the actions whose cells are clear, the most probable one
-// (greedy) or a sample of pi renormalised over them. A robot with no clear action keeps
-// its own. So a step collides only when some robot has no clear action (all its
-// neighbours and its own cell claimed by lower-ranked robots).
+// cell it leads to is within the collision distance (World::WithinCollisionDistance,
+// the test World::Step applies) of a cell claimed by a lower-indexed robot; then it
+// takes, among the actions whose cells are clear, the most probable one (greedy) or a
+// sample of pi renormalised over them. A robot with no clear action keeps its own.
+// What a lower-indexed robot claims is the rule:
+// - kIntent: the cell it is moving to this step (robot m must know the moves the robots
+//   ranked above it chose: one message per robot and step);
+// - kPositions: every cell it can reach this step (its four moves' cells), so robot m
+//   needs only the other robots' positions, which every robot's picture already holds:
+//   decentralised, at the price of giving way more often.
+// Under either rule a step collides only when some robot has no clear action.
 #ifndef DEEPIG_A3C_SHIELD_H_
 #define DEEPIG_A3C_SHIELD_H_
 
+#include <string>
 #include <vector>
 
 #include "deepig/common/cell.h"
@@ -20,6 +26,13 @@
 
 namespace deepig::a3c {
 
+enum class ShieldRule { kIntent, kPositions };
+
+// "intent" / "positions" (the Python names); Parse throws std::invalid_argument naming
+// shield_rule for another name.
+const char* ShieldRuleName(ShieldRule rule);
+ShieldRule ParseShieldRule(const std::string& name);
+
 // positions: every robot's cell (num_robots); log_probs: num_robots x num_actions;
 // actions: the policy's choices, replaced in place where the shield overrides them.
 // rng (required when !greedy) draws one number for each blocked robot that has a clear
@@ -27,7 +40,8 @@ namespace deepig::a3c {
 // std::invalid_argument for an action outside [0, 4), another action count, or a null
 // rng with !greedy.
 int ShieldActions(const Config& config, const std::vector<Cell>& positions, const float* log_probs,
-                  int num_actions, bool greedy, Rng* rng, int* actions);
+                  int num_actions, bool greedy, Rng* rng, int* actions,
+                  ShieldRule rule = ShieldRule::kIntent);
 
 }  // namespace deepig::a3c
 

@@ -150,6 +150,37 @@ TEST(ShieldTest, TiesGoToTheFirstClearAction) {
   EXPECT_EQ(acts[2], 0);
 }
 
+TEST(ShieldTest, ThePositionsRuleGivesWayToEveryCellALowerRankCanReach) {
+  // Robots at (2,1) and (2,3); robot 0 moves up to (1,1), robot 1 left to (2,2). Under
+  // the intent rule that is clear (robot 0 claims only (1,1)); under the positions rule
+  // robot 0 claims all it can reach, (1,1), (2,0), (3,1) and (2,2), so robot 1 gives way
+  // with its most probable move whose cell none of these is: down to (3,3).
+  const Config c = Grid(2);
+  const std::vector<Cell> pos = {{2, 1}, {2, 3}};
+  const std::vector<float> lp =
+      Concat({LogSoftmax({0.7, 0.1, 0.1, 0.1}), LogSoftmax({0.2, 0.4, 0.3, 0.1})});
+  int intent[2] = {0, 1};
+  EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, intent, ShieldRule::kIntent), 0);
+  EXPECT_EQ(intent[1], 1);
+  int positions[2] = {0, 1};
+  EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, positions, ShieldRule::kPositions),
+            1);
+  EXPECT_EQ(positions[0], 0);  // robot 0 never gives way
+  EXPECT_EQ(positions[1], 2);
+  // Robot 1 moving up to (1,3) is two cells from every cell robot 0 can reach: kept.
+  int far[2] = {0, 0};
+  EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, far, ShieldRule::kPositions), 0);
+  EXPECT_EQ(far[1], 0);
+}
+
+TEST(ShieldTest, RuleNames) {
+  EXPECT_EQ(ParseShieldRule("intent"), ShieldRule::kIntent);
+  EXPECT_EQ(ParseShieldRule("positions"), ShieldRule::kPositions);
+  EXPECT_STREQ(ShieldRuleName(ShieldRule::kPositions), "positions");
+  EXPECT_STREQ(ShieldRuleName(ShieldRule::kIntent), "intent");
+  EXPECT_THROW(ParseShieldRule("nearest"), std::invalid_argument);
+}
+
 TEST(ShieldTest, RejectsBadArguments) {
   const Config c = Grid(1);
   const std::vector<float> lp(5, -1.6f);
@@ -164,8 +195,12 @@ TEST(ShieldTest, RejectsBadArguments) {
 }
 
 TEST(ShieldTest, ShieldedEvaluationsDoNotCollide) {
-  // An untrained policy at four robots on a small grid collides often; shielded, never
-  // (every robot has a clear move whenever a free cell is next to it or under it).
+  // An untrained policy at four robots on a small grid collides often (2370 collision
+  // robot-steps greedy, 392 sampled, over these 40 episodes); with the intent rule never
+  // (every robot has a clear move whenever a free cell is next to it or under it). The
+  // positions rule claims four cells per robot, so on this crowded grid a robot is
+  // sometimes left with no clear move and keeps its own: far fewer collisions (272 and
+  // 12), not none.
   Config c = Grid(4);
   c.rows = 6;
   c.cols = 6;
@@ -176,14 +211,20 @@ TEST(ShieldTest, ShieldedEvaluationsDoNotCollide) {
   const std::vector<uint64_t> seeds = EvalSeeds(40, 500);
   for (bool greedy : {true, false}) {
     const EpisodeBatch plain = EvaluateEpisodes(policy, c, seeds, greedy, 9, 2);
-    const EpisodeBatch shielded = EvaluateEpisodes(policy, c, seeds, greedy, 9, 2, nullptr, true);
-    int plain_total = 0, shielded_total = 0;
-    for (int e = 0; e < 40; ++e) {
-      plain_total += plain.collisions[static_cast<size_t>(e)];
-      shielded_total += shielded.collisions[static_cast<size_t>(e)];
+    int plain_total = 0;
+    for (int e = 0; e < 40; ++e) plain_total += plain.collisions[static_cast<size_t>(e)];
+    EXPECT_GT(plain_total, 100) << "greedy=" << greedy;
+    for (ShieldRule rule : {ShieldRule::kIntent, ShieldRule::kPositions}) {
+      const EpisodeBatch shielded =
+          EvaluateEpisodes(policy, c, seeds, greedy, 9, 2, nullptr, true, rule);
+      int shielded_total = 0;
+      for (int e = 0; e < 40; ++e) shielded_total += shielded.collisions[static_cast<size_t>(e)];
+      if (rule == ShieldRule::kIntent) {
+        EXPECT_EQ(shielded_total, 0) << "greedy=" << greedy;
+      } else {
+        EXPECT_LT(shielded_total * 5, plain_total) << "greedy=" << greedy;
+      }
     }
-    EXPECT_GT(plain_total, 0) << "greedy=" << greedy;
-    EXPECT_EQ(shielded_total, 0) << "greedy=" << greedy;
   }
 }
 

@@ -1,6 +1,6 @@
 """Writes notebooks/02_train_and_compare.ipynb and 03_reproduce_paper.ipynb (no outputs).
 
-    python tools/make_notebooks.py
+python tools/make_notebooks.py
 """
 
 from pathlib import Path
@@ -117,9 +117,14 @@ display(Markdown(experiments.time_to_map(out, episodes=EPISODES)))
 
 
 if __name__ == "__main__":
-    for name, nb in (("02_train_and_compare", train_and_compare()),
-                     ("03_reproduce_paper", reproduce_paper())):
-        nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
-                                     "language": "python"}
+    for name, nb in (
+        ("02_train_and_compare", train_and_compare()),
+        ("03_reproduce_paper", reproduce_paper()),
+    ):
+        nb.metadata["kernelspec"] = {
+            "name": "python3",
+            "display_name": "Python 3",
+            "language": "python",
+        }
         nbf.write(nb, ROOT / f"{name}.ipynb")
         print(f"wrote {ROOT / name}.ipynb")

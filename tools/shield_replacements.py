@@ -1,7 +1,7 @@
 """How often the collision shield steps in: per episode, the robot-steps whose action it
 replaced, for the shipped N-robot agents (docs/semantics.md, "Collision shield").
 
-    python tools/shield_replacements.py --robots 2 3 4 --episodes 200 \
+    python tools/shield_replacements.py --robots 2 3 4 --episodes 200 [--rule positions] \
         --json docs/results/s8/shield_replacements.json
 
 Each episode runs the shielded agent on a World; at every step the unshielded choice of
@@ -21,10 +21,12 @@ import numpy as np
 FRESH_SEED = 7_000_000_000
 
 
-def replacements(agent: str, robots: int, episodes: int, seed: int) -> dict[str, float]:
+def replacements(
+    agent: str, robots: int, episodes: int, seed: int, rule: str = "intent"
+) -> dict[str, object]:
     """Mean replaced robot-steps per episode and the share of episodes with one."""
     policy = _load(agent)
-    shielded, plain = policy.with_shield(True), policy.with_shield(False)
+    shielded, plain = policy.with_shield(True, rule), policy.with_shield(False)
     cfg = shielded.env_config("boxes", num_robots=robots)
     counts = []
     for i in range(episodes):
@@ -43,6 +45,7 @@ def replacements(agent: str, robots: int, episodes: int, seed: int) -> dict[str,
     return {
         "agent": agent,
         "robots": robots,
+        "shield_rule": rule,
         "episodes": episodes,
         "replacements_per_episode": float(c.mean()),
         "episodes_with_a_replacement": float((c > 0).mean()),
@@ -62,12 +65,13 @@ def main() -> None:
     p.add_argument("--agent", default=None, help="default: pretrained:boxes-nN for each N")
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--seed", type=int, default=FRESH_SEED)
+    p.add_argument("--rule", choices=["intent", "positions"], default="intent")
     p.add_argument("--json", type=Path)
     args = p.parse_args()
     out = {}
     for n in args.robots:
         agent = args.agent or f"pretrained:boxes-n{n}"
-        out[str(n)] = replacements(agent, n, args.episodes, args.seed)
+        out[str(n)] = replacements(agent, n, args.episodes, args.seed, args.rule)
         print(json.dumps(out[str(n)]), flush=True)
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")

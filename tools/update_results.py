@@ -43,8 +43,9 @@ def main() -> None:
     results = ROOT / "RESULTS.md"
     body = results.read_text()
     if BEGIN in body:
-        body = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: section, body,
-                      flags=re.S)
+        body = re.sub(
+            re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: section, body, flags=re.S
+        )
     else:
         body = body.rstrip() + "\n\n# The paper's experiments (issue 5)\n\n" + section + "\n"
     results.write_text(body)

@@ -212,6 +212,7 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
             methods = {"DeepIG": policy, **methods}
             if n >= 2:  # the same network with the collision shield (docs/semantics.md)
                 methods["DeepIG + shield"] = policy.with_shield()
+                methods["DeepIG + shield (positions)"] = policy.with_shield(rule="positions")
 
             curves[f"N={n}"] = curve_path(agent)
         ev = evaluate(methods, task="boxes", robots=n, episodes=episodes, seed=seed, **kw)
@@ -232,12 +233,17 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
             modes = [("greedy", ev["DeepIG"]), ("sampled", sampled["DeepIG"])]
             if n >= 2:
                 modes.append(("greedy + shield", ev["DeepIG + shield"]))
+                modes.append(("greedy + decentralised shield", ev["DeepIG + shield (positions)"]))
             trained = agent_name("boxes", n, shield=True)
             if n >= 2 and trained in available():
                 # The network trained through the shield (it acts with it).
                 names.append(trained)
+                through_policy = load_named(trained)
                 through = evaluate(
-                    {"DeepIG": load_named(trained)},
+                    {
+                        "DeepIG": through_policy,
+                        "decentralised": through_policy.with_shield(rule="positions"),
+                    },
                     task="boxes",
                     robots=n,
                     episodes=episodes,
@@ -246,6 +252,12 @@ def scalability(out: Path, episodes: int = 1000, seed: int = DEFAULT_SEED, **kw:
                 )
                 through.save(out / f"scalability_n{n}_trained_shield.json")
                 modes.append(("trained through the shield, greedy", through["DeepIG"]))
+                modes.append(
+                    (
+                        "trained through the shield, greedy + decentralised shield",
+                        through["decentralised"],
+                    )
+                )
             for mode, d in modes:
                 aucs.setdefault(mode, []).append((n, d.auc_mean, d.collision_rate))
                 rows.append(

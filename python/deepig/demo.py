@@ -3,8 +3,9 @@
 One robot on boxes and on Gaussian fields: the shipped DeepIG agents against random,
 smart random, meander and the oracle, every method on the same ``--episodes`` seeded
 episodes (paper Sec. V-B). Writes the table (``RESULTS.md``), the NRMSE figures, the
-JSON/CSV results, and a picture and animation of one DeepIG episode into ``--out``, and
-prints the table.
+JSON/CSV results, a picture and animation of one DeepIG episode and a picture of one
+four-robot episode (with the decentralised collision shield) into ``--out``, and prints
+the table.
 
     python -m deepig.demo --out results/demo --episodes 200
 """
@@ -34,6 +35,12 @@ def run(out: Path, episodes: int = 200, seed: Optional[int] = None) -> str:
         method, out / "episode.png", seed=0, task="boxes", animation=out / "episode.gif"
     )
     text += f"\n### One episode ({method}, boxes, seed 0)\n\n![episode]({pic.name})\n"
+    team = agent_name("boxes", 4)
+    if team in available():
+        # Four robots with the decentralised collision shield (docs/semantics.md).
+        method4 = f"pretrained:{team}+shield:positions"
+        pic4 = plots.plot_episode(method4, out / "episode_n4.png", seed=0, task="boxes", robots=4)
+        text += f"\n### Four robots ({method4}, boxes, seed 0)\n\n![episode]({pic4.name})\n"
     (out / "RESULTS.md").write_text(text)
     print(text)
     print(

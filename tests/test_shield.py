@@ -23,8 +23,10 @@ def reference_shield(
     positions: np.ndarray, log_probs: np.ndarray, actions: np.ndarray,
     rows: int, cols: int, delta: float, eta: float, rule: str = "intent",
 ) -> np.ndarray:
-    """The spec's rule, greedy, written from docs/semantics.md: a lower-ranked robot
-    claims the cell it moves to (intent) or every cell it can reach (positions)."""
+    """The spec's rule, greedy, written from docs/semantics.md: a lower-indexed robot
+    claims the cell it moves to (intent) or every cell it can reach (positions). Under
+    the positions rule a robot with no clear move samples its action from pi (a draw
+    this reference does not replay): its entry is -1."""
 
     def target(p: np.ndarray, a: int) -> tuple[int, int]:
         r, c = int(p[0]) + MOVES[a][0], int(p[1]) + MOVES[a][1]
@@ -40,6 +42,8 @@ def reference_shield(
             ok = [a for a in range(4) if clear(target(positions[m], a), claimed)]
             if ok:
                 out[m] = max(ok, key=lambda a: (log_probs[m, a], -a))
+            elif rule == "positions":
+                out[m] = -1
         if rule == "intent":
             claimed.append(target(positions[m], out[m]))
         else:
@@ -73,7 +77,11 @@ def test_matches_the_numpy_reference(
     got = _core.shield_actions(world, log_probs, actions, True, 0, rule)
     want = reference_shield(np.asarray(world.positions), log_probs, actions, side, side, 1.0,
                             eta, rule)
-    np.testing.assert_array_equal(got, want)
+    # The positions rule's claims do not depend on the actions taken, so a robot that
+    # sampled leaves every other robot's outcome as the reference says.
+    drawn = want < 0
+    np.testing.assert_array_equal(got[~drawn], want[~drawn])
+    assert ((got >= 0) & (got < 4)).all()
     assert got.dtype == np.int32
     np.testing.assert_array_equal(actions, before)  # the input is not changed in place
 
@@ -131,8 +139,14 @@ def test_positions_rule_evaluations_labels_and_act() -> None:
             actions, state = shielded.act(world.observations(), state, world=world)
             world.step(np.asarray(actions, np.int32))
         assert world.auc == pytest.approx(batch["auc"][i], rel=1e-12)
-    assert shielded.evaluate(episodes=20, num_robots=4)["mean_auc"] == pytest.approx(
-        shielded.with_shield(rule="positions").evaluate(episodes=20, num_robots=4)["mean_auc"])
+    # Policy.evaluate passes the rule on: it equals the core evaluator with "positions"
+    # and differs from the intent rule.
+    held_out = list(range(1_000_000_007, 1_000_000_007 + 20))
+    core = _core.evaluate_policy(shielded.core, cfg, held_out, True, 0, True, "positions")
+    got = shielded.evaluate(episodes=20, num_robots=4)
+    np.testing.assert_array_equal(got["auc"], core["auc"])
+    intent = shielded.with_shield(rule="intent").evaluate(episodes=20, num_robots=4)
+    assert not np.array_equal(got["auc"], intent["auc"])
 
 
 def test_positions_rule_survives_save_and_load(tmp_path) -> None:
@@ -152,7 +166,14 @@ def test_bad_shield_rule_is_refused_by_name() -> None:
         policy.shield_rule = 3  # type: ignore[assignment]
     with pytest.raises(ValueError, match="shield_rule"):
         deepig.evaluate(["meander"], robots=2, episodes=2, shield_rule="all")
-    with pytest.raises(ValueError, match="shield_rule must be 'intent' or 'positions'"):
+    with pytest.raises(ValueError, match="shield_rule must be one of intent, positions; got 'x'"):
+        deepig.evaluate(["pretrained:boxes-n2+shield:x"], robots=2, episodes=2)
+    with pytest.raises(ValueError, match="shield_rule: set only with the shield on"):
+        deepig.evaluate([policy], robots=2, episodes=2, shield=False, shield_rule="positions")
+    with pytest.raises(ValueError, match=r"metadata\['shield_rule'\] must be one of"):
+        deepig.Policy(policy.params, policy.in_height, policy.in_width,
+                      metadata={"shield_rule": "nearest"})
+    with pytest.raises(ValueError, match="shield_rule must be one of intent, positions; got"):
         world = deepig.World(deepig.make_config(rows=4, cols=4, num_robots=2))
         world.reset(1)
         _core.shield_actions(world, np.full((2, 4), -np.log(4), np.float32),
@@ -288,7 +309,8 @@ def test_training_through_the_shield(tmp_path) -> None:
     assert policy.metadata["trainer"]["shield_penalty"] == 2.5
     with pytest.raises(ValueError, match="shield_penalty.*needs shield=True"):
         deepig.Trainer(shield_penalty=1.0, **small)
-    with pytest.warns(UserWarning, match="trained through the collision shield"):
+    with pytest.warns(UserWarning, match="trained with shield_penalty=2.5"), \
+            pytest.warns(UserWarning, match="trained through the collision shield"):
         deepig.Trainer(resume=tmp_path / "run" / "checkpoint.ckpt", **{
             k: v for k, v in small.items() if k not in ("robots", "obs_height", "obs_width")
         }, robots=2)

@@ -1,8 +1,10 @@
 """How often the collision shield steps in: per episode, the robot-steps whose action it
 replaced, for the shipped N-robot agents (docs/semantics.md, "Collision shield").
 
-    python tools/shield_replacements.py --robots 2 3 4 --episodes 200 [--rule positions] \
+    python tools/shield_replacements.py --robots 2 3 4 --episodes 200 \
         --json docs/results/s8/shield_replacements.json
+    python tools/shield_replacements.py --robots 2 3 4 --episodes 200 --rule positions \
+        --json docs/results/s9/shield_replacements_positions.json
 
 Each episode runs the shielded agent on a World; at every step the unshielded choice of
 the same network on the same observation and state is compared with the shielded one.
@@ -16,6 +18,7 @@ from pathlib import Path
 
 import deepig
 import numpy as np
+from deepig.policy import SHIELD_RULES
 
 #: The comparison episodes' first seed (tools/compare_agents.py's FRESH_SEED).
 FRESH_SEED = 7_000_000_000
@@ -65,7 +68,7 @@ def main() -> None:
     p.add_argument("--agent", default=None, help="default: pretrained:boxes-nN for each N")
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--seed", type=int, default=FRESH_SEED)
-    p.add_argument("--rule", choices=["intent", "positions"], default="intent")
+    p.add_argument("--rule", choices=list(SHIELD_RULES), default="intent")
     p.add_argument("--json", type=Path)
     args = p.parse_args()
     out = {}

@@ -26,6 +26,7 @@ from deepig.distributed import DistributedTrainer
 from deepig.evaluate import DEFAULT_SEED, evaluate
 from deepig.experiments import EXPERIMENTS, reproduce
 from deepig.planners import NAMES as PLANNER_NAMES
+from deepig.policy import SHIELD_RULES
 from deepig.train import Trainer
 from deepig.tune import add_tune_parser, cli_tune
 
@@ -450,7 +451,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     )
     e.add_argument(
         "--shield-rule",
-        choices=["intent", "positions"],
+        choices=list(SHIELD_RULES),
         default=None,
         help="the shield's rule for every policy (implies --shield): intent (a robot "
         "claims the cell it moves to) or positions (every cell it can reach; decentralised)",

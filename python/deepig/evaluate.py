@@ -51,7 +51,6 @@ from deepig.config import config_dict, make_config
 from deepig.datasets import dataset_record, task_fields
 from deepig.planners import NAMES, Planner, make
 from deepig.policy import (
-    SHIELD_RULES,
     Policy,
     check_shield_rule,
     shield_label,
@@ -358,16 +357,16 @@ def _percent(share: float) -> str:
 #: (``"pretrained:boxes-n4+shield:positions"``) also sets the rule.
 SHIELD_SUFFIX = "+shield"
 #: What a policy's default label ends with when it is shielded with the intent rule
-#: (with another rule: " + shield (RULE)").
-SHIELD_LABEL = " + shield"
+#: (with another rule: " + shield (RULE)"; :func:`deepig.policy.shield_label`).
+SHIELD_LABEL = shield_label("intent")
 
 
 def _split_shield(text: str) -> tuple[str, Optional[str], bool]:
-    """(method name, rule or None, whether a shield suffix was given) of a method name."""
-    for rule in SHIELD_RULES:
-        suffix = f"{SHIELD_SUFFIX}:{rule}"
-        if text.endswith(suffix) and text != suffix:
-            return text[: -len(suffix)], rule, True
+    """(method name, rule or None, whether a shield suffix was given) of a method name;
+    a ValueError naming shield_rule for ``NAME+shield:RULE`` with an unknown RULE."""
+    base, sep, rule = text.rpartition(f"{SHIELD_SUFFIX}:")
+    if sep and base:
+        return base, check_shield_rule(rule), True
     if text.endswith(SHIELD_SUFFIX) and text != SHIELD_SUFFIX:
         return text[: -len(SHIELD_SUFFIX)], None, True
     return text, None, False
@@ -486,9 +485,9 @@ def evaluate(
             (docs/semantics.md, "Collision shield"), or not; default: each policy's own
             :attr:`deepig.Policy.shield` (off unless set, e.g. by ``Policy.with_shield``).
             Planners are not shielded.
-        shield_rule: the rule of every shielded policy, ``"intent"`` or ``"positions"``
-            (:attr:`deepig.Policy.shield_rule`); default: each policy's own. Giving it
-            with ``shield`` left at None shields every policy.
+        shield_rule: the rule of every policy's shield, ``"intent"`` or ``"positions"``
+            (:attr:`deepig.Policy.shield_rule`), and every policy is shielded; default:
+            each policy's own. With ``shield=False`` it is refused.
         **config: any :data:`deepig.CONFIG_FIELDS` (``rows``, ``noise_std``, ...).
 
     Returns:
@@ -506,8 +505,9 @@ def evaluate(
         shield = check_bool("shield", shield)
     if shield_rule is not None:
         shield_rule = check_shield_rule(shield_rule)
-        if shield is None:
-            shield = True
+        if shield is False:
+            raise ValueError("shield_rule: set only with the shield on (shield=True or None)")
+        shield = True
     if entropy is not None:
         entropy = check_bool("entropy", entropy)
     if num_threads is None:

@@ -126,7 +126,11 @@ class Policy:
         else:
             self._shield = isinstance(trainer, dict) and trainer.get("shield") is True
         rule = self.metadata.get("shield_rule", "intent")
-        self._shield_rule = rule if rule in SHIELD_RULES else "intent"
+        if rule not in SHIELD_RULES:
+            raise ValueError(
+                f"metadata['shield_rule'] must be one of {', '.join(SHIELD_RULES)}; got {rule!r}"
+            )
+        self._shield_rule = rule
         self._shield_rng = np.random.default_rng(seed)
 
     @property
@@ -146,12 +150,12 @@ class Policy:
 
     @property
     def shield_rule(self) -> str:
-        """What a robot ranked above claims when the shield is on (docs/semantics.md,
+        """What a lower-indexed robot claims when the shield is on (docs/semantics.md,
         "Collision shield"): ``"intent"`` (default; the cell it is moving to this step,
-        so each robot must know the moves of the robots ranked above it) or
-        ``"positions"`` (every cell it can reach this step: each robot needs only the
-        others' positions, which its picture already shows, so execution stays
-        decentralised). Setting it records it in ``metadata["shield_rule"]``."""
+        so each robot must know the moves the lower-indexed robots chose) or
+        ``"positions"`` (every cell it can reach this step: each robot needs only where
+        each other robot is, not where it is going, so execution stays decentralised).
+        Setting it records it in ``metadata["shield_rule"]``."""
         return self._shield_rule
 
     @shield_rule.setter
@@ -256,7 +260,9 @@ class Policy:
                     f"observations: with the shield, give one observation per robot of the "
                     f"world ({n}), got {np.asarray(actions).size}"
                 )
-            seed = 0 if greedy else int(self._shield_rng.integers(2**63))
+            # Greedy intent-rule replacements draw nothing; sampled ones, and the greedy
+            # positions rule's robots with no clear move, draw from the policy's stream.
+            seed = int(self._shield_rng.integers(2**63))
             shielded = _core.shield_actions(
                 world,
                 np.asarray(log_probs).reshape(n, -1),

@@ -259,6 +259,13 @@ def run_options(
             "trains without it (pass shield=True / --shield to keep it)",
             stacklevel=3,
         )
+    paid = was.get("shield_penalty") if isinstance(was, dict) else None
+    if isinstance(paid, (int, float)) and paid > 0 and "shield_penalty" not in options:
+        warnings.warn(
+            f"resume: the checkpoint was trained with shield_penalty={paid}; this run "
+            "trains without it (pass shield_penalty= / --shield-penalty to keep it)",
+            stacklevel=3,
+        )
     return preset, merged
 
 

@@ -17,6 +17,21 @@ bool Clear(const Config& config, const Cell& target, const std::vector<Cell>& cl
   return true;
 }
 
+// A sample of pi restricted to the actions a with allowed[a] (mass: their total
+// probability, > 0).
+int SampleAllowed(const float* lp, const bool* allowed, double mass, Rng* rng) {
+  const double u = rng->Uniform() * mass;
+  double cumulative = 0.0;
+  int chosen = -1;
+  for (int a = 0; a < World::kNumActions; ++a) {
+    if (!allowed[a]) continue;
+    chosen = a;
+    cumulative += std::exp(static_cast<double>(lp[a]));
+    if (u < cumulative) break;
+  }
+  return chosen;
+}
+
 }  // namespace
 
 const char* ShieldRuleName(ShieldRule rule) {
@@ -26,7 +41,7 @@ const char* ShieldRuleName(ShieldRule rule) {
 ShieldRule ParseShieldRule(const std::string& name) {
   if (name == "intent") return ShieldRule::kIntent;
   if (name == "positions") return ShieldRule::kPositions;
-  throw std::invalid_argument("shield_rule must be 'intent' or 'positions', got '" + name + "'");
+  throw std::invalid_argument("shield_rule must be one of intent, positions; got '" + name + "'");
 }
 
 int ShieldActions(const Config& config, const std::vector<Cell>& positions, const float* log_probs,
@@ -60,21 +75,20 @@ int ShieldActions(const Config& config, const std::vector<Cell>& positions, cons
       }
       if (best >= 0) {
         chosen = best;
-        if (!greedy && mass > 0.0) {
-          // A sample of pi restricted to the clear actions.
-          const double u = rng->Uniform() * mass;
-          double cumulative = 0.0;
-          for (int a = 0; a < num_actions; ++a) {
-            if (!clear[a]) continue;
-            chosen = a;
-            cumulative += std::exp(static_cast<double>(lp[a]));
-            if (u < cumulative) break;
-          }
-        }
-        if (chosen != actions[m]) {
-          actions[m] = chosen;
-          ++replaced;
-        }
+        if (!greedy && mass > 0.0) chosen = SampleAllowed(lp, clear, mass, rng);
+      } else if (rule == ShieldRule::kPositions && greedy && rng != nullptr) {
+        // No clear move. A robot on the cell of a lower-indexed one never has one under
+        // this rule (it can reach only what the other can), and with the same picture both
+        // would take the same greedy move again and again: a greedy robot samples its move
+        // from pi instead, so that the two separate (docs/semantics.md).
+        const bool all[World::kNumActions] = {true, true, true, true};
+        double total = 0.0;
+        for (int a = 0; a < num_actions; ++a) total += std::exp(static_cast<double>(lp[a]));
+        if (total > 0.0) chosen = SampleAllowed(lp, all, total, rng);
+      }
+      if (chosen != actions[m]) {
+        actions[m] = chosen;
+        ++replaced;
       }
     }
     if (rule == ShieldRule::kIntent) {

@@ -167,10 +167,41 @@ TEST(ShieldTest, ThePositionsRuleGivesWayToEveryCellALowerRankCanReach) {
             1);
   EXPECT_EQ(positions[0], 0);  // robot 0 never gives way
   EXPECT_EQ(positions[1], 2);
-  // Robot 1 moving up to (1,3) is two cells from every cell robot 0 can reach: kept.
+  // Robot 1 moving up to (1,3) lands on none of the cells robot 0 can reach: kept.
   int far[2] = {0, 0};
   EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, far, ShieldRule::kPositions), 0);
   EXPECT_EQ(far[1], 0);
+}
+
+TEST(ShieldTest, UnderThePositionsRuleAGreedyRobotOnAnothersCellSamples) {
+  // Robots 0 and 1 on one cell (after a collision) with the same policy: robot 1 can
+  // reach only cells robot 0 claims, so it has no clear move. Under the intent rule it
+  // gives way (robot 0 claims one cell); under the positions rule a greedy robot 1
+  // samples its action from pi, so the two separate: over many draws its actions follow
+  // pi, and without an rng it keeps its own.
+  const Config c = Grid(2);
+  const std::vector<Cell> pos = {{2, 2}, {2, 2}};
+  const std::vector<double> pi = {0.1, 0.6, 0.2, 0.1};
+  const std::vector<float> lp = Concat({LogSoftmax(pi), LogSoftmax(pi)});
+  int intent[2] = {1, 1};
+  EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, intent, ShieldRule::kIntent), 1);
+  EXPECT_EQ(intent[1], 2);  // the next most probable move
+  int kept[2] = {1, 1};
+  EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, kept, ShieldRule::kPositions), 0);
+  EXPECT_EQ(kept[1], 1);
+  Rng rng(3);
+  const int draws = 20000;
+  int counts[4] = {0, 0, 0, 0};
+  for (int k = 0; k < draws; ++k) {
+    int actions[2] = {1, 1};
+    ShieldActions(c, pos, lp.data(), 4, true, &rng, actions, ShieldRule::kPositions);
+    EXPECT_EQ(actions[0], 1);
+    ++counts[actions[1]];
+  }
+  for (int a = 0; a < 4; ++a) {
+    const double sd = std::sqrt(draws * pi[a] * (1 - pi[a]));
+    EXPECT_NEAR(counts[a], draws * pi[a], 5 * sd) << "action " << a;
+  }
 }
 
 TEST(ShieldTest, RuleNames) {

@@ -137,8 +137,9 @@ class Policy:
     def shield(self) -> bool:
         """Whether the robots' actions pass through the rank-order collision shield
         (docs/semantics.md, "Collision shield"): robots decide in index order, and a
-        robot whose move would collide with a cell a lower-ranked robot is moving to
-        takes its most probable clear move instead. Off by default (the paper), on for a
+        robot whose move would collide with a cell a lower-indexed robot claims
+        (:attr:`shield_rule`) takes its most probable clear move instead. Off by default
+        (the paper), on for a
         policy trained with ``shield=True`` (``metadata["trainer"]["shield"]``); setting it
         records it in ``metadata["shield"]``, so that :meth:`save` keeps it."""
         return self._shield

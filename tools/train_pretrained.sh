@@ -31,7 +31,8 @@ declare -A ARGS=(
 # benchmarks/time_to_quality.py, then 9.1M agent-steps more with --lr 3e-5 resumed from
 # that run's network, section 5, then 8.8M more with --lr 3e-5 --entropy-coef 0, section
 # 12, then (eighth session) 24M more with --lr 3e-5 --gamma 0.98, section 15, resumed from
-# the shipped network and then from that run's own checkpoint; NAME.json lists the
+# the shipped network and then from that run's own checkpoint, then (ninth session) from
+# that run's checkpoint 4.9M more at lr 3e-5 and 12M at --lr 1e-5, section 18; NAME.json lists the
 # stages and their commands; tools/publish_continuation.py ships such a stage) and gaussian-n1 the tuned
 # preset's 30-minute run (2026-12-18). Every other agent (2026-12-18, third session)
 # starts from one of those two shipped networks (SHIPPED_WARM below) or continues a run

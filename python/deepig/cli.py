@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
@@ -183,13 +185,27 @@ def _train_ray(args: argparse.Namespace, options: dict[str, Any]) -> int:
     return _run_trainer(trainer, args.out)
 
 
+def _interrupt(signum: int, frame: Any) -> None:
+    """SIGTERM (and SIGINT) as Ctrl-C: the trainer saves a checkpoint and stops."""
+    raise KeyboardInterrupt
+
+
 def _run_trainer(trainer: Any, out: Path) -> int:
-    """Trains, and says what was done (130 after Ctrl-C, which saves a checkpoint first)."""
+    """Trains, and says what was done (130 after Ctrl-C or SIGTERM, which save a
+    checkpoint first). SIGINT is handled too: a job started in the background by a
+    non-interactive shell (``deepig train ... &``) begins with it ignored."""
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, _interrupt)
     try:
         trainer.train()
     except KeyboardInterrupt:
         print(f"interrupted: saved {trainer.checkpoint_path}", file=sys.stderr)
         return 130
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     last = trainer.rows[-1]
     if isinstance(trainer, DistributedTrainer):
         by_worker = ", ".join(

@@ -634,6 +634,13 @@ def test_gym_adapter(kw, render_mode, seed, action):
     assert math.isfinite(reward) and abs(reward) <= 1
 
 
+# The first RLlib config an example builds imports and registers RLlib's modules, which
+# took 6 s on a loaded 2-core machine (over the ci profile's 5 s): this group gets the
+# figures' longer deadline, which still catches a hang.
+_ADAPTER_DEADLINE = 20000
+
+
+@settings(deadline=_ADAPTER_DEADLINE)
 @given(
     env_config=st.one_of(st.none(), anything, st.just(dict(SMALL)), st.just({"nope": 1})),
     robots=st.one_of(st.integers(1, 3), anything),

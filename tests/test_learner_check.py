@@ -439,6 +439,11 @@ def test_worker_pays_the_whole_collision_penalty():
     assert worst > 1e-2, worst
 
 
+def _replaced(rec: dict) -> int:
+    """Robot-steps of a recorded rollout whose sampled action the shield replaced."""
+    return sum(int((a != e).sum()) for a, e in zip(rec["actions"], rec["executed"]))
+
+
 def test_shielded_worker_scores_the_sampled_actions():
     """With shield=True the worker steps its worlds with the shielded actions (replacements
     drawn from its action stream) and scores the sampled ones: its gradient equals the
@@ -447,7 +452,7 @@ def test_shielded_worker_scores_the_sampled_actions():
     replaced, worst = 0, 0.0
     for k, rec, grad, replay in _agreeing_rollouts(config, 8, shield=True):
         assert all((r > -1).all() for r in rec["rewards"]), k  # no collision
-        moved = sum(int((a != e).sum()) for a, e in zip(rec["actions"], rec["executed"]))
+        moved = _replaced(rec)
         if moved:
             worst = max(worst, _rel(replay.gradient(rec, "loss_on_shielded_actions")[0], grad))
         replaced += moved
@@ -462,7 +467,7 @@ def test_shield_penalty_pays_the_robots_that_gave_way():
     config = deepig.make_config(rows=3, cols=3, nt=6, num_robots=3, obs_height=6, obs_width=6)
     replaced, worst = 0, 0.0
     for k, rec, grad, replay in _agreeing_rollouts(config, 8, shield=True, shield_penalty=2.0):
-        moved = sum(int((a != e).sum()) for a, e in zip(rec["actions"], rec["executed"]))
+        moved = _replaced(rec)
         paid = sum(int((r == -2.0).sum()) for r in rec["rewards"])
         assert paid == moved, k  # nobody collides, so exactly the replaced ones pay
         if moved:

@@ -37,13 +37,21 @@ std::vector<float> Concat(const std::vector<std::vector<float>>& rows) {
   return out;
 }
 
+// log pi for two robots, from each one's unnormalised preferences.
+std::vector<float> TwoRobots(const std::vector<double>& robot0, const std::vector<double>& robot1) {
+  return Concat({LogSoftmax(robot0), LogSoftmax(robot1)});
+}
+
+// Two robots in row 2 with the cell (2,2) between them: most tests below set robot 0
+// moving right and robot 1 left, onto that cell.
+std::vector<Cell> Facing() { return {{2, 1}, {2, 3}}; }
+
 TEST(ShieldTest, TheHigherRankGivesWayWithItsNextBestMove) {
   // Robots at (2,1) and (2,3) both choose the cell (2,2): robot 0 right, robot 1 left.
   const Config c = Grid(2);
-  const std::vector<Cell> pos = {{2, 1}, {2, 3}};
+  const std::vector<Cell> pos = Facing();
   // Robot 1 prefers left (1), then down (2), then up (0), then right (3).
-  const std::vector<float> lp =
-      Concat({LogSoftmax({0.1, 0.1, 0.1, 0.7}), LogSoftmax({0.2, 0.4, 0.3, 0.1})});
+  const std::vector<float> lp = TwoRobots({0.1, 0.1, 0.1, 0.7}, {0.2, 0.4, 0.3, 0.1});
   int actions[2] = {3, 1};
   EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, /*greedy=*/true, nullptr, actions), 1);
   EXPECT_EQ(actions[0], 3);  // robot 0 decides first and keeps its move
@@ -54,8 +62,7 @@ TEST(ShieldTest, ClearMovesAndSwapsAreKept) {
   // Swapping two cells is not a collision (they never share a cell after the step).
   const Config c = Grid(2);
   const std::vector<Cell> pos = {{2, 1}, {2, 2}};
-  const std::vector<float> lp =
-      Concat({LogSoftmax({0.25, 0.25, 0.25, 0.25}), LogSoftmax({0.25, 0.25, 0.25, 0.25})});
+  const std::vector<float> lp = TwoRobots({0.25, 0.25, 0.25, 0.25}, {0.25, 0.25, 0.25, 0.25});
   int actions[2] = {3, 1};
   EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, actions), 0);
   EXPECT_EQ(actions[0], 3);
@@ -67,8 +74,7 @@ TEST(ShieldTest, AStayingMoveOntoAClaimedCellIsReplaced) {
   // robot 0 (at (0,1), moving left) claims; down and right are clear.
   const Config c = Grid(2);
   const std::vector<Cell> pos = {{0, 1}, {0, 0}};
-  const std::vector<float> lp =
-      Concat({LogSoftmax({0.1, 0.7, 0.1, 0.1}), LogSoftmax({0.6, 0.3, 0.06, 0.04})});
+  const std::vector<float> lp = TwoRobots({0.1, 0.7, 0.1, 0.1}, {0.6, 0.3, 0.06, 0.04});
   int actions[2] = {1, 0};
   EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, actions), 1);
   EXPECT_EQ(actions[1], 2);  // down to (1,0); right is (0,1), clear too but less probable
@@ -100,8 +106,7 @@ TEST(ShieldTest, TheCollisionDistanceIsTheWorlds) {
   EXPECT_TRUE(World::WithinCollisionDistance(c, {0, 0}, {0, 2}));
   EXPECT_FALSE(World::WithinCollisionDistance(c, {0, 0}, {1, 2}));
   const std::vector<Cell> pos = {{2, 0}, {2, 4}};
-  const std::vector<float> lp =
-      Concat({LogSoftmax({0.1, 0.1, 0.1, 0.7}), LogSoftmax({0.3, 0.4, 0.2, 0.1})});
+  const std::vector<float> lp = TwoRobots({0.1, 0.1, 0.1, 0.7}, {0.3, 0.4, 0.2, 0.1});
   int actions[2] = {3, 1};  // (2,1) and (2,3): two apart, a collision at eta = 2
   EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, actions), 1);
   EXPECT_EQ(actions[1], 0);  // up to (1,4): sqrt(1 + 9) > 2
@@ -109,9 +114,9 @@ TEST(ShieldTest, TheCollisionDistanceIsTheWorlds) {
 
 TEST(ShieldTest, SampledReplacementsFollowTheRenormalisedPolicy) {
   const Config c = Grid(2);
-  const std::vector<Cell> pos = {{2, 1}, {2, 3}};
+  const std::vector<Cell> pos = Facing();
   const std::vector<double> pref = {0.2, 0.5, 0.1, 0.2};  // robot 1: left is blocked
-  const std::vector<float> lp = Concat({LogSoftmax({0.1, 0.1, 0.1, 0.7}), LogSoftmax(pref)});
+  const std::vector<float> lp = TwoRobots({0.1, 0.1, 0.1, 0.7}, pref);
   Rng rng(3);
   int counts[4] = {0, 0, 0, 0};
   const int draws = 40000;
@@ -135,7 +140,7 @@ TEST(ShieldTest, TiesGoToTheFirstClearAction) {
   // Uniform policy: robot 1's blocked left move is replaced by up (0), the first of the
   // equally probable clear moves, as greedy ChooseAction breaks ties.
   const Config c = Grid(2);
-  const std::vector<Cell> pos = {{2, 1}, {2, 3}};
+  const std::vector<Cell> pos = Facing();
   const std::vector<float> u = LogSoftmax({0.25, 0.25, 0.25, 0.25});
   const std::vector<float> lp = Concat({u, u});
   int actions[2] = {3, 1};
@@ -156,9 +161,8 @@ TEST(ShieldTest, ThePositionsRuleGivesWayToEveryCellALowerRankCanReach) {
   // robot 0 claims all it can reach, (1,1), (2,0), (3,1) and (2,2), so robot 1 gives way
   // with its most probable move whose cell none of these is: down to (3,3).
   const Config c = Grid(2);
-  const std::vector<Cell> pos = {{2, 1}, {2, 3}};
-  const std::vector<float> lp =
-      Concat({LogSoftmax({0.7, 0.1, 0.1, 0.1}), LogSoftmax({0.2, 0.4, 0.3, 0.1})});
+  const std::vector<Cell> pos = Facing();
+  const std::vector<float> lp = TwoRobots({0.7, 0.1, 0.1, 0.1}, {0.2, 0.4, 0.3, 0.1});
   int intent[2] = {0, 1};
   EXPECT_EQ(ShieldActions(c, pos, lp.data(), 4, true, nullptr, intent, ShieldRule::kIntent), 0);
   EXPECT_EQ(intent[1], 1);

@@ -156,6 +156,8 @@ def test_bad_input_is_a_value_error_naming_the_parameter(tmp_path):
         DistributedTrainer(minutes=1, shield=True)
     with pytest.raises(ValueError, match="shield_penalty: the collision shield is an option"):
         DistributedTrainer(minutes=1, shield_penalty=1.0)
+    with pytest.raises(ValueError, match="shield_rule: the collision shield is an option"):
+        DistributedTrainer(minutes=1, shield_rule="positions")
     other = tmp_path / "16x16.ckpt"
     _core.ParameterServer(16, 16).save(str(other))
     with pytest.raises(ValueError, match="resume: checkpoint is for another architecture"):

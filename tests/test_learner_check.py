@@ -150,9 +150,13 @@ def _lively_params(seed: int, h: int, w: int) -> np.ndarray:
 MOVES = [(-1, 0), (0, -1), (1, 0), (0, 1)]
 
 
-def shield_sampled(world, log_probs: np.ndarray, actions: np.ndarray, rng: Rng) -> np.ndarray:
+def shield_sampled(
+    world, log_probs: np.ndarray, actions: np.ndarray, rng: Rng, rule: str = "intent"
+) -> np.ndarray:
     """The collision shield (docs/semantics.md) for sampled actions, drawing a
-    replacement from ``rng`` as the C++ worker draws it from its action stream."""
+    replacement from ``rng`` as the C++ worker draws it from its action stream. ``rule``:
+    a robot gives way to the cells the lower-indexed robots move to ("intent") or to
+    every cell they can reach ("positions")."""
     cfg = world.config
     pos = np.asarray(world.positions)
 
@@ -180,7 +184,10 @@ def shield_sampled(world, log_probs: np.ndarray, actions: np.ndarray, rng: Rng) 
                         chosen = a
                         break
                 out[m] = chosen
-        claimed.append(target(m, out[m]))
+        if rule == "intent":
+            claimed.append(target(m, out[m]))
+        else:
+            claimed.extend(target(m, a) for a in range(4))
     return out
 
 
@@ -197,10 +204,12 @@ class Replay:
         params,
         shield=False,
         shield_penalty=0.0,
+        shield_rule="intent",
         **hyper,
     ):
         self.config, self.units, self.tmax = config, units, tmax
         self.shield, self.shield_penalty = shield, shield_penalty
+        self.shield_rule = shield_rule
         self.n = config.num_robots
         self.batch = units * self.n
         self.h_in, self.w_in = config.obs_height, config.obs_width
@@ -257,7 +266,9 @@ class Replay:
                 for u, world in enumerate(self.worlds):
                     part = slice(u * self.n, (u + 1) * self.n)
                     if self.shield:
-                        executed[part] = shield_sampled(world, lp[part], actions[part], self.rng)
+                        executed[part] = shield_sampled(
+                            world, lp[part], actions[part], self.rng, self.shield_rule
+                        )
                     world.step(executed[part])
                 rec["executed"].append(executed)
                 rewards = np.concatenate([w.rewards for w in self.worlds]).astype(np.float64)
@@ -458,6 +469,20 @@ def test_shielded_worker_scores_the_sampled_actions():
         replaced += moved
     assert replaced > 0
     assert worst > 1e-2, worst
+
+
+def test_shielded_worker_follows_the_positions_rule():
+    """With shield_rule="positions" the worker's worlds give way to every cell a
+    lower-indexed robot can reach: its gradients equal a replay's with that rule over
+    eight rollouts, and it replaces more moves than the intent rule. (On this 3 x 3 grid
+    a robot is sometimes left with no clear move; it then keeps its own and may collide.)"""
+    config = deepig.make_config(rows=3, cols=3, nt=6, num_robots=3, obs_height=6, obs_width=6)
+    replaced = {}
+    for rule in ("intent", "positions"):
+        replaced[rule] = 0
+        for _, rec, _, _ in _agreeing_rollouts(config, 8, shield=True, shield_rule=rule):
+            replaced[rule] += _replaced(rec)
+    assert replaced["positions"] > replaced["intent"] > 0, replaced
 
 
 def test_shield_penalty_pays_the_robots_that_gave_way():

@@ -316,3 +316,38 @@ def test_training_through_the_shield(tmp_path) -> None:
         }, robots=2)
     with pytest.raises(TypeError, match="shield"):
         deepig.Trainer(shield="on", **small)
+
+
+def test_training_through_the_positions_rule(tmp_path) -> None:
+    """shield_rule="positions": the trainer's rule reaches the worlds (far fewer training
+    collisions than without the shield; a robot left with no clear move keeps its own), the
+    saved policy acts with it, the CLI flag reaches the trainer, a resumed run that drops it
+    warns, and bad rules are refused by name."""
+    small = dict(task="boxes", robots=4, agent_steps=6000, threads=1, units=2, eval_episodes=8,
+                 rows=6, cols=6, obs_height=16, obs_width=16, progress=False)
+    t = deepig.Trainer(shield=True, shield_rule="positions", **small)
+    t.train()
+    off = deepig.Trainer(**small)
+    off.train()
+    assert t.rows[-1]["train_collision_rate"] < 0.1 * off.rows[-1]["train_collision_rate"]
+    assert t.policy().shield and t.policy().shield_rule == "positions"
+    assert deepig.Trainer(shield=True, **small).policy().shield_rule == "intent"
+    from deepig.cli import main
+
+    out = tmp_path / "run"
+    rc = main(["train", "--robots", "2", "--agent-steps", "2000", "--threads", "1", "--units",
+               "2", "--rows", "6", "--eval-episodes", "2", "--shield", "--shield-rule",
+               "positions", "--out", str(out)])
+    assert rc == 0
+    policy = deepig.Policy.load(out / "checkpoint.ckpt")
+    assert policy.shield and policy.shield_rule == "positions"
+    assert policy.metadata["trainer"]["shield_rule"] == "positions"
+    resumed = {k: v for k, v in small.items() if k not in ("robots", "obs_height", "obs_width")}
+    with pytest.warns(UserWarning, match="trained with shield_rule='positions'"):
+        deepig.Trainer(resume=out / "checkpoint.ckpt", shield=True, robots=2, **resumed)
+    with pytest.raises(ValueError, match="shield_rule.*needs shield=True"):
+        deepig.Trainer(shield_rule="positions", **small)
+    with pytest.raises(ValueError, match="shield_rule must be one of intent, positions"):
+        deepig.Trainer(shield=True, shield_rule="nearest", **small)
+    with pytest.raises(ValueError, match="shield_rule"):
+        deepig.Trainer(shield=True, shield_rule=3, **small)

@@ -142,6 +142,7 @@ def _train(args: argparse.Namespace) -> int:
         "normalize_advantage",
         "shield",
         "shield_penalty",
+        "shield_rule",
     ):
         value = getattr(args, name)
         if value is not None:
@@ -413,6 +414,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         metavar="C",
         help="with --shield: a robot whose sampled move the shield replaced is paid -C for "
         "that step, so the network learns to avoid what the shield would stop (docs/training.md)",
+    )
+    t.add_argument(
+        "--shield-rule",
+        choices=SHIELD_RULES,
+        default=None,
+        help="with --shield: the shield's rule in training and in the curve's evaluations "
+        "(default intent; positions: the decentralised rule, docs/semantics.md); the agent "
+        "then acts with it",
     )
     t.add_argument(
         "--ray",

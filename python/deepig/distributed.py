@@ -403,6 +403,12 @@ class DistributedTrainer(RunFiles):
                     "shield: the collision shield is an option of the local trainer only "
                     "(deepig.Trainer)"
                 )
+        if "shield_rule" in options:
+            if check_option("shield_rule", options.pop("shield_rule")) != "intent":
+                raise ValueError(
+                    "shield_rule: the collision shield is an option of the local trainer "
+                    "only (deepig.Trainer)"
+                )
         if "shield_penalty" in options:
             if check_option("shield_penalty", options.pop("shield_penalty")) != 0:
                 raise ValueError(

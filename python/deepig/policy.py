@@ -125,7 +125,10 @@ class Policy:
             self._shield = saved
         else:
             self._shield = isinstance(trainer, dict) and trainer.get("shield") is True
-        rule = self.metadata.get("shield_rule", "intent")
+        # The rule as saved; else the one a policy trained through the shield was trained with.
+        rule = self.metadata.get("shield_rule")
+        if rule is None:
+            rule = trainer.get("shield_rule", "intent") if isinstance(trainer, dict) else "intent"
         if rule not in SHIELD_RULES:
             raise ValueError(
                 f"metadata['shield_rule'] must be one of {', '.join(SHIELD_RULES)}; got {rule!r}"

@@ -17,7 +17,7 @@ from deepig._checks import check_bool, check_float, check_int, check_seed
 from deepig.config import config_dict, make_config
 from deepig.curves import plot_run_curve
 from deepig.datasets import dataset_record, task_fields
-from deepig.policy import Policy, trained_env
+from deepig.policy import Policy, check_shield_rule, trained_env
 from deepig.tensorboard import TensorBoardLogger
 
 #: The C++ trainer's defaults (``TrainerConfig::Fields()``, where each is written once).
@@ -59,11 +59,18 @@ PRESETS: dict[str, dict[str, Any]] = {
 DEFAULT_PRESET = "tuned"
 
 #: Options beside Table I: several epochs per rollout (a PPO-style update, 1 = A3C),
-#: advantage normalisation, the collision shield and the reward for the moves it replaces
-#: (docs/training.md).
+#: advantage normalisation, the collision shield, the reward for the moves it replaces
+#: and its rule (docs/training.md).
 EXTRA_OPTIONS: dict[str, Any] = {
     k: _CORE_DEFAULTS[k]
-    for k in ("epochs", "clip_ratio", "normalize_advantage", "shield", "shield_penalty")
+    for k in (
+        "epochs",
+        "clip_ratio",
+        "normalize_advantage",
+        "shield",
+        "shield_penalty",
+        "shield_rule",
+    )
 }
 
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
@@ -76,6 +83,8 @@ def check_option(key: str, value: Any) -> Any:
     """A trainer option of the right kind (the C++ trainer checks the ranges): a TypeError
     or ValueError naming it instead of pybind11's "Unable to cast"."""
     default = _OPTION_DEFAULTS[key]
+    if key == "shield_rule":
+        return check_shield_rule(value)
     if isinstance(default, bool):
         return check_bool(key, value)
     if isinstance(default, int):
@@ -266,6 +275,17 @@ def run_options(
             "trains without it (pass shield_penalty= / --shield-penalty to keep it)",
             stacklevel=3,
         )
+    rule = was.get("shield_rule") if isinstance(was, dict) else None
+    if (
+        rule not in (None, "intent")
+        and merged.get("shield") is True
+        and "shield_rule" not in options
+    ):
+        warnings.warn(
+            f"resume: the checkpoint was trained with shield_rule={rule!r}; this run trains "
+            "with the intent rule (pass shield_rule= / --shield-rule to keep it)",
+            stacklevel=3,
+        )
     return preset, merged
 
 
@@ -418,7 +438,8 @@ class Trainer(RunFiles):
         **options: Table I hyperparameters (:data:`TABLE_I` names), the options of
             :data:`EXTRA_OPTIONS` (``epochs``, ``clip_ratio``, ``normalize_advantage``,
             ``shield``: training through the collision shield, ``shield_penalty``: the
-            reward -shield_penalty for a sampled move the shield replaced; docs/training.md) and
+            reward -shield_penalty for a sampled move the shield replaced, ``shield_rule``:
+            its rule, ``"intent"`` or ``"positions"``; docs/training.md) and
             environment config fields (``rows``, ``reward_mode``, ``noise_std``, ``view``,
             ...); they override the preset's.
     """

@@ -40,7 +40,8 @@ GradientWorker::GradientWorker(const TrainerConfig& config, int index)
       batch_(units_ * robots_),
       hidden_(model_.hidden()),
       actions_(model_.actions()),
-      plane_(static_cast<size_t>(config.env.obs_height) * config.env.obs_width) {
+      plane_(static_cast<size_t>(config.env.obs_height) * config.env.obs_width),
+      shield_rule_(ParseShieldRule(config_.shield_rule)) {
   uint64_t s = config.seed * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(index) + 1;
   rng_.Seed(SplitMix64(&s));
   for (int u = 0; u < units_; ++u) {
@@ -126,7 +127,7 @@ RolloutResult GradientWorker::Rollout() {
         std::copy(unit_actions, unit_actions + robots_, shielded_.begin());
         ShieldActions(w.config(), w.positions(),
                       logp_t + static_cast<size_t>(u) * robots_ * actions_, actions_,
-                      /*greedy=*/false, &rng_, shielded_.data());
+                      /*greedy=*/false, &rng_, shielded_.data(), shield_rule_);
         unit_actions = shielded_.data();
       }
       w.Step(unit_actions);

@@ -16,6 +16,7 @@
 #include <memory>
 #include <vector>
 
+#include "deepig/a3c/shield.h"
 #include "deepig/a3c/trainer_config.h"
 #include "deepig/common/rng.h"
 #include "deepig/env/world.h"
@@ -88,7 +89,8 @@ class GradientWorker {
   int last_steps_ = 0;
   std::vector<const nn::ActorCriticCache<float>*> cache_ptrs_;
   std::vector<int> actions_taken_;
-  std::vector<int> shielded_;  // one unit's actions after the collision shield
+  std::vector<int> shielded_;                     // one unit's actions after the collision shield
+  ShieldRule shield_rule_ = ShieldRule::kIntent;  // config_.shield_rule, parsed once
 };
 
 }  // namespace deepig::a3c

@@ -160,6 +160,27 @@ TEST(GradientWorkerTest, TheShieldRemovesTrainingCollisions) {
   EXPECT_EQ(collisions[1], 0);
 }
 
+TEST(GradientWorkerTest, TheShieldsRuleIsTheConfigs) {
+  // Through the positions rule the robots give way to every cell a lower-indexed robot
+  // can reach, not only to where it goes: the same worker steps other worlds than under
+  // the intent rule (more replacements, so other rewards) and still nobody collides.
+  double reward[2] = {0.0, 0.0};
+  for (int rule = 0; rule < 2; ++rule) {
+    TrainerConfig c = Small(4);
+    c.shield = true;
+    c.shield_rule = rule == 1 ? "positions" : "intent";
+    ParameterServer server(NetOf(c), c.adam, c.seed);
+    GradientWorker worker(c, 0);
+    worker.SetParams(server.Params().data());
+    for (int k = 0; k < 6; ++k) {
+      const RolloutResult r = worker.Rollout();
+      EXPECT_EQ(r.collisions, 0);
+      reward[rule] += r.stats.reward;
+    }
+  }
+  EXPECT_NE(reward[0], reward[1]);
+}
+
 TEST(GradientWorkerTest, TheShieldPenaltyChangesOnlyTheRewards) {
   // The same worker with shield_penalty 5 steps the same worlds (the penalty draws
   // nothing from the action stream and the parameters stay put), so over six rollouts it
@@ -194,6 +215,14 @@ TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
   c.shield = true;
   EXPECT_NO_THROW(GradientWorker(c, 0));
   c.shield_penalty = -1;
+  EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  c.shield_penalty = 0;
+  c.shield_rule = "positions";
+  EXPECT_NO_THROW(GradientWorker(c, 0));
+  c.shield_rule = "nearest";  // not a rule
+  EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  c = Small(1);
+  c.shield_rule = "positions";  // needs the shield
   EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
   c = Small(1);
   c.tmax = 0;

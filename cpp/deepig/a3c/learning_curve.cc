@@ -47,8 +47,8 @@ CurveRow LearningCurve::Record(std::vector<float> params, double wall_seconds, i
   }
   if (!seeds_.empty()) {
     const Policy policy(net_, std::move(params));
-    const EvalResult r =
-        Evaluate(policy, env_, seeds_, options_.eval_greedy, kEvalActionSeed, options_.shield);
+    const EvalResult r = Evaluate(policy, env_, seeds_, options_.eval_greedy, kEvalActionSeed,
+                                  options_.shield, options_.shield_rule);
     row.mean_auc = r.mean_auc;
     row.std_auc = r.std_auc;
     row.collision_rate = r.collision_rate;

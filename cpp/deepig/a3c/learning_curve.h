@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "deepig/a3c/shield.h"
 #include "deepig/a3c/training_stats.h"
 #include "deepig/env/config.h"
 #include "deepig/nn/actor_critic.h"
@@ -34,8 +35,9 @@ struct CurveOptions {
   int eval_episodes = 20;  // held-out episodes per row (0: rows without an evaluation)
   uint64_t eval_seed_base = 1'000'000'007ULL;
   bool eval_greedy = true;
-  bool shield = false;         // held-out evaluations through the collision shield
-  std::string path;            // CSV; empty: rows are only returned
+  bool shield = false;  // held-out evaluations through the collision shield
+  ShieldRule shield_rule = ShieldRule::kIntent;  // ... with this rule
+  std::string path;                              // CSV; empty: rows are only returned
   bool training_stats = true;  // the training columns (a trainer that collects them)
 };
 

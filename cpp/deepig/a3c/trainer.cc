@@ -32,6 +32,7 @@ Trainer::Trainer(const TrainerConfig& config) : config_(config) {
   curve.eval_seed_base = config_.eval_seed_base;
   curve.eval_greedy = config_.eval_greedy;
   curve.shield = config_.shield;
+  curve.shield_rule = ParseShieldRule(config_.shield_rule);
   curve.path = config_.curve_path;
   curve_ = std::make_unique<LearningCurve>(config_.env, net_, curve);
 }

@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "deepig/a3c/shield.h"
 #include "deepig/env/vec_env.h"
 
 namespace deepig::a3c {
@@ -56,6 +57,8 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
                       "actions pass through the rank-order collision shield"),
       DEEPIG_FIELD_AS(TrainerConfig, "shield_penalty", shield_penalty,
                       "reward -shield_penalty for a sampled action the shield replaced"),
+      DEEPIG_FIELD_AS(TrainerConfig, "shield_rule", shield_rule,
+                      "the collision shield's rule: intent or positions"),
       DEEPIG_FIELD_AS(TrainerConfig, "threads", threads, "worker threads"),
       DEEPIG_FIELD_AS(TrainerConfig, "units_per_thread", units_per_thread,
                       "basic units (environments) per thread"),
@@ -83,8 +86,8 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
 
 const std::vector<std::string>& TrainerConfig::RolloutOptionNames() {
   static const std::vector<std::string> names = {
-      "units_per_thread", "tmax",          "gamma",        "gae_lambda", "value_coef",
-      "entropy_coef",     "max_grad_norm", "reward_scale", "shield",     "shield_penalty"};
+      "units_per_thread", "tmax",         "gamma",  "gae_lambda",     "value_coef", "entropy_coef",
+      "max_grad_norm",    "reward_scale", "shield", "shield_penalty", "shield_rule"};
   return names;
 }
 
@@ -108,6 +111,15 @@ void TrainerConfig::ValidateRollout() const {
   RequireInRange("shield_penalty", shield_penalty, 0.0, kMaxCollisionPenalty);
   if (shield_penalty > 0 && !shield) {
     Fail("shield_penalty", "pays for the shield's replacements, so it needs shield=True");
+  }
+  try {
+    ParseShieldRule(shield_rule);
+  } catch (const std::invalid_argument& e) {
+    Fail("shield_rule", e.what());
+  }
+  if (shield_rule != "intent" && !shield) {
+    Fail("shield_rule",
+         "is the collision shield's rule, so '" + shield_rule + "' needs shield=True");
   }
   if (units_per_thread < 1 || units_per_thread > 4096)
     Fail("units_per_thread", "must be in [1, 4096]");

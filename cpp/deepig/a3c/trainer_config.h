@@ -34,6 +34,9 @@ struct TrainerConfig {
   // would-be collision is scored while the world steps without it (docs/training.md,
   // "Training through the shield"). 0: the shield's replacements cost nothing.
   double shield_penalty = 0.0;
+  // The shield's rule (ShieldRule, by its name: "intent" or "positions"; docs/semantics.md)
+  // in training and in the held-out evaluations; a rule other than "intent" needs shield.
+  std::string shield_rule = "intent";
   int threads = 2;           // worker threads
   int units_per_thread = 8;  // basic units (environments) each thread steps together (the study's)
   uint64_t seed = 0;

@@ -5,7 +5,8 @@
 
 On one set of fresh episodes: the incumbent; the average of the last K snapshots for each
 ``--windows`` K (0: all of them), paired against the incumbent; and each snapshot alone
-on the first ``--members`` of those episodes (the spread the average is compared with).
+on the first ``--members`` of those episodes (the spread the average is compared with, on
+the same episodes).
 """
 
 from __future__ import annotations
@@ -92,6 +93,16 @@ def main() -> None:
                     "auc_mean": float(a.mean()),
                     "vs_incumbent": float((a - inc_m).mean()),
                 }
+            )
+        # The averages on the members' episodes (the first --members of the same block):
+        # the comparison with the snapshots alone is paired on the same episodes.
+        for name in ev.names:
+            rows[name]["vs_incumbent_on_member_episodes"] = float(
+                (ev[name].auc[: args.members] - inc_m).mean()
+            )
+            print(
+                f"{name:>22}: vs incumbent on the members' {args.members} episodes"
+                f" {rows[name]['vs_incumbent_on_member_episodes']:+.2f}"
             )
         diffs = np.array([r["vs_incumbent"] for r in member_rows])
         print(

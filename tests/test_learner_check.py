@@ -515,6 +515,20 @@ def test_shield_penalty_needs_the_shield():
             _core.GradientWorker(config, index=0, seed=1, **options)
 
 
+def test_shield_rule_is_checked_by_the_worker():
+    """shield_rule other than intent without shield=True, an unknown rule, or one of the
+    wrong type, is refused by name; the positions rule with the shield is accepted."""
+    config = deepig.make_config(rows=3, cols=3, nt=6, num_robots=2, obs_height=6, obs_width=6)
+    for options, kind, message in (
+        ({"shield_rule": "positions"}, ValueError, "shield_rule.*needs shield=True"),
+        ({"shield": True, "shield_rule": "nearest"}, ValueError, "shield_rule.*one of intent"),
+        ({"shield": True, "shield_rule": 3}, (TypeError, ValueError), "shield_rule"),
+    ):
+        with pytest.raises(kind, match=message):
+            _core.GradientWorker(config, index=0, seed=1, **options)
+    _core.GradientWorker(config, index=0, seed=1, shield=True, shield_rule="positions")
+
+
 def test_worker_action_frequencies_follow_the_softmax():
     """The worker's own samples, read off its gradient: on a 1 x 1 grid every reward is 0;
     with gamma = 0, a constant value 1 and no entropy bonus, gae = -1 and the gradient of

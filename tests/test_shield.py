@@ -322,7 +322,8 @@ def test_training_through_the_positions_rule(tmp_path) -> None:
     """shield_rule="positions": the trainer's rule reaches the worlds (far fewer training
     collisions than without the shield; a robot left with no clear move keeps its own), the
     saved policy acts with it, the CLI flag reaches the trainer, a resumed run that drops it
-    warns, and bad rules are refused by name."""
+    warns, and bad rules are refused by name. On the command line --shield-rule implies
+    --shield, as for deepig evaluate."""
     small = dict(task="boxes", robots=4, agent_steps=6000, threads=1, units=2, eval_episodes=8,
                  rows=6, cols=6, obs_height=16, obs_width=16, progress=False)
     t = deepig.Trainer(shield=True, shield_rule="positions", **small)
@@ -331,13 +332,21 @@ def test_training_through_the_positions_rule(tmp_path) -> None:
     off.train()
     assert t.rows[-1]["train_collision_rate"] < 0.1 * off.rows[-1]["train_collision_rate"]
     assert t.policy().shield and t.policy().shield_rule == "positions"
-    assert deepig.Trainer(shield=True, **small).policy().shield_rule == "intent"
+    # The curve's first row evaluates the same initial network: with the other rule the
+    # shielded robots take other moves, so it scores otherwise.
+    intent = deepig.Trainer(shield=True, **small)
+    assert intent.policy().shield_rule == "intent"
+    intent.train()
+    assert t.rows[0]["mean_auc"] != intent.rows[0]["mean_auc"]
+    # Switched back to intent, the rule survives save and load.
+    back = t.policy().with_shield(rule="intent")
+    assert deepig.Policy.load(back.save(tmp_path / "intent.ckpt")).shield_rule == "intent"
     from deepig.cli import main
 
     out = tmp_path / "run"
     rc = main(["train", "--robots", "2", "--agent-steps", "2000", "--threads", "1", "--units",
-               "2", "--rows", "6", "--eval-episodes", "2", "--shield", "--shield-rule",
-               "positions", "--out", str(out)])
+               "2", "--rows", "6", "--eval-episodes", "2", "--shield-rule", "positions",
+               "--out", str(out)])  # a rule implies --shield
     assert rc == 0
     policy = deepig.Policy.load(out / "checkpoint.ckpt")
     assert policy.shield and policy.shield_rule == "positions"

@@ -19,11 +19,22 @@ import numpy as np
 from deepig import Policy
 
 
+def _steps(policy: Policy) -> int:
+    """A checkpoint's agent-step counter (-1 if it has none)."""
+    return int(policy.metadata.get("env_steps", -1))
+
+
+def checkpoint_steps(path: Path) -> int:
+    """The agent-step counter of the checkpoint at ``path``."""
+    return _steps(Policy.load(path))
+
+
 def average(paths: list[Path]) -> Policy:
     """A policy whose parameters are the mean of the checkpoints' (same network size)."""
     if not paths:
         raise ValueError("paths: give at least one checkpoint")
-    policies = [Policy.load(p) for p in paths]
+    # In training order (the agent-step counter), whatever the files are called.
+    policies = sorted((Policy.load(p) for p in paths), key=_steps)
     shapes = {(p.in_height, p.in_width, p.params.size) for p in policies}
     if len(shapes) != 1:
         raise ValueError(f"paths: the checkpoints hold networks of different sizes: {shapes}")
@@ -32,20 +43,21 @@ def average(paths: list[Path]) -> Policy:
     metadata = dict(last.metadata)
     metadata["averaged_from"] = {
         "checkpoints": len(paths),
-        "env_steps": [int(p.metadata.get("env_steps", -1)) for p in policies],
+        "env_steps": [_steps(p) for p in policies],
     }
     return Policy(mean.astype(np.float32), last.in_height, last.in_width, metadata)
 
 
 def main() -> None:
-    """Command line: checkpoints in training order (sorted by name), ``--last K``, ``--out``."""
+    """Command line: checkpoints (any order), ``--last K`` (by agent-steps), ``--out``."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("checkpoints", nargs="+", type=Path)
     ap.add_argument("--last", type=int, default=0, help="average only the last K (0: all)")
-    ap.add_argument("--every", type=int, default=1, help="take every k-th checkpoint")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args()
-    paths = sorted(args.checkpoints)[:: args.every]
+    if args.last < 0:
+        ap.error(f"--last must be >= 0 (0: all), got {args.last}")
+    paths = sorted(args.checkpoints, key=checkpoint_steps)
     if args.last > 0:
         paths = paths[-args.last :]
     policy = average(paths)

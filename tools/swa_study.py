@@ -1,7 +1,7 @@
 """Measures weight averaging on one run's snapshots (RESULTS.md, Learning study, section 19).
 
     python tools/swa_study.py runs/s10/n1-swa-lr3e5/snaps --incumbent pretrained:boxes-n1 \
-        --episodes 1000 --members 300 --windows 5 10 20 0 --json docs/results/s10/swa_lr3e5.json
+        --episodes 1000 --members 300 --windows 5 10 20 40 0 --json docs/results/s10/swa_lr3e5.json
 
 On one set of fresh episodes: the incumbent; the average of the last K snapshots for each
 ``--windows`` K (0: all of them), paired against the incumbent; and each snapshot alone
@@ -21,7 +21,7 @@ import deepig
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from average_weights import average  # noqa: E402
+from average_weights import average, checkpoint_steps  # noqa: E402
 from compare_agents import FRESH_SEED  # noqa: E402
 
 
@@ -44,13 +44,17 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=FRESH_SEED)
     p.add_argument("--json", type=Path)
     args = p.parse_args()
-    snaps = sorted(args.snaps.glob("*.ckpt"))
+    if not 1 <= args.members <= args.episodes:
+        p.error(f"--members must be in [1, --episodes = {args.episodes}], got {args.members}")
+    snaps = sorted(args.snaps.glob("*.ckpt"), key=checkpoint_steps)  # training order
     if not snaps:
         raise SystemExit(f"snaps: no checkpoints in {args.snaps}")
     with tempfile.TemporaryDirectory() as tmp:
         methods: dict[str, str] = {"incumbent": args.incumbent}
-        for k in args.windows:
-            window = snaps if k == 0 or k >= len(snaps) else snaps[-k:]
+        # Each window once: K = 0 and every K beyond the count are the whole run.
+        sizes = sorted({len(snaps) if k <= 0 or k >= len(snaps) else k for k in args.windows})
+        for k in sizes:
+            window = snaps[-k:]
             path = Path(tmp) / f"avg{k}.ckpt"
             average(window).save(path)
             methods[f"average of last {len(window)}"] = str(path)

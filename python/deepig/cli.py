@@ -147,6 +147,8 @@ def _train(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None:
             options[name] = value
+    if "shield_rule" in options:  # a rule implies the shield, as for deepig evaluate
+        options.setdefault("shield", True)
     if args.reward_mode:
         options["reward_mode"] = args.reward_mode
     if args.estimator:
@@ -419,8 +421,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         "--shield-rule",
         choices=SHIELD_RULES,
         default=None,
-        help="with --shield: the shield's rule in training and in the curve's evaluations "
-        "(default intent; positions: the decentralised rule, docs/semantics.md); the agent "
+        help="the shield's rule in training and in the curve's evaluations (implies --shield; "
+        "default intent; positions: the decentralised rule, docs/semantics.md); the agent "
         "then acts with it",
     )
     t.add_argument(

@@ -126,15 +126,19 @@ class Policy:
         else:
             self._shield = isinstance(trainer, dict) and trainer.get("shield") is True
         # The rule as saved; else the one a policy trained through the shield was trained with.
-        rule = self.metadata.get("shield_rule")
+        rule, key = self.metadata.get("shield_rule"), "metadata['shield_rule']"
         if rule is None:
-            rule = trainer.get("shield_rule", "intent") if isinstance(trainer, dict) else "intent"
+            rule = self._trained_rule()
+            key = "metadata['trainer']['shield_rule']"
         if rule not in SHIELD_RULES:
-            raise ValueError(
-                f"metadata['shield_rule'] must be one of {', '.join(SHIELD_RULES)}; got {rule!r}"
-            )
+            raise ValueError(f"{key} must be one of {', '.join(SHIELD_RULES)}; got {rule!r}")
         self._shield_rule = rule
         self._shield_rng = np.random.default_rng(seed)
+
+    def _trained_rule(self) -> Any:
+        """The rule the network was trained through (``metadata["trainer"]``), else intent."""
+        trainer = self.metadata.get("trainer")
+        return trainer.get("shield_rule", "intent") if isinstance(trainer, dict) else "intent"
 
     @property
     def shield(self) -> bool:
@@ -155,11 +159,12 @@ class Policy:
     @property
     def shield_rule(self) -> str:
         """What a lower-indexed robot claims when the shield is on (docs/semantics.md,
-        "Collision shield"): ``"intent"`` (default; the cell it is moving to this step,
-        so each robot must know the moves the lower-indexed robots chose) or
-        ``"positions"`` (every cell it can reach this step: each robot needs only where
-        each other robot is, not where it is going, so execution stays decentralised).
-        Setting it records it in ``metadata["shield_rule"]``."""
+        "Collision shield"): ``"intent"`` (the cell it is moving to this step, so each
+        robot must know the moves the lower-indexed robots chose) or ``"positions"``
+        (every cell it can reach this step: each robot needs only where each other robot
+        is, not where it is going, so execution stays decentralised). Default: the rule
+        the network was trained through (``metadata["trainer"]["shield_rule"]``), else
+        intent. Setting it records it in ``metadata["shield_rule"]``."""
         return self._shield_rule
 
     @shield_rule.setter
@@ -182,7 +187,8 @@ class Policy:
         other._shield = on
         other._shield_rule = rule
         other.metadata["shield"] = on
-        if rule != "intent" or "shield_rule" in other.metadata:
+        # Recorded unless it is what the metadata would give anyway, so that save() keeps it.
+        if rule != self._trained_rule() or "shield_rule" in other.metadata:
             other.metadata["shield_rule"] = rule
         name = strip_shield_label(str(self.metadata.get("name", "DeepIG")))
         other.metadata["name"] = name + shield_label(rule) if on else name

@@ -163,7 +163,8 @@ TEST(GradientWorkerTest, TheShieldRemovesTrainingCollisions) {
 TEST(GradientWorkerTest, TheShieldsRuleIsTheConfigs) {
   // Through the positions rule the robots give way to every cell a lower-indexed robot
   // can reach, not only to where it goes: the same worker steps other worlds than under
-  // the intent rule (more replacements, so other rewards) and still nobody collides.
+  // the intent rule (other replacements, so other rewards), and in these rollouts nobody
+  // collides under either (each robot has a clear move).
   double reward[2] = {0.0, 0.0};
   for (int rule = 0; rule < 2; ++rule) {
     TrainerConfig c = Small(4);

@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "deepig/a3c/rollout_worker.h"
+#include "deepig/a3c/shield.h"
 
 namespace deepig::a3c {
 

@@ -112,10 +112,9 @@ void TrainerConfig::ValidateRollout() const {
   if (shield_penalty > 0 && !shield) {
     Fail("shield_penalty", "pays for the shield's replacements, so it needs shield=True");
   }
-  try {
-    ParseShieldRule(shield_rule);
-  } catch (const std::invalid_argument& e) {
-    Fail("shield_rule", e.what());
+  if (shield_rule != ShieldRuleName(ShieldRule::kIntent) &&
+      shield_rule != ShieldRuleName(ShieldRule::kPositions)) {
+    Fail("shield_rule", "must be one of intent, positions; got '" + shield_rule + "'");
   }
   if (shield_rule != "intent" && !shield) {
     Fail("shield_rule",

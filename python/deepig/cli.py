@@ -29,7 +29,7 @@ from deepig.evaluate import DEFAULT_SEED, evaluate
 from deepig.experiments import EXPERIMENTS, reproduce
 from deepig.planners import NAMES as PLANNER_NAMES
 from deepig.policy import SHIELD_RULES
-from deepig.train import Trainer
+from deepig.train import EXTRA_OPTIONS, Trainer
 from deepig.tune import add_tune_parser, cli_tune
 
 
@@ -137,12 +137,7 @@ def _train(args: argparse.Namespace) -> int:
         "max_grad_norm",
         "tmax",
         "reward_scale",
-        "epochs",
-        "clip_ratio",
-        "normalize_advantage",
-        "shield",
-        "shield_penalty",
-        "shield_rule",
+        *EXTRA_OPTIONS,  # each has its flag (--epochs ... --shield-rule)
     ):
         value = getattr(args, name)
         if value is not None:

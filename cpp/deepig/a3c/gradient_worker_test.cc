@@ -160,26 +160,40 @@ TEST(GradientWorkerTest, TheShieldRemovesTrainingCollisions) {
   EXPECT_EQ(collisions[1], 0);
 }
 
+// Six rollouts of a fresh worker of `c` (untrained network): the reward sum and the
+// agent-steps, checking that no robot collides in any of them.
+struct ShieldedRun {
+  double reward = 0.0;
+  int64_t steps = 0;
+};
+
+ShieldedRun SixShieldedRollouts(const TrainerConfig& c) {
+  ParameterServer server(NetOf(c), c.adam, c.seed);
+  GradientWorker worker(c, 0);
+  worker.SetParams(server.Params().data());
+  ShieldedRun run;
+  for (int k = 0; k < 6; ++k) {
+    const RolloutResult r = worker.Rollout();
+    EXPECT_EQ(r.collisions, 0);
+    run.reward += r.stats.reward;
+    run.steps += r.agent_steps;
+  }
+  return run;
+}
+
 TEST(GradientWorkerTest, TheShieldsRuleIsTheConfigs) {
   // Through the positions rule the robots give way to every cell a lower-indexed robot
   // can reach, not only to where it goes: the same worker steps other worlds than under
   // the intent rule (other replacements, so other rewards), and in these rollouts nobody
   // collides under either (each robot has a clear move).
-  double reward[2] = {0.0, 0.0};
+  ShieldedRun run[2];
   for (int rule = 0; rule < 2; ++rule) {
     TrainerConfig c = Small(4);
     c.shield = true;
     c.shield_rule = rule == 1 ? "positions" : "intent";
-    ParameterServer server(NetOf(c), c.adam, c.seed);
-    GradientWorker worker(c, 0);
-    worker.SetParams(server.Params().data());
-    for (int k = 0; k < 6; ++k) {
-      const RolloutResult r = worker.Rollout();
-      EXPECT_EQ(r.collisions, 0);
-      reward[rule] += r.stats.reward;
-    }
+    run[rule] = SixShieldedRollouts(c);
   }
-  EXPECT_NE(reward[0], reward[1]);
+  EXPECT_NE(run[0].reward, run[1].reward);
 }
 
 TEST(GradientWorkerTest, TheShieldPenaltyChangesOnlyTheRewards) {
@@ -187,26 +201,17 @@ TEST(GradientWorkerTest, TheShieldPenaltyChangesOnlyTheRewards) {
   // nothing from the action stream and the parameters stay put), so over six rollouts it
   // sees what the one without sees, except that the robots the shield made give way are
   // paid -5: a lower reward sum.
-  double reward[2] = {0.0, 0.0};
-  int64_t steps[2] = {0, 0};
+  ShieldedRun run[2];
   for (int paid = 0; paid < 2; ++paid) {
     TrainerConfig c = Small(4);
     c.shield = true;
     c.shield_penalty = paid == 1 ? 5.0 : 0.0;
-    ParameterServer server(NetOf(c), c.adam, c.seed);
-    GradientWorker worker(c, 0);
-    worker.SetParams(server.Params().data());
-    for (int k = 0; k < 6; ++k) {
-      const RolloutResult r = worker.Rollout();
-      EXPECT_EQ(r.collisions, 0);
-      reward[paid] += r.stats.reward;
-      steps[paid] += r.agent_steps;
-    }
+    run[paid] = SixShieldedRollouts(c);
   }
-  EXPECT_EQ(steps[0], steps[1]);
+  EXPECT_EQ(run[0].steps, run[1].steps);
   // At least one replacement (TheShieldRemovesTrainingCollisions: these rollouts collide
   // without the shield), each lowering the sum by 5 plus what the move would have earned.
-  EXPECT_LT(reward[1], reward[0] - 4.0);
+  EXPECT_LT(run[1].reward, run[0].reward - 4.0);
 }
 
 TEST(GradientWorkerTest, RejectsBadRolloutOptions) {

@@ -34,7 +34,7 @@ def paired(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
 def main() -> None:
     """Command-line entry point."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("snaps", type=Path, help="a folder of checkpoints, in training order by name")
+    p.add_argument("snaps", type=Path, help="a folder of checkpoints (ordered by agent-steps)")
     p.add_argument("--incumbent", default="pretrained:boxes-n1")
     p.add_argument("--task", default="boxes")
     p.add_argument("--robots", type=int, default=1)
@@ -46,7 +46,8 @@ def main() -> None:
     args = p.parse_args()
     if not 1 <= args.members <= args.episodes:
         p.error(f"--members must be in [1, --episodes = {args.episodes}], got {args.members}")
-    snaps = sorted(args.snaps.glob("*.ckpt"), key=checkpoint_steps)  # training order
+    steps = {s: checkpoint_steps(s) for s in args.snaps.glob("*.ckpt")}
+    snaps = sorted(steps, key=steps.__getitem__)  # training order
     if not snaps:
         raise SystemExit(f"snaps: no checkpoints in {args.snaps}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -89,11 +90,10 @@ def main() -> None:
         member_rows = []
         for s in snaps:
             a = members[s.stem].auc
-            steps = int(deepig.Policy.load(s).metadata.get("env_steps", -1))
             member_rows.append(
                 {
                     "snapshot": s.name,
-                    "env_steps": steps,
+                    "env_steps": steps[s],
                     "auc_mean": float(a.mean()),
                     "vs_incumbent": float((a - inc_m).mean()),
                 }

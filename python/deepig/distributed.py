@@ -40,6 +40,7 @@ from deepig.curves import plot_run_curve
 from deepig.datasets import task_fields
 from deepig.policy import Policy
 from deepig.train import (
+    EXTRA_OPTIONS,
     TABLE_I,
     RunFiles,
     check_option,
@@ -397,23 +398,12 @@ class DistributedTrainer(RunFiles):
             )
         for k in several:
             options.pop(k)
-        if "shield" in options:
-            if check_option("shield", options.pop("shield")):
+        # The shield's options are accepted only at their defaults (shield off).
+        for key in ("shield", "shield_rule", "shield_penalty"):
+            if key in options and check_option(key, options.pop(key)) != EXTRA_OPTIONS[key]:
                 raise ValueError(
-                    "shield: the collision shield is an option of the local trainer only "
+                    f"{key}: the collision shield is an option of the local trainer only "
                     "(deepig.Trainer)"
-                )
-        if "shield_rule" in options:
-            if check_option("shield_rule", options.pop("shield_rule")) != "intent":
-                raise ValueError(
-                    "shield_rule: the collision shield is an option of the local trainer "
-                    "only (deepig.Trainer)"
-                )
-        if "shield_penalty" in options:
-            if check_option("shield_penalty", options.pop("shield_penalty")) != 0:
-                raise ValueError(
-                    "shield_penalty: the collision shield is an option of the local trainer "
-                    "only (deepig.Trainer)"
                 )
         unsupported = {"threads", "units_per_thread", "eval_greedy"} & set(options)
         if unsupported:

@@ -158,6 +158,10 @@ def test_bad_input_is_a_value_error_naming_the_parameter(tmp_path):
         DistributedTrainer(minutes=1, shield_penalty=1.0)
     with pytest.raises(ValueError, match="shield_rule: the collision shield is an option"):
         DistributedTrainer(minutes=1, shield_rule="positions")
+    with pytest.raises(ValueError, match="avoidance_coef: learned avoidance is an option"):
+        DistributedTrainer(minutes=1, avoidance_coef=0.5)
+    with pytest.raises(ValueError, match="avoidance_rule: learned avoidance is an option"):
+        DistributedTrainer(minutes=1, avoidance_rule="moves")
     other = tmp_path / "16x16.ckpt"
     _core.ParameterServer(16, 16).save(str(other))
     with pytest.raises(ValueError, match="resume: checkpoint is for another architecture"):

@@ -191,6 +191,33 @@ def shield_sampled(
     return out
 
 
+def safe_moves(world, moves=None) -> np.ndarray:
+    """[robots x 4]: a move is safe when its cell is beyond the collision distance of every
+    cell another robot can reach this step or, given ``moves`` (the "moves" rule), of the
+    cells the other robots move to (docs/training.md, "Learned avoidance")."""
+    cfg = world.config
+    pos = np.asarray(world.positions)
+    n = len(pos)
+
+    def target(m: int, a: int) -> tuple[int, int]:
+        r, c = int(pos[m, 0]) + MOVES[a][0], int(pos[m, 1]) + MOVES[a][1]
+        if 0 <= r < cfg.rows and 0 <= c < cfg.cols:
+            return (r, c)
+        return (int(pos[m, 0]), int(pos[m, 1]))
+
+    safe = np.ones((n, 4), dtype=bool)
+    for m in range(n):
+        for a in range(4):
+            cell = target(m, a)
+            for k in range(n):
+                others = range(4) if moves is None else [int(moves[k])]
+                for b in others if k != m else []:
+                    q = target(k, b)
+                    if cfg.delta * np.hypot(cell[0] - q[0], cell[1] - q[1]) <= cfg.eta:
+                        safe[m, a] = False
+    return safe
+
+
 class Replay:
     """A Python GradientWorker: the same worlds, action stream and network (in torch)."""
 
@@ -205,9 +232,12 @@ class Replay:
         shield=False,
         shield_penalty=0.0,
         shield_rule="intent",
+        avoidance_coef=0.0,
+        avoidance_rule="reachable",
         **hyper,
     ):
         self.config, self.units, self.tmax = config, units, tmax
+        self.avoidance_coef, self.avoidance_rule = avoidance_coef, avoidance_rule
         self.shield, self.shield_penalty = shield, shield_penalty
         self.shield_rule = shield_rule
         self.n = config.num_robots
@@ -251,6 +281,7 @@ class Replay:
             probs=[],
             executed=[],
             world_rewards=[],
+            safe=[],
         )
         h, c = self.h, self.c
         with torch.no_grad():
@@ -263,13 +294,17 @@ class Replay:
                     [sample_inverse_cdf(lp[b], self.rng.uniform()) for b in range(self.batch)]
                 )
                 executed = actions.copy()
+                safe = []
                 for u, world in enumerate(self.worlds):
                     part = slice(u * self.n, (u + 1) * self.n)
                     if self.shield:
                         executed[part] = shield_sampled(
                             world, lp[part], actions[part], self.rng, self.shield_rule
                         )
+                    moves = executed[part] if self.avoidance_rule == "moves" else None
+                    safe.append(safe_moves(world, moves))
                     world.step(executed[part])
+                rec["safe"].append(np.concatenate(safe))
                 rec["executed"].append(executed)
                 rewards = np.concatenate([w.rewards for w in self.worlds]).astype(np.float64)
                 rec["world_rewards"].append(rewards.copy())
@@ -309,11 +344,12 @@ class Replay:
         if variant == "lstm_kept_across_episodes" and rec["first_in_episode"]:
             h, c = rec["prev_end_state"]
         self.model.zero_grad()
-        values, logps, entropies = [], [], []
+        values, logps, entropies, lps = [], [], [], []
         for t, obs in enumerate(rec["obs"]):
             h_before, c_before = h, c
             v, logits, (h, c) = self.model(obs, (h, c))
             lp = F.log_softmax(logits, -1)
+            lps.append(lp)
             values.append(v[:, 0])
             scored = rec["executed" if variant == "loss_on_shielded_actions" else "actions"][t]
             logps.append(lp[torch.arange(self.batch), torch.from_numpy(scored)])
@@ -350,6 +386,13 @@ class Replay:
             gae = gae * gamma * lam + delta
             policy_loss = policy_loss - logps[i] * gae - self.hyper["entropy_coef"] * entropies[i]
         loss = (policy_loss + self.hyper["value_coef"] * value_loss).sum()
+        if self.avoidance_coef > 0 and variant != "avoidance_ignored":
+            # coef * -log P(safe move) where a robot has safe and unsafe moves.
+            for t, lp in enumerate(lps):
+                safe = torch.from_numpy(rec["safe"][t])
+                some = safe.any(1) & ~safe.all(1)
+                log_safe = torch.logsumexp(lp.masked_fill(~safe, float("-inf")), 1)
+                loss = loss - self.avoidance_coef * log_safe[some].sum()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.max_grad_norm)
         grad = torch.cat([p.grad.reshape(-1) for p in self.model.parameters()]).numpy().copy()
@@ -500,6 +543,41 @@ def test_shield_penalty_pays_the_robots_that_gave_way():
         replaced += moved
     assert replaced > 0
     assert worst > 1e-2, worst
+
+
+@pytest.mark.parametrize("rule", ["reachable", "moves"])
+def test_avoidance_term_teaches_the_safe_moves(rule):
+    """With avoidance_coef = 0.5 the worker's gradient and loss equal a torch replay's
+    whose loss adds 0.5 * -log P(safe move) (the safe moves of ``rule`` computed here, in
+    NumPy), over eight rollouts of three robots on a 3 x 3 grid, and not the replay's
+    without the term; the worlds step the sampled moves (no shield)."""
+    config = deepig.make_config(rows=3, cols=3, nt=6, num_robots=3, obs_height=6, obs_width=6)
+    mixed, worst = 0, 0.0
+    for _, rec, grad, replay in _agreeing_rollouts(
+        config, 8, avoidance_coef=0.5, avoidance_rule=rule
+    ):
+        assert all((a == e).all() for a, e in zip(rec["actions"], rec["executed"]))
+        some = sum(int((s.any(1) & ~s.all(1)).sum()) for s in rec["safe"])
+        if some:
+            worst = max(worst, _rel(replay.gradient(rec, "avoidance_ignored")[0], grad))
+        mixed += some
+    assert mixed > 0
+    assert worst > 1e-2, worst
+
+
+def test_avoidance_coef_is_checked_by_the_worker():
+    """avoidance_coef outside [0, 100], NaN or of the wrong type, and an unknown
+    avoidance_rule, are refused by name."""
+    config = deepig.make_config(rows=3, cols=3, nt=6, num_robots=2, obs_height=6, obs_width=6)
+    for bad in (-0.1, float("nan"), 101.0, float("inf")):
+        with pytest.raises(ValueError, match="avoidance_coef"):
+            _core.GradientWorker(config, index=0, seed=1, avoidance_coef=bad)
+    with pytest.raises(ValueError, match="avoidance_rule"):
+        _core.GradientWorker(config, index=0, seed=1, avoidance_rule="nearest")
+    with pytest.raises(ValueError, match="avoidance_rule must be one of reachable, moves"):
+        deepig.Trainer(robots=2, agent_steps=1000, avoidance_rule="all")
+    with pytest.raises((TypeError, ValueError), match="avoidance_coef"):
+        deepig.Trainer(robots=2, agent_steps=1000, avoidance_coef="much")
 
 
 def test_shield_penalty_needs_the_shield():

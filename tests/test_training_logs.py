@@ -68,6 +68,10 @@ def test_rows_carry_training_statistics(run):
     # The IG reward is >= 0 and a collision is -1, so the mean reward lies in [-1, 1] and
     # here, with two robots on 6 x 6, the first rows see collisions during training.
     assert any(r["train_collision_rate"] > 0 for r in trained)
+    # Two robots on 6 x 6 meet, and an untrained policy puts about a quarter of its mass on
+    # each move, some of them unsafe (docs/training.md, "Learned avoidance").
+    assert all(0 <= r["unsafe_mass"] <= 1 for r in trained)
+    assert any(r["unsafe_mass"] > 0 for r in trained)
     # Robot-steps summarised add up to the agent-steps trained (the first row has none).
     assert sum(r["train_robot_steps"] for r in tr.rows) == tr.agent_steps
 
@@ -75,7 +79,7 @@ def test_rows_carry_training_statistics(run):
 def test_curve_csv_has_the_statistics(run):
     _, out = run
     curve = deepig.read_learning_curve(out / "learning_curve.csv")
-    for key in STAT_KEYS + ("steps_per_second", "train_collision_rate"):
+    for key in STAT_KEYS + ("steps_per_second", "train_collision_rate", "unsafe_mass"):
         assert key in curve
     assert curve["entropy"][0] == 0.0 and curve["entropy"][-1] > 0
 
@@ -91,7 +95,12 @@ def test_tensorboard_has_every_row(run):
     for r in tr.rows:
         if r["train_updates"] > 0:
             assert entropy[r["env_steps"]] == pytest.approx(r["entropy"], rel=1e-6)
-    for tag in ("train/grad_norm", "train/value_loss", "perf/agent_steps_per_second"):
+    for tag in (
+        "train/grad_norm",
+        "train/value_loss",
+        "train/unsafe_mass",
+        "perf/agent_steps_per_second",
+    ):
         assert tag in scalars
 
 

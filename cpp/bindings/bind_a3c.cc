@@ -203,6 +203,7 @@ py::dict CurveRowToDict(const a3c::CurveRow& r) {
   d["grad_norm"] = t.grad_norm;
   d["mean_reward"] = t.mean_reward;
   d["train_collision_rate"] = t.collision_rate;
+  d["unsafe_mass"] = t.unsafe_mass;
   return d;
 }
 

@@ -29,7 +29,7 @@ from deepig.evaluate import DEFAULT_SEED, evaluate
 from deepig.experiments import EXPERIMENTS, reproduce
 from deepig.planners import NAMES as PLANNER_NAMES
 from deepig.policy import SHIELD_RULES
-from deepig.train import EXTRA_OPTIONS, Trainer
+from deepig.train import AVOIDANCE_RULES, EXTRA_OPTIONS, Trainer
 from deepig.tune import add_tune_parser, cli_tune
 
 
@@ -419,6 +419,22 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         help="the shield's rule in training and in the curve's evaluations (implies --shield; "
         "default intent; positions: the decentralised rule, docs/semantics.md); the agent "
         "then acts with it",
+    )
+    t.add_argument(
+        "--avoidance-coef",
+        type=float,
+        default=None,
+        metavar="C",
+        help="learned collision avoidance: add C x -log P(safe move) to each robot's loss, "
+        "a move being safe when no other robot can reach its cell this step; the network "
+        "then acts alone, with no shield (docs/training.md)",
+    )
+    t.add_argument(
+        "--avoidance-rule",
+        choices=AVOIDANCE_RULES,
+        default=None,
+        help="which moves --avoidance-coef counts safe: reachable (default: no other robot "
+        "can reach the cell this step) or moves (no other robot moves to it this step)",
     )
     t.add_argument(
         "--ray",

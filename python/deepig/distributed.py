@@ -405,6 +405,12 @@ class DistributedTrainer(RunFiles):
                     f"{key}: the collision shield is an option of the local trainer only "
                     "(deepig.Trainer)"
                 )
+        for key in ("avoidance_coef", "avoidance_rule"):
+            if key in options and check_option(key, options.pop(key)) != EXTRA_OPTIONS[key]:
+                raise ValueError(
+                    f"{key}: learned avoidance is an option of the local trainer only "
+                    "(deepig.Trainer)"
+                )
         unsupported = {"threads", "units_per_thread", "eval_greedy"} & set(options)
         if unsupported:
             raise ValueError(

@@ -120,25 +120,34 @@ TRAINING_STATS = (
     "steps_per_second",
 )
 
+#: Drawn as well when a curve has them (several robots: the training collision rate and
+#: the probability the policy puts on unsafe moves, docs/training.md "Learned avoidance").
+TEAM_STATS = ("train_collision_rate", "unsafe_mass")
+
 
 def plot_training_stats(
     curves: Mapping[str, PathLike], out: PathLike, title: str = "Training statistics"
 ) -> Path:
     """One panel per training statistic (held-out AUC, policy entropy, losses, value
-    error, gradient norm, reward, agent-steps/s) against agent-steps, one line per run."""
+    error, gradient norm, reward, agent-steps/s; with curves that have them, the
+    training collision rate and the unsafe mass) against agent-steps, one line per run."""
     _check_mapping(curves, "curves", "labels to learning-curve CSV paths")
     out = _check_out(out)
     _check_title(title)
     read = {label: _read_curve(path, f"curves[{label!r}]") for label, path in curves.items()}
+    team = any(c and "unsafe_mass" in c for c in read.values())
+    keys = TRAINING_STATS + (TEAM_STATS if team else ())
+    cols = (len(keys) + 1) // 2
     plt = _pyplot()
-    fig, axes = plt.subplots(2, 4, figsize=(14, 6))
+    fig, axes = plt.subplots(2, cols, figsize=(3.5 * cols, 6))
     for label, c in read.items():
         if not c or "entropy" not in c:
             continue
         xs = np.array(c["env_steps"][1:])
-        for ax, key in zip(axes.flat, TRAINING_STATS):
-            ax.plot(xs, c[key][1:], label=label, lw=1)
-    for ax, key in zip(axes.flat, TRAINING_STATS):
+        for ax, key in zip(axes.flat, keys):
+            if key in c:
+                ax.plot(xs, c[key][1:], label=label, lw=1)
+    for ax, key in zip(axes.flat, keys):
         ax.set_title(key, fontsize=9)
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=7)

@@ -24,6 +24,7 @@ TAGS: dict[str, str] = {
     "grad_norm": "train/grad_norm",
     "mean_reward": "train/mean_reward",
     "train_collision_rate": "train/collision_rate",
+    "unsafe_mass": "train/unsafe_mass",
     "steps_per_second": "perf/agent_steps_per_second",
 }
 

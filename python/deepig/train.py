@@ -59,8 +59,8 @@ PRESETS: dict[str, dict[str, Any]] = {
 DEFAULT_PRESET = "tuned"
 
 #: Options beside Table I: several epochs per rollout (a PPO-style update, 1 = A3C),
-#: advantage normalisation, the collision shield, the reward for the moves it replaces
-#: and its rule (docs/training.md).
+#: advantage normalisation, the collision shield, the reward for the moves it replaces,
+#: its rule, and the learned-avoidance term (docs/training.md).
 EXTRA_OPTIONS: dict[str, Any] = {
     k: _CORE_DEFAULTS[k]
     for k in (
@@ -70,8 +70,15 @@ EXTRA_OPTIONS: dict[str, Any] = {
         "shield",
         "shield_penalty",
         "shield_rule",
+        "avoidance_coef",
+        "avoidance_rule",
     )
 }
+
+#: Which moves learned avoidance counts safe (docs/training.md, "Learned avoidance"):
+#: those whose cell no other robot can reach this step, or those whose cell no other
+#: robot moves to this step.
+AVOIDANCE_RULES = ("reachable", "moves")
 
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
 
@@ -85,6 +92,12 @@ def check_option(key: str, value: Any) -> Any:
     default = _OPTION_DEFAULTS[key]
     if key == "shield_rule":
         return check_shield_rule(value)
+    if key == "avoidance_rule":
+        if not isinstance(value, str) or value not in AVOIDANCE_RULES:
+            raise ValueError(
+                f"avoidance_rule must be one of {', '.join(AVOIDANCE_RULES)}; got {value!r}"
+            )
+        return value
     if isinstance(default, bool):
         return check_bool(key, value)
     if isinstance(default, int):
@@ -275,6 +288,14 @@ def run_options(
             "trains without it (pass shield_penalty= / --shield-penalty to keep it)",
             stacklevel=3,
         )
+    taught = was.get("avoidance_coef") if isinstance(was, dict) else None
+    if isinstance(taught, (int, float)) and taught > 0 and "avoidance_coef" not in options:
+        warnings.warn(
+            f"resume: the checkpoint was trained with avoidance_coef={taught} "
+            f"(avoidance_rule={was.get('avoidance_rule', 'reachable')!r}); this run "
+            "trains without it (pass avoidance_coef= / --avoidance-coef to keep it)",
+            stacklevel=3,
+        )
     rule = was.get("shield_rule") if isinstance(was, dict) else None
     if (
         rule not in (None, "intent")
@@ -439,7 +460,9 @@ class Trainer(RunFiles):
             :data:`EXTRA_OPTIONS` (``epochs``, ``clip_ratio``, ``normalize_advantage``,
             ``shield``: training through the collision shield, ``shield_penalty``: the
             reward -shield_penalty for a sampled move the shield replaced, ``shield_rule``:
-            its rule, ``"intent"`` or ``"positions"``; docs/training.md) and
+            its rule, ``"intent"`` or ``"positions"``, ``avoidance_coef``: the weight of
+            the learned-avoidance term, -log P(safe move), ``avoidance_rule``: which moves
+            are safe, ``"reachable"`` or ``"moves"``; docs/training.md) and
             environment config fields (``rows``, ``reward_mode``, ``noise_std``, ``view``,
             ...); they override the preset's.
     """

@@ -53,6 +53,7 @@ REPORTED_METRICS: dict[str, str] = {
     "grad_norm": "grad_norm",
     "mean_reward": "mean_reward",
     "train_collision_rate": "train_collision_rate",
+    "unsafe_mass": "unsafe_mass",
     "train_updates": "train_updates",
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "deepig/a3c/avoidance.h"
 #include "deepig/a3c/policy.h"
 #include "deepig/a3c/shield.h"
 #include "deepig/nn/a3c_loss.h"
@@ -41,7 +42,8 @@ GradientWorker::GradientWorker(const TrainerConfig& config, int index)
       hidden_(model_.hidden()),
       actions_(model_.actions()),
       plane_(static_cast<size_t>(config.env.obs_height) * config.env.obs_width),
-      shield_rule_(ParseShieldRule(config_.shield_rule)) {
+      shield_rule_(ParseShieldRule(config_.shield_rule)),
+      avoidance_rule_(ParseAvoidanceRule(config_.avoidance_rule)) {
   uint64_t s = config.seed * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(index) + 1;
   rng_.Seed(SplitMix64(&s));
   for (int u = 0; u < units_; ++u) {
@@ -69,6 +71,7 @@ GradientWorker::GradientWorker(const TrainerConfig& config, int index)
   dlogits_.resize(tm * b * actions_);
   actions_taken_.resize(tm * b);
   shielded_.resize(static_cast<size_t>(robots_));
+  if (robots_ > 1) safe_.resize(tm * b * actions_);
   bootstrap_.resize(b);
   step_logp_.resize(b * actions_);
   if (config.epochs > 1 || config.normalize_advantage) {
@@ -130,6 +133,15 @@ RolloutResult GradientWorker::Rollout() {
                       /*greedy=*/false, &rng_, shielded_.data(), shield_rule_);
         unit_actions = shielded_.data();
       }
+      if (!safe_.empty()) {
+        // Which moves are safe, from where the robots are before they move (and, by the
+        // moves rule, where the others go).
+        uint8_t* safe = safe_.data() + (t * b + static_cast<size_t>(u) * robots_) * actions_;
+        for (int m = 0; m < robots_; ++m) {
+          SafeMoves(w.config(), w.positions(), m, safe + m * actions_, avoidance_rule_,
+                    unit_actions);
+        }
+      }
       w.Step(unit_actions);
       float* unit_rewards = rew_t + u * robots_;
       std::copy(w.rewards().begin(), w.rewards().end(), unit_rewards);
@@ -188,7 +200,24 @@ RolloutResult GradientWorker::Rollout() {
   return result;
 }
 
+void GradientWorker::AddAvoidance(RolloutResult* result) {
+  const size_t n = static_cast<size_t>(last_steps_) * batch_;
+  double total = 0.0, unsafe = 0.0;
+  for (size_t k = 0; k < n; ++k) {
+    const size_t off = k * actions_;
+    unsafe += UnsafeMass(log_probs_.data() + off, safe_.data() + off, actions_);
+    if (config_.avoidance_coef > 0) {
+      total += AvoidanceTerm(log_probs_.data() + off, safe_.data() + off, actions_,
+                             config_.avoidance_coef, dlogits_.data() + off);
+    }
+  }
+  result->unsafe_mass = unsafe;
+  result->avoidance = total;
+  result->loss += total;
+}
+
 void GradientWorker::Backward(RolloutResult* result) {
+  if (!safe_.empty()) AddAvoidance(result);
   double sq_norm = 0.0;
   model_.BackwardRollout(params_.data(), cache_ptrs_.data(), last_steps_, dvalues_.data(),
                          dlogits_.data(), nullptr, nullptr, grads_.data(), nullptr, nullptr, &pack_,

@@ -16,6 +16,7 @@
 #include <memory>
 #include <vector>
 
+#include "deepig/a3c/avoidance.h"
 #include "deepig/a3c/shield.h"
 #include "deepig/a3c/trainer_config.h"
 #include "deepig/common/rng.h"
@@ -32,6 +33,10 @@ struct RolloutResult {
   double grad_norm = 0.0;  // global L2 norm of the gradient before clipping
   int collisions = 0;      // robot-steps with a collision
   nn::A3cStats stats;      // the loss's terms summed over the rollout's robot-steps
+  double avoidance = 0.0;  // the avoidance term summed (part of loss; avoidance.h)
+  // pi's probability on unsafe moves (avoidance.h), summed over the robot-steps (0 with
+  // one robot): how much the policy risks a collision.
+  double unsafe_mass = 0.0;
 };
 
 class GradientWorker {
@@ -68,6 +73,10 @@ class GradientWorker {
   // The PPO loss of the stored rollout for the log-probabilities and values in
   // log_probs_ / values_, backward, clipping; fills the result's loss, stats, grad_norm.
   void PpoGradient(RolloutResult* result);
+  // The result's unsafe_mass and, with avoidance_coef > 0, the avoidance term's gradient
+  // (avoidance.h) for the stored rollout's safe moves and log_probs_ added to dlogits_,
+  // and the term to the result's loss.
+  void AddAvoidance(RolloutResult* result);
   void Backward(RolloutResult* result);
 
   TrainerConfig config_;
@@ -89,8 +98,10 @@ class GradientWorker {
   int last_steps_ = 0;
   std::vector<const nn::ActorCriticCache<float>*> cache_ptrs_;
   std::vector<int> actions_taken_;
+  std::vector<uint8_t> safe_;                     // [tmax][batch][actions] with several robots
   std::vector<int> shielded_;                     // one unit's actions after the collision shield
   ShieldRule shield_rule_ = ShieldRule::kIntent;  // config_.shield_rule, parsed once
+  AvoidanceRule avoidance_rule_ = AvoidanceRule::kReachable;  // config_.avoidance_rule
 };
 
 }  // namespace deepig::a3c

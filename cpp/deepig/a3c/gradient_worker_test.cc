@@ -214,8 +214,81 @@ TEST(GradientWorkerTest, TheShieldPenaltyChangesOnlyTheRewards) {
   EXPECT_LT(run[1].reward, run[0].reward - 4.0);
 }
 
+TEST(GradientWorkerTest, TheAvoidanceTermAddsToTheLossAndNotToTheWorlds) {
+  // With avoidance_coef the worker steps the same worlds (the term draws nothing from the
+  // action stream), so each rollout's agent-steps, collisions and A3C terms are those of
+  // the worker without it; its loss is larger by the term (avoidance.h), which is positive
+  // where four robots on a 6 x 6 grid meet, and so the gradient differs.
+  TrainerConfig plain = Small(4), avoid = plain;
+  avoid.avoidance_coef = 0.5;
+  ParameterServer server(NetOf(plain), plain.adam, plain.seed);
+  GradientWorker w0(plain, 0), w1(avoid, 0);
+  w0.SetParams(server.Params().data());
+  w1.SetParams(server.Params().data());
+  double term = 0.0, unsafe = 0.0;
+  for (int k = 0; k < 6; ++k) {
+    SCOPED_TRACE(k);
+    const RolloutResult r0 = w0.Rollout(), r1 = w1.Rollout();
+    EXPECT_EQ(r0.agent_steps, r1.agent_steps);
+    EXPECT_EQ(r0.collisions, r1.collisions);
+    EXPECT_EQ(r0.avoidance, 0.0);
+    EXPECT_GE(r1.avoidance, 0.0);
+    EXPECT_NEAR(r1.loss - r1.avoidance, r0.loss, 1e-4 * std::max(1.0, std::fabs(r0.loss)));
+    EXPECT_NEAR(r1.stats.policy_loss, r0.stats.policy_loss, 1e-5);
+    // pi's probability on unsafe moves is reported with or without the term.
+    EXPECT_NEAR(r1.unsafe_mass, r0.unsafe_mass, 1e-6 * std::max(1.0, r0.unsafe_mass));
+    term += r1.avoidance;
+    unsafe += r0.unsafe_mass;
+    if (r1.avoidance > 0) {
+      EXPECT_GT(MaxAbsDiff(w0.grads(), w1.grads()), 1e-7);
+    }
+  }
+  EXPECT_GT(term, 0.0);
+  EXPECT_GT(unsafe, 0.0);
+  // One robot has no unsafe move.
+  GradientWorker alone(Small(1), 0);
+  ParameterServer one(NetOf(Small(1)), plain.adam, plain.seed);
+  alone.SetParams(one.Params().data());
+  EXPECT_EQ(alone.Rollout().unsafe_mass, 0.0);
+}
+
+TEST(GradientWorkerTest, TheAvoidanceRuleIsTheConfigs) {
+  // The same worlds under either rule (neither draws from the action stream), but the
+  // moves rule bars only the cells the others go to, a subset of the cells they can reach:
+  // a smaller term and unsafe mass over the same rollouts.
+  double term[2] = {0, 0}, unsafe[2] = {0, 0};
+  int64_t steps[2] = {0, 0};
+  for (int rule = 0; rule < 2; ++rule) {
+    TrainerConfig c = Small(4);
+    c.avoidance_coef = 0.5;
+    c.avoidance_rule = rule == 1 ? "moves" : "reachable";
+    ParameterServer server(NetOf(c), c.adam, c.seed);
+    GradientWorker w(c, 0);
+    w.SetParams(server.Params().data());
+    for (int k = 0; k < 6; ++k) {
+      const RolloutResult r = w.Rollout();
+      term[rule] += r.avoidance;
+      unsafe[rule] += r.unsafe_mass;
+      steps[rule] += r.agent_steps;
+    }
+  }
+  EXPECT_EQ(steps[0], steps[1]);
+  EXPECT_GT(term[1], 0.0);
+  EXPECT_LT(term[1], term[0]);
+  EXPECT_LT(unsafe[1], unsafe[0]);
+}
+
 TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
   TrainerConfig c = Small(1);
+  c.avoidance_rule = "nearest";
+  EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  c.avoidance_rule = "moves";
+  EXPECT_NO_THROW(GradientWorker(c, 0));
+  for (double bad : {-0.1, 101.0, std::nan("")}) {
+    c.avoidance_coef = bad;
+    EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  }
+  c.avoidance_coef = 0.0;
   c.shield_penalty = 1;  // needs the shield
   EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
   c.shield = true;

@@ -14,7 +14,7 @@ std::string LearningCurve::Header(bool training_stats) {
   std::string h = "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate";
   if (training_stats) {
     h += ",steps_per_second,entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,"
-         "train_collision_rate";
+         "train_collision_rate,unsafe_mass";
   }
   return h;
 }
@@ -65,12 +65,14 @@ void LearningCurve::Append(const CurveRow& row) const {
   std::ifstream probe(path);
   const bool fresh = !probe.good() || probe.peek() == std::ifstream::traits_type::eof();
   // A curve that exists keeps its columns: six when it was begun without the training
-  // columns (an older version, or the Ray trainer), all fourteen otherwise (a trainer
-  // without training statistics then writes them as 0, as a run's first row has them).
+  // columns (an older version, or the Ray trainer), fourteen when begun before the
+  // unsafe_mass column, all fifteen otherwise (a trainer without training statistics then
+  // writes them as 0, as a run's first row has them).
   std::string header;
   if (!fresh) std::getline(probe, header);
   const bool six_columns =
       fresh ? !options_.training_stats : header.find("entropy") == std::string::npos;
+  const bool unsafe_column = fresh || header.find("unsafe_mass") != std::string::npos;
   probe.close();
   std::ofstream out(path, std::ios::app);
   if (!out) throw std::invalid_argument("cannot write learning curve '" + path + "'");
@@ -86,6 +88,10 @@ void LearningCurve::Append(const CurveRow& row) const {
                   row.steps_per_second, t.entropy, t.policy_loss, t.value_loss, t.value_error,
                   t.grad_norm, t.mean_reward, t.collision_rate);
     out << line;
+    if (unsafe_column) {
+      std::snprintf(line, sizeof(line), ",%.6f", t.unsafe_mass);
+      out << line;
+    }
   }
   out << "\n";
 }

@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "deepig/a3c/avoidance.h"
 #include "deepig/a3c/shield.h"
 #include "deepig/env/vec_env.h"
 
@@ -59,6 +60,10 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
                       "reward -shield_penalty for a sampled action the shield replaced"),
       DEEPIG_FIELD_AS(TrainerConfig, "shield_rule", shield_rule,
                       "the collision shield's rule: intent or positions"),
+      DEEPIG_FIELD_AS(TrainerConfig, "avoidance_coef", avoidance_coef,
+                      "weight of -log P(safe move) in the loss (learned avoidance)"),
+      DEEPIG_FIELD_AS(TrainerConfig, "avoidance_rule", avoidance_rule,
+                      "which moves learned avoidance counts safe: reachable or moves"),
       DEEPIG_FIELD_AS(TrainerConfig, "threads", threads, "worker threads"),
       DEEPIG_FIELD_AS(TrainerConfig, "units_per_thread", units_per_thread,
                       "basic units (environments) per thread"),
@@ -86,8 +91,9 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
 
 const std::vector<std::string>& TrainerConfig::RolloutOptionNames() {
   static const std::vector<std::string> names = {
-      "units_per_thread", "tmax",         "gamma",  "gae_lambda",     "value_coef", "entropy_coef",
-      "max_grad_norm",    "reward_scale", "shield", "shield_penalty", "shield_rule"};
+      "units_per_thread", "tmax",           "gamma",         "gae_lambda", "value_coef",
+      "entropy_coef",     "max_grad_norm",  "reward_scale",  "shield",     "shield_penalty",
+      "shield_rule",      "avoidance_coef", "avoidance_rule"};
   return names;
 }
 
@@ -119,6 +125,11 @@ void TrainerConfig::ValidateRollout() const {
   if (shield_rule != "intent" && !shield) {
     Fail("shield_rule",
          "is the collision shield's rule, so '" + shield_rule + "' needs shield=True");
+  }
+  RequireInRange("avoidance_coef", avoidance_coef, 0.0, kMaxAvoidanceCoef);
+  if (avoidance_rule != AvoidanceRuleName(AvoidanceRule::kReachable) &&
+      avoidance_rule != AvoidanceRuleName(AvoidanceRule::kMoves)) {
+    Fail("avoidance_rule", "must be one of reachable, moves; got '" + avoidance_rule + "'");
   }
   if (units_per_thread < 1 || units_per_thread > 4096)
     Fail("units_per_thread", "must be in [1, 4096]");

@@ -13,6 +13,9 @@
 
 namespace deepig::a3c {
 
+// The largest avoidance_coef accepted.
+inline constexpr double kMaxAvoidanceCoef = 100.0;
+
 struct TrainerConfig {
   Config env;           // the task (generator, robots, grid, reward mode, ...)
   nn::A3cHyper hyper;   // gamma 0.7, GAE lambda 1, value 0.5, entropy 0.01
@@ -37,6 +40,13 @@ struct TrainerConfig {
   // The shield's rule (ShieldRule, by its name: "intent" or "positions"; docs/semantics.md)
   // in training and in the held-out evaluations; a rule other than "intent" needs shield.
   std::string shield_rule = "intent";
+  // Learned avoidance (avoidance.h, docs/training.md): each robot-step adds
+  // avoidance_coef * -log P(the robot's move is safe) to the loss, a move being safe when
+  // no other robot can reach its cell this step. 0: the paper's loss.
+  double avoidance_coef = 0.0;
+  // Which moves count as safe (AvoidanceRule by its name: "reachable" or "moves"), for
+  // the term and for the unsafe_mass statistic.
+  std::string avoidance_rule = "reachable";
   int threads = 2;           // worker threads
   int units_per_thread = 8;  // basic units (environments) each thread steps together (the study's)
   uint64_t seed = 0;

@@ -50,12 +50,14 @@ TEST(TrainerTest, TrainsResumesAndWritesCurve) {
   EXPECT_EQ(header,
             "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate,steps_per_second,"
             "entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,"
-            "train_collision_rate");
+            "train_collision_rate,unsafe_mass");
   // A trained row carries the updates' statistics (TrainingStats).
   EXPECT_GT(rows.back().train.updates, 0);
   EXPECT_GT(rows.back().train.entropy, 0.0);
   EXPECT_GT(rows.back().train.grad_norm, 0.0);
   EXPECT_GT(rows.back().steps_per_second, 0.0);
+  EXPECT_GE(rows.back().train.unsafe_mass, 0.0);
+  EXPECT_LE(rows.back().train.unsafe_mass, 1.0);
 
   Trainer resumed(c);
   resumed.Resume(c.checkpoint_path);

@@ -12,6 +12,7 @@ void TrainingStats::Add(const RolloutResult& r) {
   sums_.count += r.stats.count;
   collisions_ += r.collisions;
   grad_norm_sum_ += r.grad_norm;
+  unsafe_sum_ += r.unsafe_mass;
   ++updates_;
 }
 
@@ -28,12 +29,14 @@ StatsSummary TrainingStats::Drain() {
     s.value_error = sums_.abs_value_error / n;
     s.mean_reward = sums_.reward / n;
     s.collision_rate = static_cast<double>(collisions_) / n;
+    s.unsafe_mass = unsafe_sum_ / n;
   }
   if (updates_ > 0) s.grad_norm = grad_norm_sum_ / static_cast<double>(updates_);
   sums_ = nn::A3cStats();
   updates_ = 0;
   collisions_ = 0;
   grad_norm_sum_ = 0.0;
+  unsafe_sum_ = 0.0;
   return s;
 }
 

@@ -22,6 +22,7 @@ struct StatsSummary {
   double mean_reward = 0.0;     // clipped reward before reward_scale
   double collision_rate = 0.0;  // robot-steps with a collision
   double grad_norm = 0.0;       // mean per update, before clipping
+  double unsafe_mass = 0.0;     // pi's probability on unsafe moves (avoidance.h)
 };
 
 class TrainingStats {
@@ -36,6 +37,7 @@ class TrainingStats {
   int64_t updates_ = 0;
   int64_t collisions_ = 0;
   double grad_norm_sum_ = 0.0;
+  double unsafe_sum_ = 0.0;
 };
 
 }  // namespace deepig::a3c

@@ -93,9 +93,11 @@ def publish(
     for r in runs:
         with open(r / "learning_curve.csv", newline="") as f:
             part = list(csv.reader(f))
-        if part[0] != header:
+        if part[0][: len(header)] != header:
             raise ValueError(f"{r}: its learning curve's columns differ from the shipped one's")
-        appended += part[2:]
+        # A run's curve may have columns the shipped one predates (unsafe_mass): the
+        # shipped curve keeps its own, the run's CSV the rest.
+        appended += [row[: len(header)] for row in part[2:]]
     offsets = {
         "wall_seconds": float(old["wall_seconds"]) - base_wall,
         "env_steps": float(old["env_steps"]) - base_steps,

@@ -24,7 +24,8 @@ declare -A ARGS=(
   [boxes-n4-hi]="--task boxes --robots 4 --agent-steps 20000000 --preset tuned"
   [boxes-n4-lo1]="--task boxes --robots 4 --lr 3e-5 --agent-steps 5000000 --preset tuned"
   [boxes-n4-hi2]="--task boxes --robots 4 --agent-steps 10000000 --preset tuned"
-  [boxes-n4]="--task boxes --robots 4 --lr 3e-5 --agent-steps 5000000 --preset tuned"
+  [boxes-n4-lo2]="--task boxes --robots 4 --lr 3e-5 --agent-steps 5000000 --preset tuned"
+  [boxes-n4]="--task boxes --robots 4 --lr 3e-5 --agent-steps 10000000 --preset tuned --avoidance-coef 5 --avoidance-rule moves"
   [boxes-n4-shield]="--task boxes --robots 4 --lr 3e-5 --agent-steps 5000000 --preset tuned --shield"
 )
 # boxes-n1 is the tuned preset's agent (RESULTS.md, "Learning study": the run of
@@ -47,20 +48,26 @@ declare -A ARGS=(
 # (the -hi stages; the shipped runs made n3 in two calls of 5M, n4 in three: 5M + 5M + 10M), and last 5M
 # agent-steps at lr 3e-5 (the low-lr stage cut the AUC by 2-4 at N = 3 / 4, section 11).
 # boxes-n4 then had 10M more at lr 1e-4 and a second 5M at lr 3e-5 (seventh session,
-# section 13: -0.96 AUC; the stages boxes-n4-lo1 and boxes-n4-hi2).
+# section 13: -0.96 AUC; the stages boxes-n4-lo1 and boxes-n4-hi2), the stage boxes-n4-lo2
+# (the boxes-n4 shipped until the eleventh session), and last 10M at lr 3e-5 with learned
+# avoidance (section 21: --avoidance-coef 5 --avoidance-rule moves). The shipped run
+# resumed the shipped lo2 network (policy only, fresh Adam moments) and then its own
+# full checkpoint; here both boxes-n4 and boxes-n4-shield continue lo2's full checkpoint
+# (its Adam moments too), the nearest the script comes to that.
 declare -A WARM=([boxes-n2-hi]=boxes-n2-30m [boxes-n2]=boxes-n2-hi [boxes-n3-hi]=boxes-n2-30m
   [boxes-n3]=boxes-n3-hi [boxes-n4-hi]=boxes-n2-30m [boxes-n4-lo1]=boxes-n4-hi
-  [boxes-n4-hi2]=boxes-n4-lo1 [boxes-n4]=boxes-n4-hi2)
+  [boxes-n4-hi2]=boxes-n4-lo1 [boxes-n4-lo2]=boxes-n4-hi2 [boxes-n4]=boxes-n4-lo2
+  [boxes-n4-shield]=boxes-n4-lo2)
 # Agents that start from a *shipped* agent's network (python/deepig/agents/NAME.ckpt,
 # policy only: Adam restarts from zero moments and the counters from 0, so the budget is
 # this run's alone). terrain-n1 (2026-12-18): the tuned boxes-n1, then 6M agent-steps on
 # terrain windows.
-# boxes-n4-shield (eighth session, section 14): the shipped boxes-n4 trained 5M agent-steps
-# more through the collision shield.
+# boxes-n4-shield (eighth session, section 14): the then shipped boxes-n4 (the stage
+# boxes-n4-lo2 above) trained 5M agent-steps more through the collision shield.
 declare -A SHIPPED_WARM=([terrain-n1]=boxes-n1 [boxes-n2-30m]=boxes-n1 [boxes-n1-gp]=boxes-n1
-  [gaussian-n1-gp]=gaussian-n1 [boxes-n4-shield]=boxes-n4)
+  [gaussian-n1-gp]=gaussian-n1)
 ORDER=(boxes-n1 gaussian-n1 terrain-n1 boxes-n1-gp gaussian-n1-gp boxes-n2-30m boxes-n2-hi boxes-n2
-  boxes-n3-hi boxes-n3 boxes-n4-hi boxes-n4-lo1 boxes-n4-hi2 boxes-n4 boxes-n4-shield)
+  boxes-n3-hi boxes-n3 boxes-n4-hi boxes-n4-lo1 boxes-n4-hi2 boxes-n4-lo2 boxes-n4 boxes-n4-shield)
 [ $# -gt 0 ] && ORDER=("$@")
 
 # One training at a time: wait for any run already going (e.g. an earlier queue's).

@@ -37,8 +37,9 @@ def run(out: Path, episodes: int = 200, seed: Optional[int] = None) -> str:
     text += f"\n### One episode ({method}, boxes, seed 0)\n\n![episode]({pic.name})\n"
     team = agent_name("boxes", 4)
     if team in available():
-        # Four robots with the decentralised collision shield (docs/semantics.md).
-        method4 = f"pretrained:{team}+shield:positions"
+        # Four robots, each avoiding the others with its own network (learned avoidance,
+        # docs/training.md), no shield.
+        method4 = f"pretrained:{team}"
         pic4 = plots.plot_episode(method4, out / "episode_n4.png", seed=0, task="boxes", robots=4)
         text += f"\n### Four robots ({method4}, boxes, seed 0)\n\n![episode]({pic4.name})\n"
     (out / "RESULTS.md").write_text(text)

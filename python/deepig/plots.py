@@ -140,13 +140,13 @@ def plot_training_stats(
     cols = (len(keys) + 1) // 2
     plt = _pyplot()
     fig, axes = plt.subplots(2, cols, figsize=(3.5 * cols, 6))
-    for label, c in read.items():
+    for i, (label, c) in enumerate(read.items()):
         if not c or "entropy" not in c:
             continue
         xs = np.array(c["env_steps"][1:])
         for ax, key in zip(axes.flat, keys):
-            if key in c:
-                ax.plot(xs, c[key][1:], label=label, lw=1)
+            if key in c:  # one colour per run, also where a run lacks a column
+                ax.plot(xs, c[key][1:], label=label, lw=1, color=f"C{i % 10}")
     for ax, key in zip(axes.flat, keys):
         ax.set_title(key, fontsize=9)
         ax.grid(alpha=0.3)

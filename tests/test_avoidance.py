@@ -28,19 +28,21 @@ SMALL = dict(
 def _late_unsafe_mass(trainer: deepig.Trainer) -> float:
     """The mean unsafe mass of the second half of a run's training rows."""
     rows = [r for r in trainer.rows if r["train_updates"] > 0]
+    assert len(rows) >= 2, trainer.rows
     late = rows[len(rows) // 2 :]
     return sum(r["unsafe_mass"] for r in late) / len(late)
 
 
 def test_the_term_pulls_the_policy_off_the_unsafe_moves() -> None:
-    """The shipped four-robot network, trained on with the same seed and budget: with a
-    large avoidance_coef the probability it puts on unsafe moves falls to well below the
-    run's without the term (about 1.4% of a robot-step's probability; an untrained
-    network cannot tell where the others are, so the test starts from a trained one)."""
+    """The shipped three-robot network (trained without the term), trained on at N = 4 with
+    the same seed and budget: with a large avoidance_coef the probability it puts on
+    unsafe moves (reachable rule) falls to less than half the run's without the term
+    (about 0.3 of it when measured). An untrained network cannot tell where the others
+    are, so the test starts from a trained one."""
     runs = {}
     for coef in (0.0, 5.0):
         t = deepig.Trainer(task="boxes", robots=4, threads=1, units=4, eval_episodes=4,
-                           progress=False, resume=AGENTS_DIR / "boxes-n4.ckpt",
+                           progress=False, resume=AGENTS_DIR / "boxes-n3.ckpt", lr=3e-4,
                            agent_steps=36_000, eval_interval=0.5, avoidance_coef=coef, seed=3)
         t.train()
         runs[coef] = t
@@ -62,6 +64,18 @@ def test_the_cli_flag_reaches_the_trainer_and_a_resume_without_it_warns(tmp_path
     with pytest.warns(UserWarning, match="trained with avoidance_coef=0.25"):
         deepig.Trainer(resume=tmp_path / "run" / "checkpoint.ckpt", robots=2, agent_steps=100,
                        progress=False)
+    # The shipped boxes-n4 was trained by the moves rule: keeping the coefficient but not
+    # naming the rule warns, naming it does not.
+    shipped = AGENTS_DIR / "boxes-n4.ckpt"
+    with pytest.warns(UserWarning, match="avoidance_rule='moves'"):
+        deepig.Trainer(resume=shipped, robots=4, agent_steps=100, progress=False,
+                       avoidance_coef=5.0)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        deepig.Trainer(resume=shipped, robots=4, agent_steps=100, progress=False,
+                       avoidance_coef=5.0, avoidance_rule="moves")
 
 
 def test_bad_avoidance_coefs_are_refused_by_name() -> None:

@@ -210,8 +210,9 @@ def safe_moves(world, moves=None) -> np.ndarray:
         for a in range(4):
             cell = target(m, a)
             for k in range(n):
-                others = range(4) if moves is None else [int(moves[k])]
-                for b in others if k != m else []:
+                if k == m:
+                    continue
+                for b in range(4) if moves is None else [int(moves[k])]:
                     q = target(k, b)
                     if cfg.delta * np.hypot(cell[0] - q[0], cell[1] - q[1]) <= cfg.eta:
                         safe[m, a] = False
@@ -282,6 +283,7 @@ class Replay:
             executed=[],
             world_rewards=[],
             safe=[],
+            safe_sampled=[],
         )
         h, c = self.h, self.c
         with torch.no_grad():
@@ -294,7 +296,7 @@ class Replay:
                     [sample_inverse_cdf(lp[b], self.rng.uniform()) for b in range(self.batch)]
                 )
                 executed = actions.copy()
-                safe = []
+                safe, sampled = [], []
                 for u, world in enumerate(self.worlds):
                     part = slice(u * self.n, (u + 1) * self.n)
                     if self.shield:
@@ -303,8 +305,11 @@ class Replay:
                         )
                     moves = executed[part] if self.avoidance_rule == "moves" else None
                     safe.append(safe_moves(world, moves))
+                    # The same rule on the sampled moves (a worker that ignored the shield).
+                    sampled.append(safe_moves(world, actions[part] if moves is not None else None))
                     world.step(executed[part])
                 rec["safe"].append(np.concatenate(safe))
+                rec["safe_sampled"].append(np.concatenate(sampled))
                 rec["executed"].append(executed)
                 rewards = np.concatenate([w.rewards for w in self.worlds]).astype(np.float64)
                 rec["world_rewards"].append(rewards.copy())
@@ -388,8 +393,9 @@ class Replay:
         loss = (policy_loss + self.hyper["value_coef"] * value_loss).sum()
         if self.avoidance_coef > 0 and variant != "avoidance_ignored":
             # coef * -log P(safe move) where a robot has safe and unsafe moves.
+            key = "safe_sampled" if variant == "avoidance_on_sampled_moves" else "safe"
             for t, lp in enumerate(lps):
-                safe = torch.from_numpy(rec["safe"][t])
+                safe = torch.from_numpy(rec[key][t])
                 some = safe.any(1) & ~safe.all(1)
                 log_safe = torch.logsumexp(lp.masked_fill(~safe, float("-inf")), 1)
                 loss = loss - self.avoidance_coef * log_safe[some].sum()
@@ -545,24 +551,33 @@ def test_shield_penalty_pays_the_robots_that_gave_way():
     assert worst > 1e-2, worst
 
 
-@pytest.mark.parametrize("rule", ["reachable", "moves"])
-def test_avoidance_term_teaches_the_safe_moves(rule):
+@pytest.mark.parametrize(
+    "rule,shield", [("reachable", False), ("moves", False), ("moves", True)]
+)
+def test_avoidance_term_teaches_the_safe_moves(rule, shield):
     """With avoidance_coef = 0.5 the worker's gradient and loss equal a torch replay's
     whose loss adds 0.5 * -log P(safe move) (the safe moves of ``rule`` computed here, in
     NumPy), over eight rollouts of three robots on a 3 x 3 grid, and not the replay's
-    without the term; the worlds step the sampled moves (no shield)."""
+    without the term. Without the shield the worlds step the sampled moves; with it the
+    moves rule counts the moves the shield let through, not the sampled ones."""
     config = deepig.make_config(rows=3, cols=3, nt=6, num_robots=3, obs_height=6, obs_width=6)
-    mixed, worst = 0, 0.0
+    mixed, worst, worst_sampled = 0, 0.0, 0.0
     for _, rec, grad, replay in _agreeing_rollouts(
-        config, 8, avoidance_coef=0.5, avoidance_rule=rule
+        config, 8, avoidance_coef=0.5, avoidance_rule=rule, shield=shield
     ):
-        assert all((a == e).all() for a, e in zip(rec["actions"], rec["executed"]))
+        if not shield:
+            assert all((a == e).all() for a, e in zip(rec["actions"], rec["executed"]))
         some = sum(int((s.any(1) & ~s.all(1)).sum()) for s in rec["safe"])
         if some:
             worst = max(worst, _rel(replay.gradient(rec, "avoidance_ignored")[0], grad))
+        if any((a != b).any() for a, b in zip(rec["safe"], rec["safe_sampled"])):
+            wrong = replay.gradient(rec, "avoidance_on_sampled_moves")[0]
+            worst_sampled = max(worst_sampled, _rel(wrong, grad))
         mixed += some
     assert mixed > 0
     assert worst > 1e-2, worst
+    if shield:  # the shield replaced moves that changed which cells were safe
+        assert worst_sampled > 1e-2, worst_sampled
 
 
 def test_avoidance_coef_is_checked_by_the_worker():

@@ -168,3 +168,29 @@ def test_several_epochs_make_one_update_per_epoch():
     rollouts = tr.agent_steps // 40
     assert tr.updates == 3 * rollouts
     assert np.isfinite(tr.policy().params).all()
+
+
+def test_plot_training_stats_adds_the_team_panels(tmp_path):
+    """Curves with a nonzero unsafe_mass add two panels (training collisions, unsafe mass);
+    a curve without the column (an older run) is drawn beside them; one-robot curves,
+    whose team statistics are 0, keep the eight panels."""
+    from deepig import plots
+    from PIL import Image
+
+    base = ("wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate,steps_per_second,"
+            "entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,"
+            "train_collision_rate")
+    old = tmp_path / "old.csv"
+    old.write_text(base + "\n0,0,0,20,1,0,0,0,0,0,0,0,0,0\n1,100,5,19,1,0,9,1.2,0,0.1,0.1,3,0,0\n")
+    new = tmp_path / "new.csv"
+    new.write_text(base + ",unsafe_mass\n0,0,0,20,1,0,0,0,0,0,0,0,0,0,0\n"
+                   "1,100,5,19,1,0,9,1.2,0,0.1,0.1,3,0,0.01,0.2\n")
+    alone = tmp_path / "alone.csv"
+    alone.write_text(base + ",unsafe_mass\n0,0,0,20,1,0,0,0,0,0,0,0,0,0,0\n"
+                     "1,100,5,19,1,0,9,1.2,0,0.1,0.1,3,0,0,0\n")
+    wide = plots.plot_training_stats({"old": old, "new": new}, tmp_path / "wide.png")
+    narrow = plots.plot_training_stats({"one robot": alone}, tmp_path / "narrow.png")
+    w_wide, h_wide = Image.open(wide).size
+    w_narrow, h_narrow = Image.open(narrow).size
+    assert h_wide == h_narrow
+    assert w_wide / w_narrow == pytest.approx(17.5 / 14, rel=0.02)  # 2 x 5 against 2 x 4

@@ -95,9 +95,16 @@ def publish(
             part = list(csv.reader(f))
         if part[0][: len(header)] != header:
             raise ValueError(f"{r}: its learning curve's columns differ from the shipped one's")
-        # A run's curve may have columns the shipped one predates (unsafe_mass): the
-        # shipped curve keeps its own, the run's CSV the rest.
-        appended += [row[: len(header)] for row in part[2:]]
+        if len(part[0]) > len(header):
+            # Columns the shipped curve predates (unsafe_mass): its earlier rows get 0, as
+            # the C++ curve writes a statistic it did not collect.
+            extra = len(part[0]) - len(header)
+            header = part[0]
+            rows = [header] + [row + ["0"] * extra for row in rows[1:]]
+            appended = [row + ["0"] * extra for row in appended]
+        if len(part[0]) < len(header):
+            raise ValueError(f"{r}: its learning curve lacks columns of the shipped one")
+        appended += part[2:]
     offsets = {
         "wall_seconds": float(old["wall_seconds"]) - base_wall,
         "env_steps": float(old["env_steps"]) - base_steps,

@@ -137,7 +137,7 @@ def _train(args: argparse.Namespace) -> int:
         "max_grad_norm",
         "tmax",
         "reward_scale",
-        *EXTRA_OPTIONS,  # each has its flag (--epochs ... --shield-rule)
+        *EXTRA_OPTIONS,  # each has its flag (--epochs ... --avoidance-rule)
     ):
         value = getattr(args, name)
         if value is not None:
@@ -425,16 +425,17 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         type=float,
         default=None,
         metavar="C",
-        help="learned collision avoidance: add C x -log P(safe move) to each robot's loss, "
-        "a move being safe when no other robot can reach its cell this step; the network "
-        "then acts alone, with no shield (docs/training.md)",
+        help="learned collision avoidance: add C x -log P(safe move) to each robot's loss "
+        "(which moves are safe: --avoidance-rule); the network then acts alone, with no "
+        "shield (docs/training.md)",
     )
     t.add_argument(
         "--avoidance-rule",
         choices=AVOIDANCE_RULES,
         default=None,
         help="which moves --avoidance-coef counts safe: reachable (default: no other robot "
-        "can reach the cell this step) or moves (no other robot moves to it this step)",
+        "can reach the cell this step) or moves (no other robot moves to it this step); "
+        "without --avoidance-coef it only sets what the unsafe_mass statistic counts",
     )
     t.add_argument(
         "--ray",

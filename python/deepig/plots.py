@@ -135,7 +135,14 @@ def plot_training_stats(
     out = _check_out(out)
     _check_title(title)
     read = {label: _read_curve(path, f"curves[{label!r}]") for label, path in curves.items()}
-    team = any(c and "unsafe_mass" in c for c in read.values())
+    # The team panels only for curves that have the column and saw other robots (with one
+    # robot both statistics are 0 throughout).
+    team = any(
+        c
+        and "unsafe_mass" in c
+        and any(v > 0 for v in c["unsafe_mass"] + c["train_collision_rate"])
+        for c in read.values()
+    )
     keys = TRAINING_STATS + (TEAM_STATS if team else ())
     cols = (len(keys) + 1) // 2
     plt = _pyplot()

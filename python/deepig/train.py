@@ -296,6 +296,19 @@ def run_options(
             "trains without it (pass avoidance_coef= / --avoidance-coef to keep it)",
             stacklevel=3,
         )
+    taught_rule = was.get("avoidance_rule") if isinstance(was, dict) else None
+    coef = merged.get("avoidance_coef", 0.0)
+    if (
+        taught_rule not in (None, "reachable")
+        and isinstance(coef, (int, float))
+        and coef > 0
+        and "avoidance_rule" not in options
+    ):
+        warnings.warn(
+            f"resume: the checkpoint was trained with avoidance_rule={taught_rule!r}; this "
+            "run uses the reachable rule (pass avoidance_rule= / --avoidance-rule to keep it)",
+            stacklevel=3,
+        )
     rule = was.get("shield_rule") if isinstance(was, dict) else None
     if (
         rule not in (None, "intent")

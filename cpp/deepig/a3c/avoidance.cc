@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -19,8 +20,8 @@ AvoidanceRule ParseAvoidanceRule(const std::string& name) {
   throw std::invalid_argument("avoidance_rule must be one of reachable, moves; got '" + name + "'");
 }
 
-int SafeMoves(const Config& config, const std::vector<Cell>& positions, int m, uint8_t* safe,
-              AvoidanceRule rule, const int* moves) {
+int SafeMoves(const Config& config, const std::vector<Cell>& positions, int m, AvoidanceRule rule,
+              const int* moves, uint8_t* safe) {
   const int n = static_cast<int>(positions.size());
   if (m < 0 || m >= n) {
     throw std::out_of_range("robot " + std::to_string(m) + " is not in [0, " + std::to_string(n) +
@@ -56,7 +57,7 @@ int SafeMoves(const Config& config, const std::vector<Cell>& positions, int m, u
 
 double AvoidanceTerm(const float* lp, const uint8_t* safe, int actions, double coef, float* dz) {
   int num_safe = 0;
-  double top = -INFINITY;
+  double top = -std::numeric_limits<double>::infinity();
   for (int a = 0; a < actions; ++a) {
     if (!safe[a]) continue;
     ++num_safe;

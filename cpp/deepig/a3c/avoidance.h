@@ -38,12 +38,13 @@ enum class AvoidanceRule { kReachable, kMoves };
 const char* AvoidanceRuleName(AvoidanceRule rule);
 AvoidanceRule ParseAvoidanceRule(const std::string& name);
 
-// safe[a] (World::kNumActions entries) for robot m among the robots at `positions`;
-// returns how many of its moves are safe. `moves` (every robot's action this step) is
-// needed by kMoves and ignored by kReachable. Throws std::out_of_range for m outside
-// [0, positions.size()), std::invalid_argument for kMoves without moves.
-int SafeMoves(const Config& config, const std::vector<Cell>& positions, int m, uint8_t* safe,
-              AvoidanceRule rule = AvoidanceRule::kReachable, const int* moves = nullptr);
+// Writes safe[a] (World::kNumActions entries) for robot m among the robots at
+// `positions` and returns how many of its moves are safe. `moves` (positions.size()
+// actions: every robot's move this step) is needed by kMoves and ignored by kReachable
+// (may be null). Throws std::out_of_range for m outside [0, positions.size()),
+// std::invalid_argument for kMoves without moves.
+int SafeMoves(const Config& config, const std::vector<Cell>& positions, int m, AvoidanceRule rule,
+              const int* moves, uint8_t* safe);
 
 // Adds to dz (d/dlogits through the log-softmax, [actions]) the gradient of
 // coef * -log sum_{a: safe[a]} exp(lp[a]) and returns that term; lp are log pi(.|s).

@@ -22,7 +22,7 @@ Config Grid(int robots, double eta = 0.0) {
 std::vector<int> Safe(const Config& c, const std::vector<Cell>& pos, int m,
                       const int* moves = nullptr) {
   uint8_t safe[4];
-  SafeMoves(c, pos, m, safe, moves ? AvoidanceRule::kMoves : AvoidanceRule::kReachable, moves);
+  SafeMoves(c, pos, m, moves ? AvoidanceRule::kMoves : AvoidanceRule::kReachable, moves, safe);
   return {safe[0], safe[1], safe[2], safe[3]};
 }
 
@@ -32,7 +32,7 @@ TEST(AvoidanceTest, TheCellBetweenTwoRobotsIsUnsafeForBoth) {
   EXPECT_EQ(Safe(c, pos, 0), (std::vector<int>{1, 1, 1, 0}));  // right leads to (2,2)
   EXPECT_EQ(Safe(c, pos, 1), (std::vector<int>{1, 0, 1, 1}));  // left leads to (2,2)
   uint8_t safe[4];
-  EXPECT_EQ(SafeMoves(c, pos, 0, safe), 3);
+  EXPECT_EQ(SafeMoves(c, pos, 0, AvoidanceRule::kReachable, nullptr, safe), 3);
 }
 
 TEST(AvoidanceTest, AMoveIntoAWallKeepsTheCellAndCanBeUnsafe) {
@@ -85,14 +85,15 @@ TEST(AvoidanceTest, RuleNamesRoundTripAndTheMovesRuleNeedsMoves) {
   }
   EXPECT_THROW(ParseAvoidanceRule("nearest"), std::invalid_argument);
   uint8_t safe[4];
-  EXPECT_THROW(SafeMoves(Grid(2), {{0, 0}, {4, 4}}, 0, safe, AvoidanceRule::kMoves, nullptr),
+  EXPECT_THROW(SafeMoves(Grid(2), {{0, 0}, {4, 4}}, 0, AvoidanceRule::kMoves, nullptr, safe),
                std::invalid_argument);
 }
 
 TEST(AvoidanceTest, ARobotOutsideTheTeamIsRefused) {
   uint8_t safe[4];
-  EXPECT_THROW(SafeMoves(Grid(2), {{0, 0}, {4, 4}}, 2, safe), std::out_of_range);
-  EXPECT_THROW(SafeMoves(Grid(2), {{0, 0}, {4, 4}}, -1, safe), std::out_of_range);
+  const AvoidanceRule r = AvoidanceRule::kReachable;
+  EXPECT_THROW(SafeMoves(Grid(2), {{0, 0}, {4, 4}}, 2, r, nullptr, safe), std::out_of_range);
+  EXPECT_THROW(SafeMoves(Grid(2), {{0, 0}, {4, 4}}, -1, r, nullptr, safe), std::out_of_range);
 }
 
 TEST(AvoidanceTest, TheTermAndItsGradientByHand) {

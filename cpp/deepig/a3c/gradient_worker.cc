@@ -138,8 +138,8 @@ RolloutResult GradientWorker::Rollout() {
         // moves rule, where the others go).
         uint8_t* safe = safe_.data() + (t * b + static_cast<size_t>(u) * robots_) * actions_;
         for (int m = 0; m < robots_; ++m) {
-          SafeMoves(w.config(), w.positions(), m, safe + m * actions_, avoidance_rule_,
-                    unit_actions);
+          SafeMoves(w.config(), w.positions(), m, avoidance_rule_, unit_actions,
+                    safe + m * actions_);
         }
       }
       w.Step(unit_actions);

@@ -253,9 +253,11 @@ TEST(GradientWorkerTest, TheAvoidanceTermAddsToTheLossAndNotToTheWorlds) {
 }
 
 TEST(GradientWorkerTest, TheAvoidanceRuleIsTheConfigs) {
-  // The same worlds under either rule (neither draws from the action stream), but the
-  // moves rule bars only the cells the others go to, a subset of the cells they can reach:
-  // a smaller term and unsafe mass over the same rollouts.
+  // The same worlds under either rule (neither draws from the action stream). The moves
+  // rule bars only the cells the others go to, a subset of the cells they can reach, so
+  // the unsafe mass can only be smaller; the term is also smaller here (it is not implied:
+  // a robot-step with no safe move adds nothing under the reachable rule but may add
+  // under the moves rule).
   double term[2] = {0, 0}, unsafe[2] = {0, 0};
   int64_t steps[2] = {0, 0};
   for (int rule = 0; rule < 2; ++rule) {
@@ -334,12 +336,15 @@ namespace {
 // Several epochs: the first epoch (the rollout's own forward) and a re-epoch at unchanged
 // parameters (the stored observations replayed from the rollout's first LSTM state) give
 // the same gradient, and at ratio 1 it is A3C's gradient for the same rollout. Over
-// rollouts 2 and 3 of an episode, so the carried LSTM state matters.
+// rollouts 2 and 3 of an episode, so the carried LSTM state matters. With learned
+// avoidance (two robots, avoidance_coef 0.5) the term enters both paths and every epoch.
 TEST(GradientWorkerTest, ReepochAtTheSameParametersIsTheRolloutsGradient) {
-  for (int robots : {1, 2}) {
-    SCOPED_TRACE(robots);
+  for (int variant = 0; variant < 3; ++variant) {
+    const int robots = variant == 0 ? 1 : 2;
+    SCOPED_TRACE(variant);
     TrainerConfig a3c = Small(robots);
     a3c.hyper.gae_lambda = 1.0;
+    if (variant == 2) a3c.avoidance_coef = 0.5;
     TrainerConfig ppo = a3c;
     ppo.epochs = 3;
     nn::ActorCritic<float> model(NetOf(a3c));
@@ -349,9 +354,12 @@ TEST(GradientWorkerTest, ReepochAtTheSameParametersIsTheRolloutsGradient) {
     w_a3c.SetParams(params.data());
     w_ppo.SetParams(params.data());
     EXPECT_THROW(w_a3c.Reepoch(), std::logic_error);
+    double term = 0.0;
     for (int r = 0; r < 3; ++r) {
       const RolloutResult ra = w_a3c.Rollout();
       const RolloutResult rp = w_ppo.Rollout();
+      term += ra.avoidance;
+      EXPECT_NEAR(rp.avoidance, ra.avoidance, 1e-5 * std::max(1.0, ra.avoidance));
       EXPECT_EQ(ra.agent_steps, rp.agent_steps);
       const std::vector<float> first = w_ppo.grads();
       EXPECT_LT(MaxAbsDiff(first, w_a3c.grads()), 1e-5 * std::max(1.0, Norm(first)));
@@ -368,6 +376,7 @@ TEST(GradientWorkerTest, ReepochAtTheSameParametersIsTheRolloutsGradient) {
       EXPECT_GT(MaxAbsDiff(first, w_ppo.grads()), 1e-7);
       w_ppo.SetParams(params.data());
     }
+    EXPECT_EQ(term > 0.0, variant == 2);
   }
 }
 

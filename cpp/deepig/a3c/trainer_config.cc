@@ -127,10 +127,7 @@ void TrainerConfig::ValidateRollout() const {
          "is the collision shield's rule, so '" + shield_rule + "' needs shield=True");
   }
   RequireInRange("avoidance_coef", avoidance_coef, 0.0, kMaxAvoidanceCoef);
-  if (avoidance_rule != AvoidanceRuleName(AvoidanceRule::kReachable) &&
-      avoidance_rule != AvoidanceRuleName(AvoidanceRule::kMoves)) {
-    Fail("avoidance_rule", "must be one of reachable, moves; got '" + avoidance_rule + "'");
-  }
+  ParseAvoidanceRule(avoidance_rule);  // throws naming avoidance_rule
   if (units_per_thread < 1 || units_per_thread > 4096)
     Fail("units_per_thread", "must be in [1, 4096]");
   const double need = RolloutBytes(*this);

@@ -41,8 +41,9 @@ struct TrainerConfig {
   // in training and in the held-out evaluations; a rule other than "intent" needs shield.
   std::string shield_rule = "intent";
   // Learned avoidance (avoidance.h, docs/training.md): each robot-step adds
-  // avoidance_coef * -log P(the robot's move is safe) to the loss, a move being safe when
-  // no other robot can reach its cell this step. 0: the paper's loss.
+  // avoidance_coef * -log P(the robot's move is safe) to the loss, which moves are safe
+  // being avoidance_rule's. 0: the paper's loss. With one robot every move is safe and
+  // the term is 0.
   double avoidance_coef = 0.0;
   // Which moves count as safe (AvoidanceRule by its name: "reachable" or "moves"), for
   // the term and for the unsafe_mass statistic.

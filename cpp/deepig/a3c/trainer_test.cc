@@ -56,7 +56,8 @@ TEST(TrainerTest, TrainsResumesAndWritesCurve) {
   EXPECT_GT(rows.back().train.entropy, 0.0);
   EXPECT_GT(rows.back().train.grad_norm, 0.0);
   EXPECT_GT(rows.back().steps_per_second, 0.0);
-  EXPECT_GE(rows.back().train.unsafe_mass, 0.0);
+  // Two robots on 4 x 4 meet: an untrained policy puts probability on unsafe moves.
+  EXPECT_GT(rows.back().train.unsafe_mass, 0.0);
   EXPECT_LE(rows.back().train.unsafe_mass, 1.0);
 
   Trainer resumed(c);

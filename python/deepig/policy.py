@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Optional, Union
 
@@ -63,11 +64,16 @@ def trained_env(metadata: dict[str, Any]) -> dict[str, Any]:
 SHIELD_RULES = ("intent", "positions")
 
 
+def check_choice(name: str, value: Any, choices: Sequence[str]) -> str:
+    """One of ``choices`` (names), or a ValueError naming ``name`` and the choices."""
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+    return value
+
+
 def check_shield_rule(rule: Any) -> str:
     """One of :data:`SHIELD_RULES`, or a ValueError naming shield_rule."""
-    if not isinstance(rule, str) or rule not in SHIELD_RULES:
-        raise ValueError(f"shield_rule must be one of {', '.join(SHIELD_RULES)}; got {rule!r}")
-    return rule
+    return check_choice("shield_rule", rule, SHIELD_RULES)
 
 
 def shield_label(rule: str) -> str:

@@ -17,7 +17,7 @@ from deepig._checks import check_bool, check_float, check_int, check_seed
 from deepig.config import config_dict, make_config
 from deepig.curves import plot_run_curve
 from deepig.datasets import dataset_record, task_fields
-from deepig.policy import Policy, check_shield_rule, trained_env
+from deepig.policy import Policy, check_choice, check_shield_rule, trained_env
 from deepig.tensorboard import TensorBoardLogger
 
 #: The C++ trainer's defaults (``TrainerConfig::Fields()``, where each is written once).
@@ -93,11 +93,7 @@ def check_option(key: str, value: Any) -> Any:
     if key == "shield_rule":
         return check_shield_rule(value)
     if key == "avoidance_rule":
-        if not isinstance(value, str) or value not in AVOIDANCE_RULES:
-            raise ValueError(
-                f"avoidance_rule must be one of {', '.join(AVOIDANCE_RULES)}; got {value!r}"
-            )
-        return value
+        return check_choice(key, value, AVOIDANCE_RULES)
     if isinstance(default, bool):
         return check_bool(key, value)
     if isinstance(default, int):

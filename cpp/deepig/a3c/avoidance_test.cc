@@ -6,18 +6,13 @@
 #include <stdexcept>
 #include <vector>
 
+#include "deepig/a3c/test_support.h"
+
 namespace deepig::a3c {
 namespace {
 
 // Actions: 0 up, 1 left, 2 down, 3 right (World::kDr / kDc).
-Config Grid(int robots, double eta = 0.0) {
-  Config c;
-  c.rows = 5;
-  c.cols = 5;
-  c.num_robots = robots;
-  c.eta = eta;
-  return c;
-}
+using testing::Grid;
 
 std::vector<int> Safe(const Config& c, const std::vector<Cell>& pos, int m,
                       const int* moves = nullptr) {

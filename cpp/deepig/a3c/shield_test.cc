@@ -13,14 +13,7 @@
 namespace deepig::a3c {
 namespace {
 
-Config Grid(int robots, double eta = 0.0) {
-  Config c;
-  c.rows = 5;
-  c.cols = 5;
-  c.num_robots = robots;
-  c.eta = eta;
-  return c;
-}
+using testing::Grid;
 
 // log pi for one robot from unnormalised preferences.
 std::vector<float> LogSoftmax(const std::vector<double>& p) {

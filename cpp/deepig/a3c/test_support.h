@@ -1,5 +1,6 @@
-// Shared fixtures of the a3c tests (test-only, header-only): a tiny task, the network of
-// a trainer config, an untrained policy, and a deterministic gradient-like vector.
+// Shared fixtures of the a3c tests (test-only, header-only): a tiny task, a 5 x 5 grid for
+// the collision rules, the network of a trainer config, an untrained policy, and a
+// deterministic gradient-like vector.
 #ifndef DEEPIG_A3C_TEST_SUPPORT_H_
 #define DEEPIG_A3C_TEST_SUPPORT_H_
 
@@ -25,6 +26,17 @@ inline TrainerConfig TinyConfig(int robots = 2, int size = 4) {
   c.env.obs_width = 8;
   c.units_per_thread = 2;
   c.tmax = 5;
+  return c;
+}
+
+// A 5 x 5 grid of `robots` robots colliding within `eta` (the shield and learned-avoidance
+// tests place the robots by hand).
+inline Config Grid(int robots, double eta = 0.0) {
+  Config c;
+  c.rows = 5;
+  c.cols = 5;
+  c.num_robots = robots;
+  c.eta = eta;
   return c;
 }
 

@@ -162,6 +162,8 @@ def test_bad_input_is_a_value_error_naming_the_parameter(tmp_path):
         DistributedTrainer(minutes=1, avoidance_coef=0.5)
     with pytest.raises(ValueError, match="avoidance_rule: learned avoidance is an option"):
         DistributedTrainer(minutes=1, avoidance_rule="moves")
+    with pytest.raises(ValueError, match="hidden: an LSTM size other than the paper's"):
+        DistributedTrainer(minutes=1, hidden=64)
     other = tmp_path / "16x16.ckpt"
     _core.ParameterServer(16, 16).save(str(other))
     with pytest.raises(ValueError, match="resume: checkpoint is for another architecture"):

@@ -110,12 +110,12 @@ def test_python_rng_replica_reproduces_the_cpp_streams():
 # Network parameters in PyTorch.
 
 
-def _module(flat: np.ndarray, h: int, w: int):
+def _module(flat: np.ndarray, h: int, w: int, hidden: int = 256):
     from deepig.torch_compat import actor_critic_module
 
-    module = actor_critic_module(h, w)
+    module = actor_critic_module(h, w, hidden)
     state, offset = {}, 0
-    for name, shape in deepig.nn_param_specs(h, w):
+    for name, shape in deepig.nn_param_specs(h, w, hidden):
         size = int(np.prod(shape))
         state[name] = torch.from_numpy(np.array(flat[offset : offset + size]).reshape(shape))
         offset += size
@@ -123,21 +123,21 @@ def _module(flat: np.ndarray, h: int, w: int):
     return module
 
 
-def _named_slices(h: int, w: int) -> dict[str, slice]:
+def _named_slices(h: int, w: int, hidden: int = 256) -> dict[str, slice]:
     out, offset = {}, 0
-    for name, shape in deepig.nn_param_specs(h, w):
+    for name, shape in deepig.nn_param_specs(h, w, hidden):
         size = int(np.prod(shape))
         out[name] = slice(offset, offset + size)
         offset += size
     return out
 
 
-def _lively_params(seed: int, h: int, w: int) -> np.ndarray:
+def _lively_params(seed: int, h: int, w: int, hidden: int = 256) -> np.ndarray:
     """nn_init plus noise: a non-uniform policy, a sizeable value and a busy LSTM."""
-    p = deepig.nn_init(seed, h, w).astype(np.float64)
+    p = deepig.nn_init(seed, h, w, hidden).astype(np.float64)
     rng = np.random.default_rng(seed)
     p += rng.normal(0.0, 0.05, p.shape)
-    sl = _named_slices(h, w)
+    sl = _named_slices(h, w, hidden)
     p[sl["actor_linear.weight"]] *= 30.0  # logits of order 1
     p[sl["critic_linear.bias"]] = 0.3
     return p.astype(np.float32)
@@ -235,9 +235,10 @@ class Replay:
         shield_rule="intent",
         avoidance_coef=0.0,
         avoidance_rule="reachable",
+        hidden=256,
         **hyper,
     ):
-        self.config, self.units, self.tmax = config, units, tmax
+        self.config, self.units, self.tmax, self.hidden = config, units, tmax, hidden
         self.avoidance_coef, self.avoidance_rule = avoidance_coef, avoidance_rule
         self.shield, self.shield_penalty = shield, shield_penalty
         self.shield_rule = shield_rule
@@ -250,7 +251,7 @@ class Replay:
         # The loss clips rewards to [-max(1, collision_penalty, shield_penalty), 1]
         # (docs/semantics.md, docs/training.md).
         self.reward_min = -max(1.0, config.collision_penalty, shield_penalty)
-        self.model = _module(params, self.h_in, self.w_in)
+        self.model = _module(params, self.h_in, self.w_in, hidden)
         self.worlds = []
         for u in range(units):
             c = copy.copy(config)
@@ -259,8 +260,8 @@ class Replay:
             world.reset()  # the worker's constructor resets every unit once
             self.worlds.append(world)
         self.rng = Rng(worker_action_seed(seed, index))
-        self.h = torch.zeros(self.batch, 256)
-        self.c = torch.zeros(self.batch, 256)
+        self.h = torch.zeros(self.batch, hidden)
+        self.c = torch.zeros(self.batch, hidden)
         self.first_in_episode = True
         self.prev_end_state = (self.h, self.c)  # the state an episode ended with
         self.last_reward = np.zeros(self.batch)
@@ -331,8 +332,8 @@ class Replay:
             for world in self.worlds:
                 world.reset()
             self.prev_end_state = (h, c)
-            self.h = torch.zeros(self.batch, 256)
-            self.c = torch.zeros(self.batch, 256)
+            self.h = torch.zeros(self.batch, self.hidden)
+            self.c = torch.zeros(self.batch, self.hidden)
             self.first_in_episode = True
         else:
             self.h, self.c = h, c
@@ -468,7 +469,7 @@ def _agreeing_rollouts(config, rollouts: int, **options):
     the replay's and yields ``(k, record, worker gradient, replay)``."""
     torch.set_num_threads(1)
     seed, index, units, tmax = 5, 0, 2, 3
-    params = _lively_params(3, config.obs_height, config.obs_width)
+    params = _lively_params(3, config.obs_height, config.obs_width, options.get("hidden", 256))
     worker = _core.GradientWorker(
         config, index=index, seed=seed, units_per_thread=units, tmax=tmax, **options
     )
@@ -481,6 +482,17 @@ def _agreeing_rollouts(config, rollouts: int, **options):
         assert _rel(ours, grad) < 2e-4, (k, _rel(ours, grad))
         assert our_loss == pytest.approx(loss, rel=1e-4, abs=1e-5), k
         yield k, rec, grad, replay
+
+
+@pytest.mark.parametrize("hidden", [24, 300])
+def test_worker_gradient_with_another_lstm_size(hidden):
+    """hidden=H: the worker's network has an LSTM of H units, and its gradient and loss
+    equal the torch replay's of that size over rollouts that cross an episode's end."""
+    config = deepig.make_config(rows=3, cols=3, nt=5, num_robots=2, obs_height=6, obs_width=6)
+    grads = [grad for _, _, grad, _ in _agreeing_rollouts(config, 4, hidden=hidden)]
+    specs = dict(deepig.nn_param_specs(6, 6, hidden))
+    assert specs["lstm.weight_hh"] == (4 * hidden, hidden)
+    assert grads[0].size == sum(int(np.prod(s)) for s in specs.values())
 
 
 def test_worker_pays_the_whole_collision_penalty():
@@ -551,9 +563,7 @@ def test_shield_penalty_pays_the_robots_that_gave_way():
     assert worst > 1e-2, worst
 
 
-@pytest.mark.parametrize(
-    "rule,shield", [("reachable", False), ("moves", False), ("moves", True)]
-)
+@pytest.mark.parametrize("rule,shield", [("reachable", False), ("moves", False), ("moves", True)])
 def test_avoidance_term_teaches_the_safe_moves(rule, shield):
     """With avoidance_coef = 0.5 the worker's gradient and loss equal a torch replay's
     whose loss adds 0.5 * -log P(safe move) (the safe moves of ``rule`` computed here, in

@@ -44,3 +44,56 @@ def test_average_refuses_networks_of_different_sizes(tmp_path):
         average([a, b])
     with pytest.raises(ValueError, match="at least one"):
         average([])
+
+
+def test_widened_network_computes_what_the_original_did(tmp_path):
+    """tools/widen_network.py: an LSTM of 40 units widened to 72 gives the same values,
+    log-probabilities and (old units') LSTM state over six recurrent steps; the new units
+    are drawn (they are live) but nothing reads them yet; the result saves and loads at
+    its new size and records where it came from."""
+    from widen_network import widen
+
+    rng = np.random.default_rng(2)
+    params = deepig.nn_init(4, 42, 42, 40)
+    params = params + rng.normal(0.0, 0.05, params.shape).astype(np.float32)
+    small = deepig.Policy(params, metadata={"name": "small"}, hidden=40)
+    wide = widen(small, 72, seed=3)
+    assert (wide.hidden, small.hidden) == (72, 40)
+    assert wide.metadata["widened_from"] == {"hidden": 40, "seed": 3}
+    named = wide.named_params()
+    w_hh = named["lstm.weight_hh"].reshape(4, 72, 72)
+    assert not w_hh[:, :40, 40:].any() and w_hh[:, 40:, :].any()
+    assert not named["actor_linear.weight"][:, 40:].any()
+    assert not named["critic_linear.weight"][:, 40:].any()
+    s_small, s_wide = small.initial_state(8), wide.initial_state(8)
+    for _ in range(6):
+        obs = rng.random((8, 1, 42, 42), dtype=np.float32)
+        a, b = small.evaluate_outputs(obs, s_small), wide.evaluate_outputs(obs, s_wide)
+        np.testing.assert_allclose(b["log_probs"], a["log_probs"], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(b["value"], a["value"], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(b["h"][:, :40], a["h"], rtol=1e-5, atol=1e-6)
+        assert np.abs(b["h"][:, 40:]).max() > 1e-3  # the new units carry a signal
+        s_small, s_wide = (a["h"], a["c"]), (b["h"], b["c"])
+    back = deepig.Policy.load(wide.save(tmp_path / "wide.ckpt"))
+    assert back.hidden == 72 and np.array_equal(back.params, wide.params)
+    with pytest.raises(ValueError, match="hidden"):
+        widen(small, 39)
+
+
+def test_a_widened_network_trains_at_its_new_size(tmp_path):
+    """Resuming a widened checkpoint trains the wide network (its size is taken from the
+    checkpoint) and grows the heads' weights from the new units away from zero; asking
+    the resumed run for another size is a ValueError naming hidden."""
+    from widen_network import widen
+
+    path = widen(deepig.Policy(deepig.nn_init(1, 42, 42, 16), hidden=16), 24).save(
+        tmp_path / "w.ckpt"
+    )
+    trainer = deepig.Trainer(
+        task="boxes", robots=1, resume=path, agent_steps=3000, threads=1, units=2, eval_episodes=1
+    )
+    policy = trainer.train()
+    assert policy.hidden == 24
+    assert np.abs(policy.named_params()["actor_linear.weight"][:, 16:]).max() > 0
+    with pytest.raises(ValueError, match="hidden: the checkpoint's LSTM has 24 units"):
+        deepig.Trainer(task="boxes", robots=1, resume=path, agent_steps=100, hidden=256)

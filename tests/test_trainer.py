@@ -284,6 +284,53 @@ def test_bad_trainer_options():
         deepig.Trainer(task="boxes", minutes=1, learning_rate=0.1, progress=False)
 
 
+def test_hidden_sets_the_lstm_size_end_to_end(tmp_path):
+    """hidden=H trains a network with an LSTM of H units: the trainer, its checkpoint, the
+    loaded policy, its state arrays, its torch twin and its evaluation all have H; bad
+    sizes are errors naming hidden (the Ray trainer's refusal: test_distributed.py)."""
+    t = deepig.Trainer(
+        task="boxes",
+        robots=2,
+        agent_steps=1500,
+        hidden=48,
+        out=tmp_path,
+        eval_episodes=1,
+        progress=False,
+        **SMALL,
+    )
+    assert t.train().hidden == 48
+    loaded = Policy.load(tmp_path / "checkpoint.ckpt")
+    assert loaded.hidden == 48 and loaded.initial_state(3)[0].shape == (3, 48)
+    assert loaded.params.size == sum(int(np.prod(s)) for _, s in deepig.nn_param_specs(10, 10, 48))
+    assert np.isfinite(loaded.evaluate(episodes=2)["auc"]).all()
+    with pytest.raises(ValueError, match=r"hidden must be in \[1, 1024\]"):
+        Policy(loaded.params, 10, 10, hidden=0)
+    with pytest.raises(ValueError, match="params"):
+        Policy(loaded.params, 10, 10)  # 256 units need more parameters
+    for bad in (0, 1025):
+        with pytest.raises(ValueError, match="hidden"):
+            deepig.Trainer(task="boxes", agent_steps=100, hidden=bad, progress=False)
+    with pytest.raises(TypeError, match="hidden"):
+        deepig.Trainer(task="boxes", agent_steps=100, hidden=2.5, progress=False)
+
+
+def test_policy_to_torch_with_another_lstm_size():
+    """The torch twin of a 40-unit network computes the C++ network's outputs."""
+    torch = pytest.importorskip("torch", reason="policy_to_torch needs torch (pip install torch)")
+    policy = Policy(deepig.nn_init(7, 42, 42, 40), hidden=40)
+    module = deepig.policy_to_torch(policy)
+    rng = np.random.default_rng(1)
+    obs = rng.random((3, 1, 42, 42), dtype=np.float32)
+    h, c = (rng.standard_normal((3, 40)).astype(np.float32) * 0.1 for _ in range(2))
+    out = policy.evaluate_outputs(obs, (h, c))
+    with torch.no_grad():
+        value, logits, _ = module(torch.from_numpy(obs), (torch.from_numpy(h), torch.from_numpy(c)))
+    np.testing.assert_allclose(out["value"], value[:, 0].numpy(), rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(
+        out["log_probs"], torch.log_softmax(logits, 1).numpy(), rtol=1e-4, atol=1e-5
+    )
+
+
 def test_one_evaluation_loop_for_policies_and_planners():
     """A learned Policy runs through the planners' loop and matches the C++ evaluator."""
     policy = Policy(deepig.nn_init(2))

@@ -64,14 +64,20 @@ uint64_t SeedFrom(const py::handle& h) {
   return v.cast<uint64_t>();
 }
 
-nn::ActorCriticConfig NetConfigFrom(py::ssize_t in_height, py::ssize_t in_width) {
+nn::ActorCriticConfig NetConfigFrom(py::ssize_t in_height, py::ssize_t in_width,
+                                    py::ssize_t hidden) {
   if (in_height < 1 || in_width < 1 || in_height > 4096 || in_width > 4096) {
     throw py::value_error("in_height and in_width must be in [1, 4096], got " +
                           std::to_string(in_height) + " x " + std::to_string(in_width));
   }
+  if (hidden < 1 || hidden > a3c::kMaxHidden) {
+    throw py::value_error("hidden must be in [1, " + std::to_string(a3c::kMaxHidden) + "], got " +
+                          std::to_string(hidden));
+  }
   nn::ActorCriticConfig cfg;
   cfg.in_height = static_cast<int>(in_height);
   cfg.in_width = static_cast<int>(in_width);
+  cfg.hidden = static_cast<int>(hidden);
   return cfg;
 }
 

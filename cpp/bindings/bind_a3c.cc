@@ -29,6 +29,7 @@ py::dict CheckpointToDict(const a3c::Checkpoint& ck) {
   py::dict d;
   d["in_height"] = ck.net.in_height;
   d["in_width"] = ck.net.in_width;
+  d["hidden"] = ck.net.hidden;
   py::array_t<float> p(static_cast<py::ssize_t>(ck.params.size()));
   std::copy(ck.params.begin(), ck.params.end(), p.mutable_data());
   d["params"] = p;
@@ -65,8 +66,9 @@ void RequireFiniteArray(const float* v, size_t n, const char* name, double limit
 
 class PyPolicy {
  public:
-  PyPolicy(const py::handle& params, int in_height, int in_width, uint64_t seed) : rng_(seed) {
-    const nn::ActorCriticConfig net = NetConfigFrom(in_height, in_width);
+  PyPolicy(const py::handle& params, int in_height, int in_width, uint64_t seed, int hidden)
+      : rng_(seed) {
+    const nn::ActorCriticConfig net = NetConfigFrom(in_height, in_width, hidden);
     const nn::ActorCriticLayout layout(net);
     const FloatArray p = FlatParams(params, layout.num_params(), "params");
     policy_ = std::make_unique<a3c::Policy>(net, std::vector<float>(p.data(), p.data() + p.size()));
@@ -226,9 +228,11 @@ void InitA3c(py::module_& mod) {
         return py::tuple(py::cast(names));
       },
       "The trainer options that belong to Adam (the parameter server's), not to a rollout.");
+  mod.attr("MAX_HIDDEN") = a3c::kMaxHidden;
   py::class_<PyPolicy>(mod, "Policy", "A trained actor-critic for batched acting.")
-      .def(py::init<const py::handle&, int, int, uint64_t>(), py::arg("params"),
-           py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("seed") = 0)
+      .def(py::init<const py::handle&, int, int, uint64_t, int>(), py::arg("params"),
+           py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("seed") = 0,
+           py::arg("hidden") = 256)
       .def("act", &PyPolicy::Act, py::arg("observations"), py::arg("h"), py::arg("c"),
            py::arg("greedy") = true,
            "(actions, h, c, value, log_probs) for observations (..., 1, H, W).")
@@ -347,9 +351,9 @@ void InitA3c(py::module_& mod) {
   mod.def(
       "save_policy_checkpoint",
       [](const std::string& path, const py::handle& params, int in_height, int in_width,
-         const std::string& metadata) {
+         const std::string& metadata, int hidden) {
         a3c::Checkpoint ck;
-        ck.net = NetConfigFrom(in_height, in_width);
+        ck.net = NetConfigFrom(in_height, in_width, hidden);
         const FloatArray p =
             FlatParams(params, nn::ActorCriticLayout(ck.net).num_params(), "params");
         ck.params.assign(p.data(), p.data() + p.size());
@@ -358,7 +362,8 @@ void InitA3c(py::module_& mod) {
         a3c::SaveCheckpoint(path, ck);
       },
       py::arg("path"), py::arg("params"), py::arg("in_height") = 42, py::arg("in_width") = 42,
-      py::arg("metadata") = "", "Writes a policy-only checkpoint atomically.");
+      py::arg("metadata") = "", py::arg("hidden") = 256,
+      "Writes a policy-only checkpoint atomically.");
 
   py::class_<a3c::Trainer>(mod, "Trainer", "The C++ MR-A3C trainer.")
       .def(py::init([](const Config& env, const py::dict& options) {
@@ -428,7 +433,9 @@ void InitA3c(py::module_& mod) {
       .def("save", &a3c::Trainer::Save, py::arg("path"), py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("updates", &a3c::Trainer::updates)
       .def_property_readonly("env_steps", &a3c::Trainer::env_steps)
-      .def_property_readonly("wall_seconds", &a3c::Trainer::wall_seconds);
+      .def_property_readonly("wall_seconds", &a3c::Trainer::wall_seconds)
+      .def_property_readonly(
+          "hidden", [](const a3c::Trainer& t) { return t.config().hidden; }, "LSTM size");
 }
 
 }  // namespace deepig::bindings

@@ -40,9 +40,10 @@ double CheckedHyper(double v, const char* name, double lo, double hi) {
 void InitNn(py::module_& mod) {
   mod.def(
       "nn_param_specs",
-      [](const py::object& h, const py::object& w) {
+      [](const py::object& h, const py::object& w, const py::object& hidden) {
         const nn::ActorCriticLayout layout(
-            NetConfigFrom(IntArg(h, "in_height", 1, 4096), IntArg(w, "in_width", 1, 4096)));
+            NetConfigFrom(IntArg(h, "in_height", 1, 4096), IntArg(w, "in_width", 1, 4096),
+                          IntArg(hidden, "hidden", 1, a3c::kMaxHidden)));
         py::list out;
         for (const auto& p : layout.params()) {
           py::tuple shape(p.shape.size());
@@ -51,16 +52,18 @@ void InitNn(py::module_& mod) {
         }
         return out;
       },
-      py::arg("in_height") = 42, py::arg("in_width") = 42,
+      py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("hidden") = 256,
       "The network's parameter tensors in order, as (name, shape) pairs: the names, shapes "
       "and order of the PyTorch ActorCritic's named_parameters(). The flat parameter vector "
       "is their concatenation (each tensor row-major).");
 
   mod.def(
       "nn_init",
-      [](const py::object& seed, const py::object& h, const py::object& w) {
+      [](const py::object& seed, const py::object& h, const py::object& w,
+         const py::object& hidden) {
         const nn::ActorCritic<float> net(
-            NetConfigFrom(IntArg(h, "in_height", 1, 4096), IntArg(w, "in_width", 1, 4096)));
+            NetConfigFrom(IntArg(h, "in_height", 1, 4096), IntArg(w, "in_width", 1, 4096),
+                          IntArg(hidden, "hidden", 1, a3c::kMaxHidden)));
         FloatArray out({static_cast<py::ssize_t>(net.num_params())});
         const uint64_t s = SeedFrom(seed);
         float* p = out.mutable_data();
@@ -70,7 +73,7 @@ void InitNn(py::module_& mod) {
         }
         return out;
       },
-      py::arg("seed"), py::arg("in_height") = 42, py::arg("in_width") = 42,
+      py::arg("seed"), py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("hidden") = 256,
       "The reference initialisation (ikostrikov/pytorch-a3c) as flat float32 parameters, "
       "deterministic in seed.");
 

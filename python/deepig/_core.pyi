@@ -10,6 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 NUM_ACTIONS: int
+MAX_HIDDEN: int
 
 class Config:
     """Environment configuration; see docs/semantics.md for every field."""
@@ -248,7 +249,12 @@ class Policy:
     """A trained actor-critic for batched acting."""
 
     def __init__(
-        self, params: npt.ArrayLike, in_height: int = 42, in_width: int = 42, seed: int = 0
+        self,
+        params: npt.ArrayLike,
+        in_height: int = 42,
+        in_width: int = 42,
+        seed: int = 0,
+        hidden: int = 256,
     ) -> None: ...
     def act(
         self, observations: npt.ArrayLike, h: npt.ArrayLike, c: npt.ArrayLike, greedy: bool = True
@@ -276,6 +282,8 @@ class Trainer:
     def env_steps(self) -> int: ...
     @property
     def wall_seconds(self) -> float: ...
+    @property
+    def hidden(self) -> int: ...
 
 class GradientWorker:
     """MR-A3C basic units and a local network: one rollout's clipped gradient."""
@@ -384,12 +392,19 @@ def shield_actions(
 ) -> np.ndarray: ...
 def load_checkpoint(path: str) -> dict[str, Any]: ...
 def save_policy_checkpoint(
-    path: str, params: npt.ArrayLike, in_height: int = 42, in_width: int = 42, metadata: str = ""
+    path: str,
+    params: npt.ArrayLike,
+    in_height: int = 42,
+    in_width: int = 42,
+    metadata: str = "",
+    hidden: int = 256,
 ) -> None: ...
 def nn_param_specs(
-    in_height: int = 42, in_width: int = 42
+    in_height: int = 42, in_width: int = 42, hidden: int = 256
 ) -> list[tuple[str, tuple[int, ...]]]: ...
-def nn_init(seed: int, in_height: int = 42, in_width: int = 42) -> np.ndarray: ...
+def nn_init(
+    seed: int, in_height: int = 42, in_width: int = 42, hidden: int = 256
+) -> np.ndarray: ...
 def nn_forward(
     params: npt.ArrayLike, obs: npt.ArrayLike, h: npt.ArrayLike, c: npt.ArrayLike
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]: ...

@@ -137,7 +137,7 @@ def _train(args: argparse.Namespace) -> int:
         "max_grad_norm",
         "tmax",
         "reward_scale",
-        *EXTRA_OPTIONS,  # each has its flag (--epochs ... --avoidance-rule)
+        *EXTRA_OPTIONS,  # each has its flag (--epochs ... --avoidance-rule, --hidden)
     ):
         value = getattr(args, name)
         if value is not None:
@@ -436,6 +436,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         help="which moves --avoidance-coef counts safe: reachable (default: no other robot "
         "can reach the cell this step) or moves (no other robot moves to it this step); "
         "without --avoidance-coef it only sets what the unsafe_mass statistic counts",
+    )
+    t.add_argument(
+        "--hidden",
+        type=int,
+        default=None,
+        metavar="H",
+        help="LSTM size (default 256, the paper's); a resumed run takes its checkpoint's "
+        '(tools/widen_network.py widens one; docs/training.md, "Network size")',
     )
     t.add_argument(
         "--ray",

@@ -411,6 +411,11 @@ class DistributedTrainer(RunFiles):
                     f"{key}: learned avoidance is an option of the local trainer only "
                     "(deepig.Trainer)"
                 )
+        if "hidden" in options and check_option("hidden", options.pop("hidden")) != 256:
+            raise ValueError(
+                "hidden: an LSTM size other than the paper's 256 is an option of the local "
+                "trainer only (deepig.Trainer)"
+            )
         unsupported = {"threads", "units_per_thread", "eval_greedy"} & set(options)
         if unsupported:
             raise ValueError(

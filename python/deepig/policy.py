@@ -62,6 +62,8 @@ def trained_env(metadata: dict[str, Any]) -> dict[str, Any]:
 
 #: The collision shield's rules (:attr:`Policy.shield_rule`, docs/semantics.md).
 SHIELD_RULES = ("intent", "positions")
+#: The largest LSTM size a network may have (the C++ trainer's limit).
+MAX_HIDDEN: int = _core.MAX_HIDDEN
 
 
 def check_choice(name: str, value: Any, choices: Sequence[str]) -> str:
@@ -93,7 +95,9 @@ class Policy:
     """The actor-critic of paper Fig. 4 with trained weights.
 
     ``act`` is batched over any leading dimensions: observations (..., 1, H, W) with an
-    LSTM state ``(h, c)`` of shape (..., 256) each give actions of shape (...). Each
+    LSTM state ``(h, c)`` of shape (..., hidden) each give actions of shape (...); the
+    paper's LSTM, and the default, has ``hidden=256`` units (docs/training.md, "Network
+    size"). Each
     robot can hold its own ``Policy`` (decentralised execution, paper Sec. IV-A): the
     network has no state besides the ``(h, c)`` the caller passes in.
 
@@ -110,10 +114,13 @@ class Policy:
         in_width: int = 42,
         metadata: Optional[dict[str, Any]] = None,
         seed: int = 0,
+        hidden: int = 256,
     ) -> None:
-        """Wraps flat float32 parameters in the PyTorch ActorCritic's order."""
+        """Wraps flat float32 parameters in the PyTorch ActorCritic's order, for a network
+        with an LSTM of ``hidden`` units."""
         in_height = check_int("in_height", in_height, 1, 4096)
         in_width = check_int("in_width", in_width, 1, 4096)
+        hidden = check_int("hidden", hidden, 1, MAX_HIDDEN)
         seed = check_seed("seed", seed)
         if metadata is not None and not isinstance(metadata, dict):
             raise TypeError(f"metadata must be a dict, got {type(metadata).__name__}")
@@ -121,7 +128,7 @@ class Policy:
             flat = np.asarray(params, np.float32)
         except (TypeError, ValueError):
             raise TypeError("params must be a 1-D array of numbers") from None
-        self._core = _core.Policy(flat, in_height, in_width, seed)
+        self._core = _core.Policy(flat, in_height, in_width, seed, hidden)
         self.metadata: dict[str, Any] = dict(metadata or {})
         # The shield as saved (metadata["shield"]); else on for a policy trained through
         # it, unless told otherwise.
@@ -212,7 +219,7 @@ class Policy:
 
     @property
     def hidden(self) -> int:
-        """LSTM size (256)."""
+        """LSTM size (the paper's: 256)."""
         return self._core.hidden
 
     @property
@@ -229,14 +236,14 @@ class Policy:
         """Parameters by PyTorch name (conv1.weight, ..., actor_linear.bias)."""
         flat = self.params
         out, offset = {}, 0
-        for name, shape in _core.nn_param_specs(self.in_height, self.in_width):
+        for name, shape in _core.nn_param_specs(self.in_height, self.in_width, self.hidden):
             size = int(np.prod(shape))
             out[name] = flat[offset : offset + size].reshape(shape)
             offset += size
         return out
 
     def initial_state(self, *batch: int) -> State:
-        """Zero LSTM state for a batch: ``initial_state(n)`` gives (n, 256) arrays."""
+        """Zero LSTM state for a batch: ``initial_state(n)`` gives (n, hidden) arrays."""
         for i, n in enumerate(batch):
             check_int(f"batch[{i}]", n, 0, 2**24)
         shape = (*batch, self.hidden)
@@ -301,7 +308,12 @@ class Policy:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         _core.save_policy_checkpoint(
-            str(path), self.params, self.in_height, self.in_width, json.dumps(self.metadata)
+            str(path),
+            self.params,
+            self.in_height,
+            self.in_width,
+            json.dumps(self.metadata),
+            self.hidden,
         )
         return path
 
@@ -319,7 +331,7 @@ class Policy:
         metadata.setdefault("updates", ck["updates"])
         metadata.setdefault("env_steps", ck["env_steps"])
         metadata.setdefault("wall_seconds", ck["wall_seconds"])
-        return cls(ck["params"], ck["in_height"], ck["in_width"], metadata, seed)
+        return cls(ck["params"], ck["in_height"], ck["in_width"], metadata, seed, ck["hidden"])
 
     def env_config(self, task: Optional[str] = None, **config: Any) -> _core.Config:
         """The environment this policy is evaluated in (:meth:`evaluate`): its own task

@@ -10,17 +10,17 @@ from deepig import _core
 from deepig.policy import Policy
 
 
-def actor_critic_module(in_height: int = 42, in_width: int = 42) -> Any:
-    """The classic PyTorch A3C ``ActorCritic`` (paper Fig. 4), untrained.
+def actor_critic_module(in_height: int = 42, in_width: int = 42, hidden: int = 256) -> Any:
+    """The classic PyTorch A3C ``ActorCritic`` (paper Fig. 4), untrained, with an LSTM of
+    ``hidden`` units (the paper's: 256).
 
     ``forward(x, (hx, cx))`` returns ``(value, logits, (hx, cx))`` like the reference.
     """
     import torch.nn.functional as F
     from torch import nn
 
-    specs = _core.nn_param_specs(in_height, in_width)
+    specs = _core.nn_param_specs(in_height, in_width, hidden)
     feature = specs[8][1][1]  # lstm.weight_ih: (4 * hidden, feature)
-    hidden = specs[9][1][1]
 
     class ActorCritic(nn.Module):
         def __init__(self) -> None:
@@ -52,7 +52,7 @@ def policy_to_torch(policy: Any) -> Any:
     if not isinstance(policy, Policy):
         raise TypeError(f"policy must be a deepig.Policy, got {type(policy).__name__}")
 
-    module = actor_critic_module(policy.in_height, policy.in_width)
+    module = actor_critic_module(policy.in_height, policy.in_width, policy.hidden)
     named = policy.named_params()
     state = module.state_dict()
     if list(state) != list(named):

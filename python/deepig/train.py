@@ -60,7 +60,7 @@ DEFAULT_PRESET = "tuned"
 
 #: Options beside Table I: several epochs per rollout (a PPO-style update, 1 = A3C),
 #: advantage normalisation, the collision shield, the reward for the moves it replaces,
-#: its rule, and the learned-avoidance term (docs/training.md).
+#: its rule, the learned-avoidance term, and the LSTM's size (docs/training.md).
 EXTRA_OPTIONS: dict[str, Any] = {
     k: _CORE_DEFAULTS[k]
     for k in (
@@ -72,6 +72,7 @@ EXTRA_OPTIONS: dict[str, Any] = {
         "shield_rule",
         "avoidance_coef",
         "avoidance_rule",
+        "hidden",
     )
 }
 
@@ -201,17 +202,18 @@ def out_lock(out: Path) -> Iterator[None]:
         f.close()
 
 
-def checkpoint_metadata(path: Union[str, Path]) -> dict[str, Any]:
-    """The JSON metadata of a checkpoint (``{}`` if it has none); ``ValueError`` if
-    there is no checkpoint at ``path``."""
+def checkpoint_metadata(path: Union[str, Path]) -> tuple[dict[str, Any], int]:
+    """The JSON metadata of a checkpoint (``{}`` if it has none) and its network's LSTM
+    size; ``ValueError`` if there is no checkpoint at ``path``."""
     if not Path(path).is_file():
         raise ValueError(f"resume: no checkpoint at {str(path)!r}")
-    text = _core.load_checkpoint(str(path))["metadata"]
+    ck = _core.load_checkpoint(str(path))
+    text, hidden = ck["metadata"], int(ck["hidden"])
     try:
         meta = json.loads(text) if text else {}
     except (ValueError, TypeError):  # not JSON, or not UTF-8 (bytes)
-        return {}
-    return meta if isinstance(meta, dict) else {}
+        return {}, hidden
+    return (meta if isinstance(meta, dict) else {}), hidden
 
 
 def resolve_preset(
@@ -263,10 +265,17 @@ def run_options(
     """The preset a run uses and its options: the preset's, overridden by the caller's
     (both trainers)."""
     # The checkpoint is read once.
-    trained = checkpoint_metadata(resume) if resume is not None else None
+    trained, hidden = checkpoint_metadata(resume) if resume is not None else (None, None)
     env = trained_env(trained) if trained is not None else None
     preset = resolve_preset(preset, trained, options)
     merged = {**preset_options(preset), **options}
+    if hidden is not None:  # the network's size is the checkpoint's
+        asked = merged.setdefault("hidden", hidden)
+        if asked != hidden:
+            raise ValueError(
+                f"hidden: the checkpoint's LSTM has {hidden} units, this run asks for {asked}; "
+                "resume it at its own size, or widen it first (tools/widen_network.py)"
+            )
     check_view(merged, options, task, env)
     if env is not None:
         carry_env_options(merged, options, env, task)
@@ -589,7 +598,13 @@ class Trainer(RunFiles):
     def policy(self) -> Policy:
         """The current global network as a :class:`Policy`."""
         c = self.env_config
-        return Policy(self._trainer.params(), c.obs_height, c.obs_width, self.metadata)
+        return Policy(
+            self._trainer.params(),
+            c.obs_height,
+            c.obs_width,
+            self.metadata,
+            hidden=self._trainer.hidden,
+        )
 
     @property
     def updates(self) -> int:

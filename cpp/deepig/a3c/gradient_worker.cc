@@ -14,10 +14,11 @@ namespace deepig::a3c {
 
 namespace {
 
-nn::ActorCriticConfig NetFor(const Config& env) {
+nn::ActorCriticConfig NetFor(const TrainerConfig& config) {
   nn::ActorCriticConfig net;
-  net.in_height = env.obs_height;
-  net.in_width = env.obs_width;
+  net.in_height = config.env.obs_height;
+  net.in_width = config.env.obs_width;
+  net.hidden = config.hidden;
   return net;
 }
 
@@ -35,7 +36,7 @@ TrainerConfig Validated(const TrainerConfig& config) {
 
 GradientWorker::GradientWorker(const TrainerConfig& config, int index)
     : config_(Validated(config)),
-      model_(NetFor(config.env)),
+      model_(NetFor(config)),
       units_(config.units_per_thread),
       robots_(config.env.num_robots),
       batch_(units_ * robots_),

@@ -280,6 +280,28 @@ TEST(GradientWorkerTest, TheAvoidanceRuleIsTheConfigs) {
   EXPECT_LT(unsafe[1], unsafe[0]);
 }
 
+// hidden is the LSTM's size: the worker's network and its gradient have that layout.
+TEST(GradientWorkerTest, TheLstmSizeIsTheConfigs) {
+  TrainerConfig c = Small(2);
+  c.hidden = 12;
+  GradientWorker worker(c, 0);
+  nn::ActorCriticConfig net;
+  net.in_height = c.env.obs_height;
+  net.in_width = c.env.obs_width;
+  net.hidden = 12;
+  const size_t n = nn::ActorCriticLayout(net).num_params();
+  ASSERT_EQ(worker.num_params(), n);
+  net.hidden = 256;
+  ASSERT_NE(nn::ActorCriticLayout(net).num_params(), n);
+  const RolloutResult r = worker.Rollout();
+  EXPECT_GT(r.agent_steps, 0);
+  ASSERT_EQ(worker.grads().size(), n);
+  double norm = 0;
+  for (float g : worker.grads()) norm += static_cast<double>(g) * g;
+  EXPECT_GT(norm, 0.0);
+  EXPECT_TRUE(std::isfinite(norm));
+}
+
 TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
   TrainerConfig c = Small(1);
   c.avoidance_rule = "nearest";
@@ -320,6 +342,11 @@ TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
   c = Small(1);
   c.env.num_robots = 0;
   EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  for (int bad : {0, kMaxHidden + 1}) {
+    c = Small(1);
+    c.hidden = bad;
+    EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  }
   // A budget is the trainer's business, not a worker's.
   c = Small(1);
   c.max_seconds = 0;

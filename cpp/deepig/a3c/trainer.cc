@@ -24,6 +24,7 @@ Trainer::Trainer(const TrainerConfig& config) : config_(config) {
   config_.Validate();
   net_.in_height = config_.env.obs_height;
   net_.in_width = config_.env.obs_width;
+  net_.hidden = config_.hidden;
   nn::ActorCritic<float> model(net_);
   std::vector<float> init(model.num_params());
   model.Initialize(config_.seed, init.data());

@@ -24,10 +24,11 @@ void RequireInRange(const std::string& field, double v, double lo, double hi) {
 }
 
 // One thread's rollout: its environments plus, per robot-step, the observation and the
-// network's stored activations (~24 floats per input pixel) and LSTM state.
+// network's stored activations (~24 floats per input pixel) and LSTM state (~16 floats
+// per LSTM unit: gates, cell and hidden state and their copies).
 double RolloutBytes(const TrainerConfig& c) {
   const double plane = static_cast<double>(c.env.obs_height) * c.env.obs_width;
-  const double per_step = plane * 4.0 * 24.0 + 16384.0;
+  const double per_step = plane * 4.0 * 24.0 + 64.0 * c.hidden;
   return VecEnv::BytesNeeded(c.env, c.units_per_thread) +
          static_cast<double>(c.units_per_thread) * c.env.num_robots * (c.tmax + 1) * per_step;
 }
@@ -43,6 +44,7 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
                       "entropy-bonus coefficient"),
       DEEPIG_FIELD_AS(TrainerConfig, "reward_scale", hyper.reward_scale,
                       "the clipped reward is multiplied by it in the loss"),
+      DEEPIG_FIELD_AS(TrainerConfig, "hidden", hidden, "LSTM size (paper: 256)"),
       DEEPIG_FIELD_AS(TrainerConfig, "lr", adam.lr, "Adam learning rate"),
       DEEPIG_FIELD_AS(TrainerConfig, "beta1", adam.beta1, "Adam beta1"),
       DEEPIG_FIELD_AS(TrainerConfig, "beta2", adam.beta2, "Adam beta2"),
@@ -91,9 +93,9 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
 
 const std::vector<std::string>& TrainerConfig::RolloutOptionNames() {
   static const std::vector<std::string> names = {
-      "units_per_thread", "tmax",           "gamma",         "gae_lambda", "value_coef",
-      "entropy_coef",     "max_grad_norm",  "reward_scale",  "shield",     "shield_penalty",
-      "shield_rule",      "avoidance_coef", "avoidance_rule"};
+      "units_per_thread", "tmax",           "gamma",          "gae_lambda", "value_coef",
+      "entropy_coef",     "max_grad_norm",  "reward_scale",   "shield",     "shield_penalty",
+      "shield_rule",      "avoidance_coef", "avoidance_rule", "hidden"};
   return names;
 }
 
@@ -112,6 +114,10 @@ void TrainerConfig::ValidateRollout() const {
   RequireInRange("reward_scale", hyper.reward_scale, 1e-6, 1e6);
   if (!(max_grad_norm > 0) || !std::isfinite(max_grad_norm)) Fail("max_grad_norm", "must be > 0");
   if (tmax < 1 || tmax > 10000) Fail("tmax", "must be in [1, 10000]");
+  if (hidden < 1 || hidden > kMaxHidden) {
+    Fail("hidden",
+         "must be in [1, " + std::to_string(kMaxHidden) + "], got " + std::to_string(hidden));
+  }
   if (epochs < 1 || epochs > 100) Fail("epochs", "must be in [1, 100]");
   RequireInRange("clip_ratio", clip_ratio, 1e-6, 10.0);
   RequireInRange("shield_penalty", shield_penalty, 0.0, kMaxCollisionPenalty);

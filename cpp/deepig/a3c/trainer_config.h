@@ -15,11 +15,17 @@ namespace deepig::a3c {
 
 // The largest avoidance_coef accepted.
 inline constexpr double kMaxAvoidanceCoef = 100.0;
+// The largest LSTM size accepted (its weight_hh alone is 4 x 1024 x 1024 floats, 16 MiB).
+inline constexpr int kMaxHidden = 1024;
 
 struct TrainerConfig {
   Config env;           // the task (generator, robots, grid, reward mode, ...)
   nn::A3cHyper hyper;   // gamma 0.7, GAE lambda 1, value 0.5, entropy 0.01
   nn::AdamConfig adam;  // lr 1e-4, betas (0.9, 0.999), eps 1e-8
+  // The LSTM's size (paper Fig. 4: 256); the only size of the network that is an option
+  // (docs/training.md, "Network size"). A checkpoint records it, and a run resumes only a
+  // checkpoint of its own size.
+  int hidden = 256;
   double max_grad_norm = 50.0;
   int tmax = 20;  // forward steps per rollout
   // Several epochs per rollout (docs/training.md): 1 is A3C (Table I); E > 1 learns E

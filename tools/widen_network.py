@@ -1,0 +1,89 @@
+"""Widens a trained network's LSTM without changing what it computes (Net2Net-style).
+
+    python tools/widen_network.py python/deepig/agents/boxes-n1.ckpt --hidden 512 \
+        --out runs/s12/boxes-n1-h512.ckpt
+    deepig train --task boxes --robots 1 --resume runs/s12/boxes-n1-h512.ckpt ...
+
+The new LSTM units get incoming weights drawn as at initialisation (so they carry a
+signal from the first step) and zero outgoing weights: nothing reads them yet, neither
+the old units (their recurrent weights from the new units are zero) nor the policy and
+value heads. The widened network's actions, values and log-probabilities therefore equal
+the original's on every input, and training then grows the outgoing weights from zero.
+This is how RESULTS.md's learning study asks whether the network's size holds an agent at
+its plateau without starting it again from scratch (docs/training.md, "Network size").
+Writes a policy-only checkpoint (Adam restarts from zero moments on resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+from deepig import Policy
+from deepig._checks import check_int, check_seed
+from deepig.policy import MAX_HIDDEN
+
+# The LSTM's four gates, in PyTorch's order (input, forget, cell, output), are the row
+# blocks of weight_ih, weight_hh and the biases.
+_GATES = 4
+
+
+def widen(policy: Policy, hidden: int, seed: int = 0) -> Policy:
+    """``policy`` with an LSTM of ``hidden`` units (at least its own) that computes the
+    same outputs; the new units' incoming weights are drawn U(+-1/sqrt(hidden)) from
+    ``seed``, their outgoing weights and biases are zero."""
+    if not isinstance(policy, Policy):
+        raise TypeError(f"policy must be a deepig.Policy, got {type(policy).__name__}")
+    old = policy.hidden
+    hidden = check_int("hidden", hidden, old, MAX_HIDDEN)
+    rng = np.random.default_rng(check_seed("seed", seed))
+    bound = 1.0 / np.sqrt(hidden)
+    src = policy.named_params()
+    out: dict[str, np.ndarray] = {}
+    for name, w in src.items():
+        if name == "lstm.weight_ih":  # (4 old, feature) -> (4 new, feature)
+            new = rng.uniform(-bound, bound, (_GATES, hidden, w.shape[1]))
+            new[:, :old] = w.reshape(_GATES, old, -1)
+            out[name] = new.reshape(_GATES * hidden, -1)
+        elif name == "lstm.weight_hh":  # (4 old, old) -> (4 new, new)
+            new = rng.uniform(-bound, bound, (_GATES, hidden, hidden))
+            new[:, :old, :old] = w.reshape(_GATES, old, old)
+            new[:, :old, old:] = 0.0  # the old units do not read the new ones
+            out[name] = new.reshape(_GATES * hidden, hidden)
+        elif name in ("lstm.bias_ih", "lstm.bias_hh"):  # (4 old) -> (4 new), new ones 0
+            new = np.zeros((_GATES, hidden))
+            new[:, :old] = w.reshape(_GATES, old)
+            out[name] = new.reshape(-1)
+        elif name in ("critic_linear.weight", "actor_linear.weight"):  # (k, old) -> (k, new)
+            new = np.zeros((w.shape[0], hidden))
+            new[:, :old] = w
+            out[name] = new
+        else:  # the convolutions and the heads' biases
+            out[name] = w
+    flat = np.concatenate([v.astype(np.float32).ravel() for v in out.values()])
+    metadata = dict(policy.metadata)
+    metadata["widened_from"] = {"hidden": old, "seed": int(seed)}
+    return Policy(flat, policy.in_height, policy.in_width, metadata, hidden=hidden)
+
+
+def main() -> None:
+    """Command line: a checkpoint, ``--hidden``, ``--seed``, ``--out``."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("checkpoint", type=Path)
+    ap.add_argument("--hidden", type=int, required=True, help="the new LSTM size")
+    ap.add_argument("--seed", type=int, default=0, help="draws the new units' weights")
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args()
+    policy = Policy.load(args.checkpoint)
+    try:
+        wide = widen(policy, args.hidden, args.seed)
+    except ValueError as e:
+        ap.error(str(e))
+    wide.save(args.out)
+    size = f"{wide.params.size:,} parameters"
+    print(f"LSTM {policy.hidden} -> {wide.hidden} units ({size}) -> {args.out}")
+
+
+if __name__ == "__main__":
+    main()

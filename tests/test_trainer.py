@@ -286,8 +286,9 @@ def test_bad_trainer_options():
 
 def test_hidden_sets_the_lstm_size_end_to_end(tmp_path):
     """hidden=H trains a network with an LSTM of H units: the trainer, its checkpoint, the
-    loaded policy, its state arrays, its torch twin and its evaluation all have H; bad
-    sizes are errors naming hidden (the Ray trainer's refusal: test_distributed.py)."""
+    loaded policy, its state arrays and its evaluation all have H, and so has the network
+    of ``deepig train --hidden H``; bad sizes are errors naming hidden (the Ray trainer's
+    refusal: test_distributed.py; the torch twin: the next test)."""
     t = deepig.Trainer(
         task="boxes",
         robots=2,
@@ -312,6 +313,16 @@ def test_hidden_sets_the_lstm_size_end_to_end(tmp_path):
             deepig.Trainer(task="boxes", agent_steps=100, hidden=bad, progress=False)
     with pytest.raises(TypeError, match="hidden"):
         deepig.Trainer(task="boxes", agent_steps=100, hidden=2.5, progress=False)
+    cli = tmp_path / "cli"
+    r = subprocess.run(
+        [sys.executable, "-m", "deepig.cli", "train", "--task", "boxes", "--rows", "5"]
+        + ["--agent-steps", "300", "--eval-episodes", "1", "--hidden", "20", "--out", str(cli)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    assert Policy.load(cli / "checkpoint.ckpt").hidden == 20
 
 
 def test_policy_to_torch_with_another_lstm_size():

@@ -44,6 +44,8 @@ def main() -> None:
     p.add_argument("--markdown", action="store_true")
     args = p.parse_args()
     a, b = args.sizes
+    if a == b or min(a, b) < 1:
+        p.error(f"--sizes: give two different sizes >= 1, got {a} and {b}")
     rates: dict[int, list[float]] = {a: [], b: []}
     for r in range(args.rounds):
         for size in (a, b) if r % 2 == 0 else (b, a):

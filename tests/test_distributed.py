@@ -162,7 +162,7 @@ def test_bad_input_is_a_value_error_naming_the_parameter(tmp_path):
         DistributedTrainer(minutes=1, avoidance_coef=0.5)
     with pytest.raises(ValueError, match="avoidance_rule: learned avoidance is an option"):
         DistributedTrainer(minutes=1, avoidance_rule="moves")
-    with pytest.raises(ValueError, match="hidden: an LSTM size other than the paper's"):
+    with pytest.raises(ValueError, match="hidden: this run.s network has an LSTM of 64 units"):
         DistributedTrainer(minutes=1, hidden=64)
     other = tmp_path / "16x16.ckpt"
     _core.ParameterServer(16, 16).save(str(other))

@@ -379,8 +379,17 @@ def test_bad_inputs_raise_clear_errors(specs):
         _core.nn_forward(params[:-1], obs, h, h)
     with pytest.raises(ValueError, match=r"obs must have shape \(B, 1, H, W\)"):
         _core.nn_forward(params, obs[:, 0], h, h)
-    with pytest.raises(ValueError, match=r"h must have shape \(2, 256\)"):
+    with pytest.raises(ValueError, match=r"h must have shape \(B, hidden\) = \(2, hidden\)"):
         _core.nn_forward(params, obs, h[:1], h)
+    with pytest.raises(ValueError, match=r"c must have shape \(2, 256\)"):
+        _core.nn_forward(params, obs, h, h[:, :255])
+    # h's width selects the LSTM's size. One unit fewer removes, by hand, 4 gate rows of
+    # weight_ih (4 x 288) and of weight_hh (4 x 256), the 4 x 255 entries of its weight_hh
+    # column, 4 + 4 biases and its 1 + 4 head weights: 588453 - 4 (288 + 256 + 255 + 2) - 5.
+    with pytest.raises(ValueError, match="params has 588453 values; the network has 585244"):
+        _core.nn_forward(params, obs, h[:, :255], h[:, :255])
+    with pytest.raises(ValueError, match=r"hidden in \[1, 1024\]"):
+        _core.nn_forward(params, obs, np.zeros((2, 1025), np.float32), h)
     with pytest.raises(ValueError, match="params has 588453 values; the network has 1473189"):
         _core.nn_forward(params, np.zeros((2, 1, 84, 84), np.float32), h, h)
     with pytest.raises(TypeError, match="obs must hold real numbers"):

@@ -73,6 +73,14 @@ def test_stub_defaults_are_the_cpp_trainer_defaults():
         defaults = {k: v for k, v in _stub_defaults(owner, function).items() if k in core}
         assert defaults, (owner, function)
         assert defaults == {k: core[k] for k in defaults}, (owner, function)
+    # The LSTM's size (the paper's 256) likewise, wherever a function takes it.
+    for owner, function in [
+        ("Policy", "__init__"),
+        ("", "nn_init"),
+        ("", "nn_param_specs"),
+        ("", "save_policy_checkpoint"),
+    ]:
+        assert _stub_defaults(owner, function)["hidden"] == core["hidden"], (owner, function)
 
 
 def test_workers_take_the_trainers_options_by_name():

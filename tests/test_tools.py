@@ -36,6 +36,25 @@ def test_average_is_the_mean_of_the_checkpoints_in_training_order(tmp_path):
     assert avg.metadata["averaged_from"] == {"checkpoints": 3, "env_steps": [100, 200, 300]}
 
 
+def test_average_keeps_the_lstm_size(tmp_path):
+    """Networks of 40 LSTM units average into one of 40 units (and not into the default
+    256); a 40-unit and a 41-unit network cannot be averaged."""
+    size = sum(int(np.prod(shape)) for _, shape in _core.nn_param_specs(6, 6, 40))
+    paths = [
+        deepig.Policy(np.full(size, v, np.float32), 6, 6, {"env_steps": i}, hidden=40).save(
+            tmp_path / f"{i}.ckpt"
+        )
+        for i, v in enumerate((1.0, 3.0))
+    ]
+    avg = average(paths)
+    assert avg.hidden == 40
+    np.testing.assert_allclose(avg.params, 2.0)
+    other = sum(int(np.prod(shape)) for _, shape in _core.nn_param_specs(6, 6, 41))
+    paths.append(deepig.Policy(np.zeros(other, np.float32), 6, 6, hidden=41).save(tmp_path / "x"))
+    with pytest.raises(ValueError, match="different sizes"):
+        average(paths)
+
+
 def test_average_refuses_networks_of_different_sizes(tmp_path):
     """Checkpoints of different observation sizes cannot be averaged: a ValueError."""
     a = _policy(1.0, 1).save(tmp_path / "a.ckpt")
@@ -59,7 +78,8 @@ def test_widened_network_computes_what_the_original_did(tmp_path):
     small = deepig.Policy(params, metadata={"name": "small"}, hidden=40)
     wide = widen(small, 72, seed=3)
     assert (wide.hidden, small.hidden) == (72, 40)
-    assert wide.metadata["widened_from"] == {"hidden": 40, "seed": 3}
+    assert wide.metadata["widened_from"] == [{"hidden": 40, "seed": 3}]
+    assert widen(wide, 80, seed=4).metadata["widened_from"][-1] == {"hidden": 72, "seed": 4}
     named = wide.named_params()
     w_hh = named["lstm.weight_hh"].reshape(4, 72, 72)
     assert not w_hh[:, :40, 40:].any() and w_hh[:, 40:, :].any()

@@ -308,6 +308,9 @@ def test_hidden_sets_the_lstm_size_end_to_end(tmp_path):
         Policy(loaded.params, 10, 10, hidden=0)
     with pytest.raises(ValueError, match="params"):
         Policy(loaded.params, 10, 10)  # 256 units need more parameters
+    # Initialised as PyTorch's LSTMCell(288, H): U(+-1 / sqrt(H)).
+    w_hh = Policy(deepig.nn_init(0, 42, 42, 64), hidden=64).named_params()["lstm.weight_hh"]
+    assert 0.9 / 8 < np.abs(w_hh).max() <= 1 / 8
     for bad in (0, 1025):
         with pytest.raises(ValueError, match="hidden"):
             deepig.Trainer(task="boxes", agent_steps=100, hidden=bad, progress=False)

@@ -9,9 +9,13 @@ signal from the first step) and zero outgoing weights: nothing reads them yet, n
 the old units (their recurrent weights from the new units are zero) nor the policy and
 value heads. The widened network's actions, values and log-probabilities therefore equal
 the original's on every input, and training then grows the outgoing weights from zero.
-This is how RESULTS.md's learning study asks whether the network's size holds an agent at
-its plateau without starting it again from scratch (docs/training.md, "Network size").
-Writes a policy-only checkpoint (Adam restarts from zero moments on resume).
+This is how RESULTS.md's learning study (section 22) asks whether the network's size
+holds an agent at its plateau without starting it again from scratch (docs/training.md,
+"Network size").
+Writes a policy-only checkpoint: Adam restarts from zero moments on resume, and the
+checkpoint's counters (updates, agent-steps, wall time) start at 0 like every policy-only
+checkpoint's, while its metadata keeps the source's; ``metadata["widened_from"]`` lists
+each widening (the size before it and the seed).
 """
 
 from __future__ import annotations
@@ -63,7 +67,12 @@ def widen(policy: Policy, hidden: int, seed: int = 0) -> Policy:
             out[name] = w
     flat = np.concatenate([v.astype(np.float32).ravel() for v in out.values()])
     metadata = dict(policy.metadata)
-    metadata["widened_from"] = {"hidden": old, "seed": int(seed)}
+    # The size it was trained at is history now; each widening is recorded in turn.
+    if isinstance(metadata.get("trainer"), dict) and "hidden" in metadata["trainer"]:
+        metadata["trainer"] = {**metadata["trainer"], "hidden": hidden}
+    history = metadata.get("widened_from")
+    history = list(history) if isinstance(history, list) else []
+    metadata["widened_from"] = [*history, {"hidden": old, "seed": int(seed)}]
     return Policy(flat, policy.in_height, policy.in_width, metadata, hidden=hidden)
 
 
@@ -75,10 +84,10 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0, help="draws the new units' weights")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args()
-    policy = Policy.load(args.checkpoint)
     try:
+        policy = Policy.load(args.checkpoint)
         wide = widen(policy, args.hidden, args.seed)
-    except ValueError as e:
+    except (ValueError, TypeError) as e:
         ap.error(str(e))
     wide.save(args.out)
     size = f"{wide.params.size:,} parameters"

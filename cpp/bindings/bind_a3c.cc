@@ -232,7 +232,7 @@ void InitA3c(py::module_& mod) {
   py::class_<PyPolicy>(mod, "Policy", "A trained actor-critic for batched acting.")
       .def(py::init<const py::handle&, int, int, uint64_t, int>(), py::arg("params"),
            py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("seed") = 0,
-           py::arg("hidden") = 256)
+           py::arg("hidden") = a3c::TrainerConfig{}.hidden)
       .def("act", &PyPolicy::Act, py::arg("observations"), py::arg("h"), py::arg("c"),
            py::arg("greedy") = true,
            "(actions, h, c, value, log_probs) for observations (..., 1, H, W).")
@@ -362,7 +362,7 @@ void InitA3c(py::module_& mod) {
         a3c::SaveCheckpoint(path, ck);
       },
       py::arg("path"), py::arg("params"), py::arg("in_height") = 42, py::arg("in_width") = 42,
-      py::arg("metadata") = "", py::arg("hidden") = 256,
+      py::arg("metadata") = "", py::arg("hidden") = a3c::TrainerConfig{}.hidden,
       "Writes a policy-only checkpoint atomically.");
 
   py::class_<a3c::Trainer>(mod, "Trainer", "The C++ MR-A3C trainer.")

@@ -127,8 +127,9 @@ void InitDistributed(py::module_& mod) {
              o.path = path;
              o.training_stats = BoolArg(training_stats, "training_stats");
              o.eval_greedy = BoolArg(eval_greedy, "eval_greedy");
+             // The Ray trainer trains the paper's LSTM size only (docs/training.md).
              return std::make_unique<a3c::LearningCurve>(
-                 env, NetConfigFrom(env.obs_height, env.obs_width), o);
+                 env, NetConfigFrom(env.obs_height, env.obs_width, a3c::TrainerConfig{}.hidden), o);
            }),
            py::arg("config"), py::arg("eval_episodes"), py::arg("path") = "", py::kw_only(),
            py::arg("training_stats") = true, py::arg("eval_greedy") = true)
@@ -171,8 +172,9 @@ void InitDistributed(py::module_& mod) {
              a3c::TrainerConfig c;
              ApplyTrainerOptions(&c, options, "ParameterServer",
                                  a3c::TrainerConfig::AdamOptionNames());
-             return std::make_unique<a3c::ParameterServer>(NetConfigFrom(in_height, in_width),
-                                                           c.adam, SeedFrom(seed), metadata);
+             return std::make_unique<a3c::ParameterServer>(
+                 NetConfigFrom(in_height, in_width, a3c::TrainerConfig{}.hidden), c.adam,
+                 SeedFrom(seed), metadata);
            }),
            py::arg("in_height") = 42, py::arg("in_width") = 42, py::kw_only(), py::arg("seed") = 0,
            py::arg("metadata") = "",

@@ -35,6 +35,19 @@ double CheckedHyper(double v, const char* name, double lo, double hi) {
   return v;
 }
 
+// The LSTM size an (B, hidden) state array selects (ValueError for another shape or a
+// size outside [1, a3c::kMaxHidden]).
+py::ssize_t StateWidth(const FloatArray& state, py::ssize_t batch, const char* name) {
+  if (state.ndim() != 2 || state.shape(0) != batch || state.shape(1) < 1 ||
+      state.shape(1) > a3c::kMaxHidden) {
+    throw py::value_error(std::string(name) + " must have shape (B, hidden) = (" +
+                          std::to_string(batch) + ", hidden) with hidden in [1, " +
+                          std::to_string(a3c::kMaxHidden) + "], got " +
+                          ShapeString(ShapeOf(state)));
+  }
+  return state.shape(1);
+}
+
 }  // namespace
 
 void InitNn(py::module_& mod) {
@@ -52,7 +65,8 @@ void InitNn(py::module_& mod) {
         }
         return out;
       },
-      py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("hidden") = 256,
+      py::arg("in_height") = 42, py::arg("in_width") = 42,
+      py::arg("hidden") = a3c::TrainerConfig{}.hidden,
       "The network's parameter tensors in order, as (name, shape) pairs: the names, shapes "
       "and order of the PyTorch ActorCritic's named_parameters(). The flat parameter vector "
       "is their concatenation (each tensor row-major).");
@@ -73,7 +87,8 @@ void InitNn(py::module_& mod) {
         }
         return out;
       },
-      py::arg("seed"), py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("hidden") = 256,
+      py::arg("seed"), py::arg("in_height") = 42, py::arg("in_width") = 42,
+      py::arg("hidden") = a3c::TrainerConfig{}.hidden,
       "The reference initialisation (ikostrikov/pytorch-a3c) as flat float32 parameters, "
       "deterministic in seed.");
 
@@ -88,10 +103,11 @@ void InitNn(py::module_& mod) {
                                 ShapeString(ShapeOf(obs)));
         }
         const py::ssize_t batch = obs.shape(0);
-        const nn::ActorCritic<float> net(NetConfigFrom(obs.shape(2), obs.shape(3)));
+        FloatArray h = AsFloat(h_obj, "h"), c = AsFloat(c_obj, "c");
+        const nn::ActorCritic<float> net(
+            NetConfigFrom(obs.shape(2), obs.shape(3), StateWidth(h, batch, "h")));
         FloatArray params = FlatParams(params_obj, net.layout().num_params(), "params");
         const py::ssize_t hid = net.hidden(), na = net.actions();
-        FloatArray h = AsFloat(h_obj, "h"), c = AsFloat(c_obj, "c");
         RequireShape(h, {batch, hid}, "h", "B x hidden");
         RequireShape(c, {batch, hid}, "c", "B x hidden");
         FloatArray value({batch}), log_probs({batch, na}), h_out({batch, hid}), c_out({batch, hid});
@@ -109,7 +125,8 @@ void InitNn(py::module_& mod) {
       },
       py::arg("params"), py::arg("obs"), py::arg("h"), py::arg("c"),
       "One step of the network for B robots: obs (B, 1, H, W) (H, W select the layout), "
-      "h, c (B, 256). Returns (value (B,), log_probs (B, 4), h_out, c_out), float32.");
+      "h, c (B, hidden) (their width selects the LSTM's size; the paper's is 256). Returns (value "
+      "(B,), log_probs (B, 4), h_out, c_out), float32.");
 
   mod.def(
       "nn_rollout_loss_and_grad",
@@ -142,10 +159,11 @@ void InitNn(py::module_& mod) {
               (done ? " (or (T, B, 1, H, W) when done, as the bootstrap is then 0)" : "") +
               "; got " + ShapeString(ShapeOf(obs)));
         }
-        const nn::ActorCritic<float> net(NetConfigFrom(obs.shape(3), obs.shape(4)));
+        FloatArray h0 = AsFloat(h0_obj, "h0"), c0 = AsFloat(c0_obj, "c0");
+        const nn::ActorCritic<float> net(
+            NetConfigFrom(obs.shape(3), obs.shape(4), StateWidth(h0, batch, "h0")));
         FloatArray params = FlatParams(params_obj, net.layout().num_params(), "params");
         const py::ssize_t hid = net.hidden(), na = net.actions();
-        FloatArray h0 = AsFloat(h0_obj, "h0"), c0 = AsFloat(c0_obj, "c0");
         RequireShape(h0, {batch, hid}, "h0", "B x hidden");
         RequireShape(c0, {batch, hid}, "c0", "B x hidden");
         FloatArray rewards = AsFloat(rewards_obj, "rewards");
@@ -207,8 +225,9 @@ void InitNn(py::module_& mod) {
       "as the trainer clips them, summed over robots). "
       "obs (T + 1, B, 1, H, W): the T observations and the one after the rollout, whose value "
       "(from the state after step T) is the bootstrap R when done is False; when done is "
-      "True the bootstrap is 0 and obs may also be (T, B, 1, H, W). h0, c0 (B, 256): the LSTM "
-      "state before step 0 (treated as constants). actions (T, B) in 0..3, rewards (T, B). "
+      "True the bootstrap is 0 and obs may also be (T, B, 1, H, W). h0, c0 (B, hidden): the "
+      "LSTM state before step 0 (treated as constants; their width selects the LSTM's size). "
+      "actions (T, B) in 0..3, rewards (T, B). "
       "Returns (loss, grads (P,) float32, values (T, B), log_probs (T, B, 4)).");
 
   mod.def(

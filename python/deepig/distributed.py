@@ -411,11 +411,14 @@ class DistributedTrainer(RunFiles):
                     f"{key}: learned avoidance is an option of the local trainer only "
                     "(deepig.Trainer)"
                 )
-        if "hidden" in options and check_option("hidden", options.pop("hidden")) != 256:
-            raise ValueError(
-                "hidden: an LSTM size other than the paper's 256 is an option of the local "
-                "trainer only (deepig.Trainer)"
-            )
+        if "hidden" in options:
+            size = check_option("hidden", options.pop("hidden"))
+            if size != EXTRA_OPTIONS["hidden"]:
+                raise ValueError(
+                    f"hidden: this run's network has an LSTM of {size} units (the caller's or "
+                    f"the resumed checkpoint's); the Ray trainer trains the paper's "
+                    f"{EXTRA_OPTIONS['hidden']} only, other sizes train with deepig.Trainer"
+                )
         unsupported = {"threads", "units_per_thread", "eval_greedy"} & set(options)
         if unsupported:
             raise ValueError(

@@ -62,8 +62,10 @@ def trained_env(metadata: dict[str, Any]) -> dict[str, Any]:
 
 #: The collision shield's rules (:attr:`Policy.shield_rule`, docs/semantics.md).
 SHIELD_RULES = ("intent", "positions")
-#: The largest LSTM size a network may have (the C++ trainer's limit).
+#: The largest LSTM size a network may have (the C++ trainer's limit), and the default
+#: one, the paper's 256 (the C++ trainer's default; docs/training.md, "Network size").
 MAX_HIDDEN: int = _core.MAX_HIDDEN
+DEFAULT_HIDDEN: int = _core.trainer_defaults()["hidden"]
 
 
 def check_choice(name: str, value: Any, choices: Sequence[str]) -> str:
@@ -114,7 +116,7 @@ class Policy:
         in_width: int = 42,
         metadata: Optional[dict[str, Any]] = None,
         seed: int = 0,
-        hidden: int = 256,
+        hidden: int = DEFAULT_HIDDEN,
     ) -> None:
         """Wraps flat float32 parameters in the PyTorch ActorCritic's order, for a network
         with an LSTM of ``hidden`` units."""

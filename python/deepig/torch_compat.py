@@ -7,10 +7,12 @@ from typing import Any
 import numpy as np
 
 from deepig import _core
-from deepig.policy import Policy
+from deepig.policy import DEFAULT_HIDDEN, Policy
 
 
-def actor_critic_module(in_height: int = 42, in_width: int = 42, hidden: int = 256) -> Any:
+def actor_critic_module(
+    in_height: int = 42, in_width: int = 42, hidden: int = DEFAULT_HIDDEN
+) -> Any:
     """The classic PyTorch A3C ``ActorCritic`` (paper Fig. 4), untrained, with an LSTM of
     ``hidden`` units (the paper's: 256).
 

@@ -17,7 +17,7 @@ from deepig._checks import check_bool, check_float, check_int, check_seed
 from deepig.config import config_dict, make_config
 from deepig.curves import plot_run_curve
 from deepig.datasets import dataset_record, task_fields
-from deepig.policy import Policy, check_choice, check_shield_rule, trained_env
+from deepig.policy import MAX_HIDDEN, Policy, check_choice, check_shield_rule, trained_env
 from deepig.tensorboard import TensorBoardLogger
 
 #: The C++ trainer's defaults (``TrainerConfig::Fields()``, where each is written once).
@@ -95,6 +95,8 @@ def check_option(key: str, value: Any) -> Any:
         return check_shield_rule(value)
     if key == "avoidance_rule":
         return check_choice(key, value, AVOIDANCE_RULES)
+    if key == "hidden":
+        return check_int(key, value, 1, MAX_HIDDEN)
     if isinstance(default, bool):
         return check_bool(key, value)
     if isinstance(default, int):
@@ -270,7 +272,8 @@ def run_options(
     preset = resolve_preset(preset, trained, options)
     merged = {**preset_options(preset), **options}
     if hidden is not None:  # the network's size is the checkpoint's
-        asked = merged.setdefault("hidden", hidden)
+        asked = check_option("hidden", merged["hidden"]) if "hidden" in merged else hidden
+        merged["hidden"] = hidden
         if asked != hidden:
             raise ValueError(
                 f"hidden: the checkpoint's LSTM has {hidden} units, this run asks for {asked}; "
@@ -480,7 +483,9 @@ class Trainer(RunFiles):
             reward -shield_penalty for a sampled move the shield replaced, ``shield_rule``:
             its rule, ``"intent"`` or ``"positions"``, ``avoidance_coef``: the weight of
             the learned-avoidance term, -log P(safe move), ``avoidance_rule``: which moves
-            are safe, ``"reachable"`` or ``"moves"``; docs/training.md) and
+            are safe, ``"reachable"`` or ``"moves"``, ``hidden``: the LSTM's size, 1 to
+            1024, default 256, the paper's, a resumed run's the checkpoint's;
+            docs/training.md) and
             environment config fields (``rows``, ``reward_mode``, ``noise_std``, ``view``,
             ...); they override the preset's.
     """

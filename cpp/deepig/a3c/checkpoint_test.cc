@@ -142,6 +142,20 @@ TEST(CheckpointTest, RejectsTruncatedCorruptedForeignAndOtherArchitecture) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("another architecture"), std::string::npos);
   }
+  // A network that differs only in its LSTM size is another architecture too, and its
+  // size survives the round trip.
+  nn::ActorCriticConfig narrow;
+  narrow.hidden = 24;
+  SaveCheckpoint(path, Sample(narrow));
+  const Checkpoint loaded = LoadCheckpoint(path);
+  EXPECT_EQ(loaded.net.hidden, 24);
+  EXPECT_NO_THROW(RequireNetwork(loaded, narrow));
+  try {
+    RequireNetwork(loaded, nn::ActorCriticConfig{});
+    FAIL() << "accepted another LSTM size";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("LSTM 24"), std::string::npos) << e.what();
+  }
   std::remove(path.c_str());
 }
 

@@ -285,10 +285,8 @@ TEST(GradientWorkerTest, TheLstmSizeIsTheConfigs) {
   TrainerConfig c = Small(2);
   c.hidden = 12;
   GradientWorker worker(c, 0);
-  nn::ActorCriticConfig net;
-  net.in_height = c.env.obs_height;
-  net.in_width = c.env.obs_width;
-  net.hidden = 12;
+  nn::ActorCriticConfig net = testing::NetOf(c);
+  ASSERT_EQ(net.hidden, 12);
   const size_t n = nn::ActorCriticLayout(net).num_params();
   ASSERT_EQ(worker.num_params(), n);
   net.hidden = 256;

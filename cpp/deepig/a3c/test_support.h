@@ -45,6 +45,7 @@ inline nn::ActorCriticConfig NetOf(const TrainerConfig& c) {
   nn::ActorCriticConfig net;
   net.in_height = c.env.obs_height;
   net.in_width = c.env.obs_width;
+  net.hidden = c.hidden;
   return net;
 }
 

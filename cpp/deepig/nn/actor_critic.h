@@ -12,6 +12,9 @@
 //   actor_linear.weight (4,256) actor_linear.bias (4)
 // LSTM gate order is PyTorch's (input, forget, cell, output).
 //
+// The sizes above are ActorCriticConfig's defaults; the trainer makes the LSTM's (hidden)
+// an option (docs/training.md, "Network size").
+//
 // Every layer has an explicit forward and backward (see layers.h); this class chains
 // them over a batch of robots for one time step. Backward through time is the caller's
 // loop over steps (a3c_loss.h computes the per-step output gradients).

@@ -94,6 +94,11 @@ def test_widened_network_computes_what_the_original_did(tmp_path):
         np.testing.assert_allclose(b["h"][:, :40], a["h"], rtol=1e-5, atol=1e-6)
         assert np.abs(b["h"][:, 40:]).max() > 1e-3  # the new units carry a signal
         s_small, s_wide = (a["h"], a["c"]), (b["h"], b["c"])
+    from widen_network import new_unit_use
+
+    use = new_unit_use(wide, 40, episodes=1)  # nothing reads the new units yet
+    assert use["logit_spread_new"] == 0.0 and use["greedy_changed"] == 0.0
+    assert use["logit_spread_old"] > 0.0 and use["robot_steps"] == wide.env_config().nt
     back = deepig.Policy.load(wide.save(tmp_path / "wide.ckpt"))
     assert back.hidden == 72 and np.array_equal(back.params, wide.params)
     with pytest.raises(ValueError, match="hidden"):

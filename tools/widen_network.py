@@ -3,6 +3,7 @@
     python tools/widen_network.py python/deepig/agents/boxes-n1.ckpt --hidden 512 \
         --out runs/s12/boxes-n1-h512.ckpt
     deepig train --task boxes --robots 1 --resume runs/s12/boxes-n1-h512.ckpt ...
+    python tools/widen_network.py RUN/checkpoint.ckpt --use 256   # are the new units used?
 
 The new LSTM units get incoming weights drawn as at initialisation (so they carry a
 signal from the first step) and zero outgoing weights: nothing reads them yet, neither
@@ -24,7 +25,7 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from deepig import Policy
+from deepig import Policy, World
 from deepig._checks import check_int, check_seed
 from deepig.policy import MAX_HIDDEN
 
@@ -76,14 +77,70 @@ def widen(policy: Policy, hidden: int, seed: int = 0) -> Policy:
     return Policy(flat, policy.in_height, policy.in_width, metadata, hidden=hidden)
 
 
+def new_unit_use(
+    policy: Policy, old: int, episodes: int = 20, seed: int = 7_000_000_000
+) -> dict[str, float]:
+    """How much a widened network's units beyond the first ``old`` act on its policy, over
+    greedy episodes of its own task (seeds ``seed + i``): the mean spread over the four
+    moves of the logits' part from the old units and from the new ones, and the share of
+    steps whose greedy move the new units' part changes."""
+    if not isinstance(policy, Policy):
+        raise TypeError(f"policy must be a deepig.Policy, got {type(policy).__name__}")
+    old = check_int("old", old, 1, policy.hidden - 1)
+    episodes = check_int("episodes", episodes, 1, 10_000)
+    actor = policy.named_params()["actor_linear.weight"]
+    config = policy.env_config()
+    spread_old, spread_new, changed, steps = 0.0, 0.0, 0, 0
+    for i in range(episodes):
+        config.seed = check_seed("seed", seed + i)
+        world = World(config)
+        world.reset()
+        state = policy.initial_state(config.num_robots)
+        for _ in range(config.nt):
+            obs = world.observations()
+            h = policy.evaluate_outputs(obs, state)["h"]
+            part_old, part_new = h[:, :old] @ actor[:, :old].T, h[:, old:] @ actor[:, old:].T
+            spread_old += float(np.ptp(part_old, axis=1).sum())
+            spread_new += float(np.ptp(part_new, axis=1).sum())
+            changed += int((part_old.argmax(1) != (part_old + part_new).argmax(1)).sum())
+            steps += h.shape[0]
+            actions, state = policy.act(obs, state)
+            world.step(np.asarray(actions).reshape(-1))
+    return {
+        "logit_spread_old": spread_old / steps,
+        "logit_spread_new": spread_new / steps,
+        "greedy_changed": changed / steps,
+        "robot_steps": float(steps),
+    }
+
+
 def main() -> None:
-    """Command line: a checkpoint, ``--hidden``, ``--seed``, ``--out``."""
+    """Command line: a checkpoint, ``--hidden``, ``--seed``, ``--out``; or ``--use OLD``."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint", type=Path)
-    ap.add_argument("--hidden", type=int, required=True, help="the new LSTM size")
+    ap.add_argument("--hidden", type=int, help="the new LSTM size")
     ap.add_argument("--seed", type=int, default=0, help="draws the new units' weights")
-    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--out", type=Path)
+    ap.add_argument(
+        "--use",
+        type=int,
+        metavar="OLD",
+        help="instead: report how much the units beyond the first OLD act on the policy",
+    )
     args = ap.parse_args()
+    if args.use is not None:
+        try:
+            use = new_unit_use(Policy.load(args.checkpoint), args.use)
+        except (ValueError, TypeError) as e:
+            ap.error(str(e))
+        print(
+            f"logit spread from the first {args.use} units {use['logit_spread_old']:.3f}, "
+            f"from the others {use['logit_spread_new']:.3f}; greedy move changed by the "
+            f"others in {100 * use['greedy_changed']:.1f}% of {use['robot_steps']:.0f} steps"
+        )
+        return
+    if args.hidden is None or args.out is None:
+        ap.error("--hidden and --out are required (or --use OLD)")
     try:
         policy = Policy.load(args.checkpoint)
         wide = widen(policy, args.hidden, args.seed)

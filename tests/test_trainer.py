@@ -178,13 +178,16 @@ def test_policy_act_batched_and_decentralised():
         policy.act(obs, policy.initial_state(3))
 
 
-def test_policy_to_torch_reproduces_cpp_outputs():
+@pytest.mark.parametrize("hidden", [256, 40])
+def test_policy_to_torch_reproduces_cpp_outputs(hidden):
+    """The torch twin computes the C++ network's outputs, at the paper's LSTM size and at
+    another one."""
     torch = pytest.importorskip("torch", reason="policy_to_torch needs torch (pip install torch)")
-    policy = Policy(deepig.nn_init(7))
+    policy = Policy(deepig.nn_init(7, 42, 42, hidden), hidden=hidden)
     module = deepig.policy_to_torch(policy)
     rng = np.random.default_rng(1)
     obs = rng.random((5, 1, 42, 42), dtype=np.float32)
-    h, c = (rng.standard_normal((5, 256)).astype(np.float32) * 0.1 for _ in range(2))
+    h, c = (rng.standard_normal((5, hidden)).astype(np.float32) * 0.1 for _ in range(2))
     out = policy.evaluate_outputs(obs, (h, c))
     with torch.no_grad():
         value, logits, (th, tc) = module(
@@ -288,7 +291,7 @@ def test_hidden_sets_the_lstm_size_end_to_end(tmp_path):
     """hidden=H trains a network with an LSTM of H units: the trainer, its checkpoint, the
     loaded policy, its state arrays and its evaluation all have H, and so has the network
     of ``deepig train --hidden H``; bad sizes are errors naming hidden (the Ray trainer's
-    refusal: test_distributed.py; the torch twin: the next test)."""
+    refusal: test_distributed.py; the torch twin: test_policy_to_torch_reproduces_cpp_outputs)."""
     t = deepig.Trainer(
         task="boxes",
         robots=2,
@@ -326,23 +329,6 @@ def test_hidden_sets_the_lstm_size_end_to_end(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert Policy.load(cli / "checkpoint.ckpt").hidden == 20
-
-
-def test_policy_to_torch_with_another_lstm_size():
-    """The torch twin of a 40-unit network computes the C++ network's outputs."""
-    torch = pytest.importorskip("torch", reason="policy_to_torch needs torch (pip install torch)")
-    policy = Policy(deepig.nn_init(7, 42, 42, 40), hidden=40)
-    module = deepig.policy_to_torch(policy)
-    rng = np.random.default_rng(1)
-    obs = rng.random((3, 1, 42, 42), dtype=np.float32)
-    h, c = (rng.standard_normal((3, 40)).astype(np.float32) * 0.1 for _ in range(2))
-    out = policy.evaluate_outputs(obs, (h, c))
-    with torch.no_grad():
-        value, logits, _ = module(torch.from_numpy(obs), (torch.from_numpy(h), torch.from_numpy(c)))
-    np.testing.assert_allclose(out["value"], value[:, 0].numpy(), rtol=1e-4, atol=1e-5)
-    np.testing.assert_allclose(
-        out["log_probs"], torch.log_softmax(logits, 1).numpy(), rtol=1e-4, atol=1e-5
-    )
 
 
 def test_one_evaluation_loop_for_policies_and_planners():

@@ -194,3 +194,23 @@ def test_plot_training_stats_adds_the_team_panels(tmp_path):
     w_narrow, h_narrow = Image.open(narrow).size
     assert h_wide == h_narrow
     assert w_wide / w_narrow == pytest.approx(17.5 / 14, rel=0.02)  # 2 x 5 against 2 x 4
+
+
+def test_plot_training_stats_adds_the_teacher_panel(tmp_path):
+    """A curve trained with a teacher (nonzero teacher_prob) adds its panel: nine panels
+    in 2 x 5 against the eight in 2 x 4 of the same curve without a teacher."""
+    from deepig import plots
+    from PIL import Image
+
+    header = ("wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate,steps_per_second,"
+              "entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,"
+              "train_collision_rate,unsafe_mass,teacher_prob\n")
+    first = "0,0,0,20,1,0,0,0,0,0,0,0,0,0,0,0\n"
+    taught, plain = tmp_path / "taught.csv", tmp_path / "plain.csv"
+    taught.write_text(header + first + "1,100,5,19,1,0,9,1.2,0,0.1,0.1,3,0,0,0,0.4\n")
+    plain.write_text(header + first + "1,100,5,19,1,0,9,1.2,0,0.1,0.1,3,0,0,0,0\n")
+    wide = plots.plot_training_stats({"taught": taught}, tmp_path / "wide.png")
+    narrow = plots.plot_training_stats({"plain": plain}, tmp_path / "narrow.png")
+    assert Image.open(wide).size[0] / Image.open(narrow).size[0] == pytest.approx(
+        17.5 / 14, rel=0.02
+    )

@@ -96,8 +96,8 @@ def publish(
         if part[0][: len(header)] != header:
             raise ValueError(f"{r}: its learning curve's columns differ from the shipped one's")
         if len(part[0]) > len(header):
-            # Columns the shipped curve predates (unsafe_mass): its earlier rows get 0, as
-            # the C++ curve writes a statistic it did not collect.
+            # Columns the shipped curve predates (unsafe_mass, teacher_prob): its earlier
+            # rows get 0, as the C++ curve writes a statistic it did not collect.
             extra = len(part[0]) - len(header)
             header = part[0]
             rows = [header] + [row + ["0"] * extra for row in rows[1:]]

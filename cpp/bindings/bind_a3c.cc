@@ -206,6 +206,7 @@ py::dict CurveRowToDict(const a3c::CurveRow& r) {
   d["mean_reward"] = t.mean_reward;
   d["train_collision_rate"] = t.collision_rate;
   d["unsafe_mass"] = t.unsafe_mass;
+  d["teacher_prob"] = t.teacher_prob;
   return d;
 }
 

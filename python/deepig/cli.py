@@ -29,7 +29,7 @@ from deepig.evaluate import DEFAULT_SEED, evaluate
 from deepig.experiments import EXPERIMENTS, reproduce
 from deepig.planners import NAMES as PLANNER_NAMES
 from deepig.policy import SHIELD_RULES
-from deepig.train import AVOIDANCE_RULES, EXTRA_OPTIONS, Trainer
+from deepig.train import AVOIDANCE_RULES, EXTRA_OPTIONS, IMITATION_TEACHERS, Trainer
 from deepig.tune import add_tune_parser, cli_tune
 
 
@@ -436,6 +436,21 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         help="which moves --avoidance-coef counts safe: reachable (default: no other robot "
         "can reach the cell this step) or moves (no other robot moves to it this step); "
         "without --avoidance-coef it only sets what the unsafe_mass statistic counts",
+    )
+    t.add_argument(
+        "--imitation-coef",
+        type=float,
+        default=None,
+        metavar="C",
+        help="teacher-guided training: add C x -log pi(teacher's move) to each robot's loss, "
+        "the teacher (--imitation-teacher) acting on the same state; it acts only in "
+        'training (docs/training.md, "Learning from a teacher")',
+    )
+    t.add_argument(
+        "--imitation-teacher",
+        choices=IMITATION_TEACHERS,
+        default=None,
+        help="the planner --imitation-coef imitates (default oracle, which reads the true field)",
     )
     t.add_argument(
         "--hidden",

@@ -411,6 +411,12 @@ class DistributedTrainer(RunFiles):
                     f"{key}: learned avoidance is an option of the local trainer only "
                     "(deepig.Trainer)"
                 )
+        for key in ("imitation_coef", "imitation_teacher"):
+            if key in options and check_option(key, options.pop(key)) != EXTRA_OPTIONS[key]:
+                raise ValueError(
+                    f"{key}: teacher-guided training is an option of the local trainer only "
+                    "(deepig.Trainer)"
+                )
         if "hidden" in options:
             size = check_option("hidden", options.pop("hidden"))
             if size != EXTRA_OPTIONS["hidden"]:

@@ -124,13 +124,18 @@ TRAINING_STATS = (
 #: the probability the policy puts on unsafe moves, docs/training.md "Learned avoidance").
 TEAM_STATS = ("train_collision_rate", "unsafe_mass")
 
+#: Drawn as well when a curve trained with a teacher (docs/training.md, "Learning from a
+#: teacher"): the probability the policy puts on the teacher's move.
+TEACHER_STATS = ("teacher_prob",)
+
 
 def plot_training_stats(
     curves: Mapping[str, PathLike], out: PathLike, title: str = "Training statistics"
 ) -> Path:
     """One panel per training statistic (held-out AUC, policy entropy, losses, value
     error, gradient norm, reward, agent-steps/s; with curves that have them, the
-    training collision rate and the unsafe mass) against agent-steps, one line per run."""
+    training collision rate and the unsafe mass, and the probability on a teacher's
+    move) against agent-steps, one line per run."""
     _check_mapping(curves, "curves", "labels to learning-curve CSV paths")
     out = _check_out(out)
     _check_title(title)
@@ -143,7 +148,8 @@ def plot_training_stats(
         and any(v > 0 for v in c["unsafe_mass"] + c["train_collision_rate"])
         for c in read.values()
     )
-    keys = TRAINING_STATS + (TEAM_STATS if team else ())
+    taught = any(c and any(v > 0 for v in c.get("teacher_prob", [])) for c in read.values())
+    keys = TRAINING_STATS + (TEAM_STATS if team else ()) + (TEACHER_STATS if taught else ())
     cols = (len(keys) + 1) // 2
     plt = _pyplot()
     fig, axes = plt.subplots(2, cols, figsize=(3.5 * cols, 6))

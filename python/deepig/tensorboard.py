@@ -25,6 +25,7 @@ TAGS: dict[str, str] = {
     "mean_reward": "train/mean_reward",
     "train_collision_rate": "train/collision_rate",
     "unsafe_mass": "train/unsafe_mass",
+    "teacher_prob": "train/teacher_prob",
     "steps_per_second": "perf/agent_steps_per_second",
 }
 

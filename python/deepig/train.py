@@ -60,7 +60,8 @@ DEFAULT_PRESET = "tuned"
 
 #: Options beside Table I: several epochs per rollout (a PPO-style update, 1 = A3C),
 #: advantage normalisation, the collision shield, the reward for the moves it replaces,
-#: its rule, the learned-avoidance term, and the LSTM's size (docs/training.md).
+#: its rule, the learned-avoidance term, the teacher-guided term and its teacher, and the
+#: LSTM's size (docs/training.md).
 EXTRA_OPTIONS: dict[str, Any] = {
     k: _CORE_DEFAULTS[k]
     for k in (
@@ -72,6 +73,8 @@ EXTRA_OPTIONS: dict[str, Any] = {
         "shield_rule",
         "avoidance_coef",
         "avoidance_rule",
+        "imitation_coef",
+        "imitation_teacher",
         "hidden",
     )
 }
@@ -80,6 +83,10 @@ EXTRA_OPTIONS: dict[str, Any] = {
 #: those whose cell no other robot can reach this step, or those whose cell no other
 #: robot moves to this step.
 AVOIDANCE_RULES = ("reachable", "moves")
+
+#: The planners teacher-guided training can imitate (docs/training.md, "Learning from a
+#: teacher"): the oracle reads the true field; the others only what the robots measured.
+IMITATION_TEACHERS = ("oracle", "meander", "smart_random", "random")
 
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
 
@@ -95,6 +102,8 @@ def check_option(key: str, value: Any) -> Any:
         return check_shield_rule(value)
     if key == "avoidance_rule":
         return check_choice(key, value, AVOIDANCE_RULES)
+    if key == "imitation_teacher":
+        return check_choice(key, value, IMITATION_TEACHERS)
     if key == "hidden":
         return check_int(key, value, 1, MAX_HIDDEN)
     if isinstance(default, bool):

@@ -54,6 +54,7 @@ REPORTED_METRICS: dict[str, str] = {
     "mean_reward": "mean_reward",
     "train_collision_rate": "train_collision_rate",
     "unsafe_mass": "unsafe_mass",
+    "teacher_prob": "teacher_prob",
     "train_updates": "train_updates",
 }
 

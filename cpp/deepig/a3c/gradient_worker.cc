@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "deepig/a3c/avoidance.h"
+#include "deepig/a3c/imitation.h"
 #include "deepig/a3c/policy.h"
 #include "deepig/a3c/shield.h"
 #include "deepig/nn/a3c_loss.h"
@@ -53,6 +54,11 @@ GradientWorker::GradientWorker(const TrainerConfig& config, int index)
         config.seed + 0x5851F42D4C957F2DULL * (static_cast<uint64_t>(index) * 65537 + u + 1);
     c.seed = SplitMix64(&us);
     worlds_.push_back(std::make_unique<World>(c));
+    if (config.imitation_coef > 0) {
+      // The teacher's ties are broken by a stream of its own, so the worlds and the
+      // sampled actions are those of a run without it.
+      teachers_.push_back(MakeTeacher(config.imitation_teacher, c, SplitMix64(&us)));
+    }
   }
   for (int t = 0; t < config.tmax; ++t) caches_.push_back(model_.NewCache(batch_));
   bootstrap_cache_ = model_.NewCache(batch_);
@@ -73,6 +79,7 @@ GradientWorker::GradientWorker(const TrainerConfig& config, int index)
   actions_taken_.resize(tm * b);
   shielded_.resize(static_cast<size_t>(robots_));
   if (robots_ > 1) safe_.resize(tm * b * actions_);
+  if (!teachers_.empty()) teacher_actions_.resize(tm * b);
   bootstrap_.resize(b);
   step_logp_.resize(b * actions_);
   if (config.epochs > 1 || config.normalize_advantage) {
@@ -133,6 +140,10 @@ RolloutResult GradientWorker::Rollout() {
                       logp_t + static_cast<size_t>(u) * robots_ * actions_, actions_,
                       /*greedy=*/false, &rng_, shielded_.data(), shield_rule_);
         unit_actions = shielded_.data();
+      }
+      if (!teachers_.empty()) {
+        // The teacher's moves from the state the robots see, before they move.
+        teachers_[u]->Act(w, teacher_actions_.data() + t * b + static_cast<size_t>(u) * robots_);
       }
       if (!safe_.empty()) {
         // Which moves are safe, from where the robots are before they move (and, by the
@@ -217,8 +228,24 @@ void GradientWorker::AddAvoidance(RolloutResult* result) {
   result->loss += total;
 }
 
+void GradientWorker::AddImitation(RolloutResult* result) {
+  const size_t n = static_cast<size_t>(last_steps_) * batch_;
+  double total = 0.0, prob = 0.0;
+  for (size_t k = 0; k < n; ++k) {
+    const size_t off = k * actions_;
+    const int teacher = teacher_actions_[k];
+    prob += std::exp(static_cast<double>(log_probs_[off + teacher]));
+    total += ImitationTerm(log_probs_.data() + off, teacher, actions_, config_.imitation_coef,
+                           dlogits_.data() + off);
+  }
+  result->imitation = total;
+  result->teacher_prob = prob;
+  result->loss += total;
+}
+
 void GradientWorker::Backward(RolloutResult* result) {
   if (!safe_.empty()) AddAvoidance(result);
+  if (!teachers_.empty()) AddImitation(result);
   double sq_norm = 0.0;
   model_.BackwardRollout(params_.data(), cache_ptrs_.data(), last_steps_, dvalues_.data(),
                          dlogits_.data(), nullptr, nullptr, grads_.data(), nullptr, nullptr, &pack_,

@@ -23,6 +23,7 @@
 #include "deepig/env/world.h"
 #include "deepig/nn/a3c_loss.h"
 #include "deepig/nn/actor_critic.h"
+#include "deepig/plan/planner.h"
 
 namespace deepig::a3c {
 
@@ -37,6 +38,10 @@ struct RolloutResult {
   // pi's probability on unsafe moves (avoidance.h), summed over the robot-steps (0 with
   // one robot): how much the policy risks a collision.
   double unsafe_mass = 0.0;
+  // With imitation_coef > 0 (imitation.h): the term summed (part of loss), and pi's
+  // probability on the teacher's move summed over the robot-steps (0 without a teacher).
+  double imitation = 0.0;
+  double teacher_prob = 0.0;
 };
 
 class GradientWorker {
@@ -77,6 +82,9 @@ class GradientWorker {
   // (avoidance.h) for the stored rollout's safe moves and log_probs_ added to dlogits_,
   // and the term to the result's loss.
   void AddAvoidance(RolloutResult* result);
+  // With imitation_coef > 0, the imitation term's gradient (imitation.h) for the stored
+  // rollout's teacher moves and log_probs_ added to dlogits_, the term to the loss.
+  void AddImitation(RolloutResult* result);
   void Backward(RolloutResult* result);
 
   TrainerConfig config_;
@@ -102,6 +110,9 @@ class GradientWorker {
   std::vector<int> shielded_;                     // one unit's actions after the collision shield
   ShieldRule shield_rule_ = ShieldRule::kIntent;  // config_.shield_rule, parsed once
   AvoidanceRule avoidance_rule_ = AvoidanceRule::kReachable;  // config_.avoidance_rule
+  // With imitation_coef > 0: one teacher per unit and its moves [tmax][batch].
+  std::vector<std::unique_ptr<plan::Planner>> teachers_;
+  std::vector<int> teacher_actions_;
 };
 
 }  // namespace deepig::a3c

@@ -280,6 +280,50 @@ TEST(GradientWorkerTest, TheAvoidanceRuleIsTheConfigs) {
   EXPECT_LT(unsafe[1], unsafe[0]);
 }
 
+TEST(GradientWorkerTest, TheImitationTermAddsToTheLossAndNotToTheWorlds) {
+  // With imitation_coef the teacher breaks its ties with a stream of its own, so the
+  // worker steps the same worlds by the same sampled actions as without it; its loss is
+  // larger by the term (imitation.h), teacher_prob is pi's mean probability on the
+  // teacher's moves, and the gradient differs.
+  for (int robots : {1, 2}) {
+    SCOPED_TRACE(robots);
+    TrainerConfig plain = Small(robots), taught = plain;
+    taught.imitation_coef = 0.5;
+    ParameterServer server(NetOf(plain), plain.adam, plain.seed);
+    GradientWorker w0(plain, 0), w1(taught, 0);
+    w0.SetParams(server.Params().data());
+    w1.SetParams(server.Params().data());
+    for (int k = 0; k < 5; ++k) {
+      SCOPED_TRACE(k);
+      const RolloutResult r0 = w0.Rollout(), r1 = w1.Rollout();
+      EXPECT_EQ(r0.agent_steps, r1.agent_steps);
+      EXPECT_EQ(r0.collisions, r1.collisions);
+      EXPECT_NEAR(r1.stats.reward, r0.stats.reward, 1e-9);
+      EXPECT_EQ(r0.imitation, 0.0);
+      EXPECT_EQ(r0.teacher_prob, 0.0);
+      // Near the start pi is near uniform: the term is about 0.5 log 4 a robot-step.
+      EXPECT_NEAR(r1.imitation / r1.agent_steps, 0.5 * std::log(4.0), 0.05);
+      EXPECT_NEAR(r1.teacher_prob / r1.agent_steps, 0.25, 0.02);
+      EXPECT_NEAR(r1.loss - r1.imitation, r0.loss, 1e-4 * std::max(1.0, std::fabs(r0.loss)));
+      EXPECT_GT(MaxAbsDiff(w0.grads(), w1.grads()), 1e-7);
+    }
+  }
+}
+
+TEST(GradientWorkerTest, TheImitationTermEntersEveryPpoEpoch) {
+  TrainerConfig c = Small(1);
+  c.epochs = 3;
+  c.imitation_coef = 1.0;
+  ParameterServer server(NetOf(c), c.adam, c.seed);
+  GradientWorker w(c, 0);
+  w.SetParams(server.Params().data());
+  const RolloutResult first = w.Rollout();
+  const RolloutResult again = w.Reepoch();  // the same parameters: the same term
+  EXPECT_GT(first.imitation, 0.0);
+  EXPECT_NEAR(again.imitation, first.imitation, 1e-5 * first.imitation);
+  EXPECT_NEAR(again.teacher_prob, first.teacher_prob, 1e-6 * first.teacher_prob);
+}
+
 // hidden is the LSTM's size: the worker's network and its gradient have that layout.
 TEST(GradientWorkerTest, TheLstmSizeIsTheConfigs) {
   TrainerConfig c = Small(2);
@@ -311,6 +355,17 @@ TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
     EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
   }
   c.avoidance_coef = 0.0;
+  for (double bad : {-0.1, 101.0, std::nan("")}) {
+    c.imitation_coef = bad;
+    EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  }
+  c.imitation_coef = 0.0;
+  c.imitation_teacher = "gp_mi";  // needs GP hyperparameters: not a teacher
+  EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  c.imitation_teacher = "meander";
+  c.imitation_coef = 1.0;
+  EXPECT_NO_THROW(GradientWorker(c, 0));
+  c.imitation_coef = 0.0;
   c.shield_penalty = 1;  // needs the shield
   EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
   c.shield = true;

@@ -14,7 +14,7 @@ std::string LearningCurve::Header(bool training_stats) {
   std::string h = "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate";
   if (training_stats) {
     h += ",steps_per_second,entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,"
-         "train_collision_rate,unsafe_mass";
+         "train_collision_rate,unsafe_mass,teacher_prob";
   }
   return h;
 }
@@ -66,13 +66,15 @@ void LearningCurve::Append(const CurveRow& row) const {
   const bool fresh = !probe.good() || probe.peek() == std::ifstream::traits_type::eof();
   // A curve that exists keeps its columns: six when it was begun without the training
   // columns (an older version, or the Ray trainer), fourteen when begun before the
-  // unsafe_mass column, all fifteen otherwise (a trainer without training statistics then
-  // writes them as 0, as a run's first row has them).
+  // unsafe_mass column, fifteen when begun before the teacher_prob column, all sixteen
+  // otherwise (a trainer without training statistics then writes them as 0, as a run's
+  // first row has them).
   std::string header;
   if (!fresh) std::getline(probe, header);
   const bool six_columns =
       fresh ? !options_.training_stats : header.find("entropy") == std::string::npos;
   const bool unsafe_column = fresh || header.find("unsafe_mass") != std::string::npos;
+  const bool teacher_column = fresh || header.find("teacher_prob") != std::string::npos;
   probe.close();
   std::ofstream out(path, std::ios::app);
   if (!out) throw std::invalid_argument("cannot write learning curve '" + path + "'");
@@ -90,6 +92,10 @@ void LearningCurve::Append(const CurveRow& row) const {
     out << line;
     if (unsafe_column) {
       std::snprintf(line, sizeof(line), ",%.6f", t.unsafe_mass);
+      out << line;
+    }
+    if (unsafe_column && teacher_column) {
+      std::snprintf(line, sizeof(line), ",%.6f", t.teacher_prob);
       out << line;
     }
   }

@@ -82,7 +82,7 @@ TEST(LearningCurveTest, SixColumnsWithoutTrainingStatsAndOnOldCurves) {
   EXPECT_EQ(lines[1], "1.000,10,1,0.000000,0.000000,0.000000");
   EXPECT_EQ(lines[2], "2.000,20,2,0.000000,0.000000,0.000000");
   std::remove(path.c_str());
-  // The other way round: a curve begun with the training columns keeps all fifteen.
+  // The other way round: a curve begun with the training columns keeps all sixteen.
   options.training_stats = true;
   LearningCurve(c.env, net, options).Record(params, 1.0, 10, 1);
   options.training_stats = false;
@@ -92,7 +92,8 @@ TEST(LearningCurveTest, SixColumnsWithoutTrainingStatsAndOnOldCurves) {
   EXPECT_EQ(both[0], LearningCurve::Header(true));
   // steps_per_second counts from the new curve object's start (0 s, 0 steps): 20 / 2.
   EXPECT_EQ(both[2],
-            "2.000,20,2,0.000000,0.000000,0.000000,10.0,0.000000,0,0,0,0,0,0.000000,0.000000");
+            "2.000,20,2,0.000000,0.000000,0.000000,10.0,0.000000,0,0,0,0,0,0.000000,0.000000,"
+            "0.000000");
   std::remove(path.c_str());
 }
 
@@ -118,9 +119,37 @@ TEST(LearningCurveTest, ACurveBegunBeforeTheUnsafeMassColumnKeepsFourteen) {
   EXPECT_EQ(lines[0], old_header);
   EXPECT_EQ(lines[1], "2.000,20,2,0.000000,0.000000,0.000000,10.0,0.000000,0,0,0,0,0,0.000000");
   std::remove(path.c_str());
-  // A fresh curve has the column, with the value.
+  // A fresh curve has both columns, with the values.
+  train.teacher_prob = 0.25;
   LearningCurve(c.env, net, options).Record(InitialParams(net), 2.0, 20, 2, train);
-  EXPECT_EQ(Lines(path)[1].substr(Lines(path)[1].size() - 9), ",0.500000");
+  EXPECT_EQ(Lines(path)[1].substr(Lines(path)[1].size() - 18), ",0.500000,0.250000");
+  std::remove(path.c_str());
+}
+
+TEST(LearningCurveTest, ACurveBegunBeforeTheTeacherColumnKeepsFifteen) {
+  const TrainerConfig c = testing::TinyConfig();
+  const nn::ActorCriticConfig net = testing::NetOf(c);
+  const std::string path = "/tmp/deepig_curve15_" + std::to_string(::getpid()) + ".csv";
+  const std::string old_header =
+      "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate,steps_per_second,"
+      "entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,train_collision_rate,"
+      "unsafe_mass";
+  {
+    std::ofstream out(path);
+    out << old_header << "\n";
+  }
+  CurveOptions options;
+  options.eval_episodes = 0;
+  options.path = path;
+  StatsSummary train;
+  train.unsafe_mass = 0.5;
+  train.teacher_prob = 0.25;
+  LearningCurve(c.env, net, options).Record(InitialParams(net), 2.0, 20, 2, train);
+  const auto lines = Lines(path);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[0], old_header);
+  EXPECT_EQ(lines[1],
+            "2.000,20,2,0.000000,0.000000,0.000000,10.0,0.000000,0,0,0,0,0,0.000000,0.500000");
   std::remove(path.c_str());
 }
 

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "deepig/a3c/avoidance.h"
+#include "deepig/a3c/imitation.h"
 #include "deepig/a3c/shield.h"
 #include "deepig/env/vec_env.h"
 
@@ -66,6 +67,10 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
                       "weight of -log P(safe move) in the loss (learned avoidance)"),
       DEEPIG_FIELD_AS(TrainerConfig, "avoidance_rule", avoidance_rule,
                       "which moves learned avoidance counts safe: reachable or moves"),
+      DEEPIG_FIELD_AS(TrainerConfig, "imitation_coef", imitation_coef,
+                      "weight of -log pi(teacher's move) in the loss (teacher-guided training)"),
+      DEEPIG_FIELD_AS(TrainerConfig, "imitation_teacher", imitation_teacher,
+                      "the planner imitation_coef imitates: random, smart_random, meander, oracle"),
       DEEPIG_FIELD_AS(TrainerConfig, "threads", threads, "worker threads"),
       DEEPIG_FIELD_AS(TrainerConfig, "units_per_thread", units_per_thread,
                       "basic units (environments) per thread"),
@@ -92,10 +97,22 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
 }
 
 const std::vector<std::string>& TrainerConfig::RolloutOptionNames() {
-  static const std::vector<std::string> names = {
-      "units_per_thread", "tmax",           "gamma",          "gae_lambda", "value_coef",
-      "entropy_coef",     "max_grad_norm",  "reward_scale",   "shield",     "shield_penalty",
-      "shield_rule",      "avoidance_coef", "avoidance_rule", "hidden"};
+  static const std::vector<std::string> names = {"units_per_thread",
+                                                 "tmax",
+                                                 "gamma",
+                                                 "gae_lambda",
+                                                 "value_coef",
+                                                 "entropy_coef",
+                                                 "max_grad_norm",
+                                                 "reward_scale",
+                                                 "shield",
+                                                 "shield_penalty",
+                                                 "shield_rule",
+                                                 "avoidance_coef",
+                                                 "avoidance_rule",
+                                                 "imitation_coef",
+                                                 "imitation_teacher",
+                                                 "hidden"};
   return names;
 }
 
@@ -134,6 +151,8 @@ void TrainerConfig::ValidateRollout() const {
   }
   RequireInRange("avoidance_coef", avoidance_coef, 0.0, kMaxAvoidanceCoef);
   ParseAvoidanceRule(avoidance_rule);  // throws naming avoidance_rule
+  RequireInRange("imitation_coef", imitation_coef, 0.0, kMaxImitationCoef);
+  CheckTeacherName(imitation_teacher);  // throws naming imitation_teacher
   if (units_per_thread < 1 || units_per_thread > 4096)
     Fail("units_per_thread", "must be in [1, 4096]");
   const double need = RolloutBytes(*this);

@@ -15,6 +15,8 @@ namespace deepig::a3c {
 
 // The largest avoidance_coef accepted.
 inline constexpr double kMaxAvoidanceCoef = 100.0;
+// The largest imitation_coef accepted.
+inline constexpr double kMaxImitationCoef = 100.0;
 // The largest LSTM size accepted (its weight_hh alone is 4 x 1024 x 1024 floats, 16 MiB).
 inline constexpr int kMaxHidden = 1024;
 
@@ -54,6 +56,11 @@ struct TrainerConfig {
   // Which moves count as safe (AvoidanceRule by its name: "reachable" or "moves"), for
   // the term and for the unsafe_mass statistic.
   std::string avoidance_rule = "reachable";
+  // Teacher-guided training (imitation.h, docs/training.md): each robot-step adds
+  // imitation_coef * -log pi(teacher's move | s) to the loss, the teacher being the
+  // planner imitation_teacher (TeacherNames) acting on the same world. 0: the paper's loss.
+  double imitation_coef = 0.0;
+  std::string imitation_teacher = "oracle";
   int threads = 2;           // worker threads
   int units_per_thread = 8;  // basic units (environments) each thread steps together (the study's)
   uint64_t seed = 0;

@@ -50,7 +50,7 @@ TEST(TrainerTest, TrainsResumesAndWritesCurve) {
   EXPECT_EQ(header,
             "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate,steps_per_second,"
             "entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,"
-            "train_collision_rate,unsafe_mass");
+            "train_collision_rate,unsafe_mass,teacher_prob");
   // A trained row carries the updates' statistics (TrainingStats).
   EXPECT_GT(rows.back().train.updates, 0);
   EXPECT_GT(rows.back().train.entropy, 0.0);
@@ -59,6 +59,7 @@ TEST(TrainerTest, TrainsResumesAndWritesCurve) {
   // Two robots on 4 x 4 meet: an untrained policy puts probability on unsafe moves.
   EXPECT_GT(rows.back().train.unsafe_mass, 0.0);
   EXPECT_LE(rows.back().train.unsafe_mass, 1.0);
+  EXPECT_EQ(rows.back().train.teacher_prob, 0.0);  // no teacher
 
   Trainer resumed(c);
   resumed.Resume(c.checkpoint_path);

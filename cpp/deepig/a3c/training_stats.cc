@@ -13,6 +13,7 @@ void TrainingStats::Add(const RolloutResult& r) {
   collisions_ += r.collisions;
   grad_norm_sum_ += r.grad_norm;
   unsafe_sum_ += r.unsafe_mass;
+  teacher_sum_ += r.teacher_prob;
   ++updates_;
 }
 
@@ -30,6 +31,7 @@ StatsSummary TrainingStats::Drain() {
     s.mean_reward = sums_.reward / n;
     s.collision_rate = static_cast<double>(collisions_) / n;
     s.unsafe_mass = unsafe_sum_ / n;
+    s.teacher_prob = teacher_sum_ / n;
   }
   if (updates_ > 0) s.grad_norm = grad_norm_sum_ / static_cast<double>(updates_);
   sums_ = nn::A3cStats();
@@ -37,6 +39,7 @@ StatsSummary TrainingStats::Drain() {
   collisions_ = 0;
   grad_norm_sum_ = 0.0;
   unsafe_sum_ = 0.0;
+  teacher_sum_ = 0.0;
   return s;
 }
 

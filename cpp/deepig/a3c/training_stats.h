@@ -23,6 +23,7 @@ struct StatsSummary {
   double collision_rate = 0.0;  // robot-steps with a collision
   double grad_norm = 0.0;       // mean per update, before clipping
   double unsafe_mass = 0.0;     // pi's probability on unsafe moves (avoidance.h)
+  double teacher_prob = 0.0;    // pi's probability on the teacher's move (imitation.h)
 };
 
 class TrainingStats {
@@ -38,6 +39,7 @@ class TrainingStats {
   int64_t collisions_ = 0;
   double grad_norm_sum_ = 0.0;
   double unsafe_sum_ = 0.0;
+  double teacher_sum_ = 0.0;
 };
 
 }  // namespace deepig::a3c

@@ -19,6 +19,7 @@ RolloutResult Result(double scale, long long count, int collisions, double grad_
   r.collisions = collisions;
   r.grad_norm = grad_norm;
   r.unsafe_mass = 6.0 * scale;
+  r.teacher_prob = 7.0 * scale;
   return r;
 }
 
@@ -29,7 +30,7 @@ TEST(TrainingStatsTest, MeansPerRobotStepAndPerUpdateThenStartsOver) {
   const StatsSummary s = stats.Drain();
   EXPECT_EQ(s.updates, 2);
   EXPECT_EQ(s.robot_steps, 40);
-  // Sums 4, 8, 12, 16, 20, 24 over 40 robot-steps; collisions 4 / 40; grad norms (2 + 4) / 2.
+  // Sums 4, 8, 12, 16, 20, 24, 28 over 40 robot-steps; collisions 4 / 40; grad norms (2 + 4) / 2.
   EXPECT_DOUBLE_EQ(s.policy_loss, 0.1);
   EXPECT_DOUBLE_EQ(s.value_loss, 0.2);
   EXPECT_DOUBLE_EQ(s.entropy, 0.3);
@@ -38,12 +39,14 @@ TEST(TrainingStatsTest, MeansPerRobotStepAndPerUpdateThenStartsOver) {
   EXPECT_DOUBLE_EQ(s.collision_rate, 0.1);
   EXPECT_DOUBLE_EQ(s.grad_norm, 3.0);
   EXPECT_DOUBLE_EQ(s.unsafe_mass, 0.6);
+  EXPECT_DOUBLE_EQ(s.teacher_prob, 0.7);
   const StatsSummary empty = stats.Drain();
   EXPECT_EQ(empty.updates, 0);
   EXPECT_EQ(empty.robot_steps, 0);
   EXPECT_EQ(empty.entropy, 0.0);
   EXPECT_EQ(empty.grad_norm, 0.0);
   EXPECT_EQ(empty.unsafe_mass, 0.0);
+  EXPECT_EQ(empty.teacher_prob, 0.0);
 }
 
 TEST(TrainingStatsTest, ThreadsAddConcurrently) {

@@ -1,0 +1,43 @@
+// Teacher-guided training (docs/training.md, "Learning from a teacher"): an optional
+// supervised term of the trainer's loss that pulls the policy towards the move a
+// baseline planner (by default the oracle, which reads the true field) takes in the
+// same state. The teacher acts only in training: the trained network still acts from
+// its own picture, as the paper's does. The states are the learner's own (the robots
+// move by the sampled actions, as in DAgger), so the term teaches what to do where the
+// learner actually goes.
+//
+// The term is
+//   imitation_coef * -log pi(a_teacher | s)
+// for every robot-step: the cross-entropy between the teacher's move and the policy.
+#ifndef DEEPIG_A3C_IMITATION_H_
+#define DEEPIG_A3C_IMITATION_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "deepig/env/config.h"
+#include "deepig/plan/planner.h"
+
+namespace deepig::a3c {
+
+// The planners that can teach (they need no GP hyperparameters): random, smart_random,
+// meander, oracle.
+const std::vector<std::string>& TeacherNames();
+
+// Throws std::invalid_argument naming imitation_teacher for a name not in TeacherNames.
+void CheckTeacherName(const std::string& name);
+
+// A teacher for worlds of `config`, its ties broken by a stream drawn from `seed`.
+// Throws as CheckTeacherName.
+std::unique_ptr<plan::Planner> MakeTeacher(const std::string& name, const Config& config,
+                                           uint64_t seed);
+
+// Adds to dz (d/dlogits through the log-softmax, [actions]) the gradient of
+// coef * -log pi(teacher | s), i.e. coef * (pi - onehot(teacher)), and returns that
+// term; lp are log pi(.|s). Throws std::out_of_range for teacher outside [0, actions).
+double ImitationTerm(const float* lp, int teacher, int actions, double coef, float* dz);
+
+}  // namespace deepig::a3c
+
+#endif  // DEEPIG_A3C_IMITATION_H_

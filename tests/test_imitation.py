@@ -1,0 +1,85 @@
+"""Teacher-guided training (``imitation_coef``, docs/training.md "Learning from a
+teacher"): the trainer's option end to end. The term and its gradient are checked by
+finite differences in cpp/deepig/a3c/imitation_test.cc, and against the worker without
+it (same worlds, loss larger by the term) in cpp/deepig/a3c/gradient_worker_test.cc."""
+
+from __future__ import annotations
+
+import deepig
+import pytest
+from deepig.cli import main
+
+SMALL = dict(
+    task="boxes",
+    robots=1,
+    threads=1,
+    units=4,
+    eval_episodes=4,
+    rows=6,
+    cols=6,
+    obs_height=16,
+    obs_width=16,
+    progress=False,
+    seed=2,
+)
+
+
+def _late_teacher_prob(trainer: deepig.Trainer) -> float:
+    """pi's mean probability on the teacher's move over the second half of the training rows."""
+    rows = [r for r in trainer.rows if r["train_updates"] > 0]
+    assert len(rows) >= 2, trainer.rows
+    late = rows[len(rows) // 2 :]
+    return sum(r["teacher_prob"] for r in late) / len(late)
+
+
+def test_the_term_teaches_the_teachers_moves() -> None:
+    """The same run (seed, worlds, budget) with the meander as teacher at a coefficient
+    too small to act (1e-6: the statistic is measured, the policy learns by the reward)
+    and at 1.0: with the term, pi's probability on the teacher's move climbs from the
+    uniform 0.25 to well above the run's without it (0.44 against 0.23 when measured)."""
+    runs = {}
+    for coef in (1e-6, 1.0):
+        t = deepig.Trainer(agent_steps=40_000, eval_interval=0.5, lr=1e-3, imitation_coef=coef,
+                           imitation_teacher="meander", **SMALL)
+        t.train()
+        first = next(r for r in t.rows if r["train_updates"] > 0)
+        assert abs(first["teacher_prob"] - 0.25) < 0.1, first
+        runs[coef] = t
+    plain, taught = _late_teacher_prob(runs[1e-6]), _late_teacher_prob(runs[1.0])
+    assert taught > 0.35, runs[1.0].rows
+    assert taught > plain + 0.1, (taught, plain)
+    assert runs[1.0].metadata["trainer"]["imitation_coef"] == 1.0
+    assert runs[1.0].metadata["trainer"]["imitation_teacher"] == "meander"
+
+
+def test_without_a_teacher_the_statistic_is_zero() -> None:
+    t = deepig.Trainer(agent_steps=2_000, eval_interval=0.2, **SMALL)
+    t.train()
+    assert all(r["teacher_prob"] == 0.0 for r in t.rows)
+
+
+def test_the_cli_flags_reach_the_trainer(tmp_path) -> None:
+    rc = main(["train", "--agent-steps", "2000", "--threads", "1", "--units", "2", "--rows",
+               "6", "--eval-episodes", "2", "--imitation-coef", "0.5", "--imitation-teacher",
+               "smart_random", "--out", str(tmp_path / "run")])
+    assert rc == 0
+    policy = deepig.Policy.load(tmp_path / "run" / "checkpoint.ckpt")
+    assert policy.metadata["trainer"]["imitation_coef"] == 0.5
+    assert policy.metadata["trainer"]["imitation_teacher"] == "smart_random"
+    # The curve carries the statistic.
+    header = (tmp_path / "run" / "learning_curve.csv").read_text().splitlines()[0]
+    assert header.endswith(",unsafe_mass,teacher_prob")
+
+
+def test_bad_imitation_options_are_refused_by_name() -> None:
+    for bad in (-1.0, 101.0, float("nan")):
+        with pytest.raises(ValueError, match="imitation_coef"):
+            deepig.Trainer(agent_steps=100, imitation_coef=bad, **SMALL)
+    with pytest.raises(TypeError, match="imitation_coef"):
+        deepig.Trainer(agent_steps=100, imitation_coef="some", **SMALL)
+    for bad_name in ("gp_mi", "deepig", ""):
+        with pytest.raises(ValueError, match="imitation_teacher"):
+            deepig.Trainer(agent_steps=100, imitation_coef=1.0, imitation_teacher=bad_name,
+                           **SMALL)
+    with pytest.raises((TypeError, ValueError), match="imitation_teacher"):
+        deepig.Trainer(agent_steps=100, imitation_teacher=3, **SMALL)

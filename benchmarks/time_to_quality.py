@@ -12,6 +12,10 @@ meander's, and first reaches 0.78 of it (the paper's DeepIG / meander on boxes),
     python benchmarks/time_to_quality.py [--minutes 60] [--presets tuned paper] \
         [--out runs/time_to_quality]
 
+A variant beside the presets is ``LABEL=PRESET,OPTION=VALUE,...``, e.g.
+``--presets tuned "teacher=tuned,imitation_coef=1"`` (the tuned preset with the oracle
+as teacher, docs/training.md "Learning from a teacher").
+
 The CPU matters (AVX-512 Xeons have about twice the FLOPs of AVX2 EPYCs): the script
 prints it with the results.
 """
@@ -47,10 +51,41 @@ def first_reaching(rows: list[dict[str, Any]], target: float) -> Optional[dict[s
     return None
 
 
+def parse_variant(spec: str) -> tuple[str, str, dict[str, Any]]:
+    """``PRESET`` or ``LABEL=PRESET,OPTION=VALUE,...`` as (label, preset, options); values
+    are read as int, then float, else kept as text."""
+    if "=" not in spec.split(",", 1)[0]:
+        return spec, spec, {}
+    label, rest = spec.split("=", 1)
+    preset, *pairs = rest.split(",")
+    options: dict[str, Any] = {}
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        if not sep:
+            raise SystemExit(f"--presets {spec!r}: {pair!r} is not OPTION=VALUE")
+        value: Any = text
+        for kind in (int, float):
+            try:
+                value = kind(text)
+                break
+            except ValueError:
+                pass
+        options[key] = value
+    return label, preset, options
+
+
 def run_preset(
-    preset: str, minutes: float, target: float, eval_interval: float, episodes: int, out: Path
+    preset: str,
+    minutes: float,
+    target: float,
+    eval_interval: float,
+    episodes: int,
+    out: Path,
+    label: Optional[str] = None,
+    options: Optional[dict[str, Any]] = None,
 ) -> list[dict[str, Any]]:
-    """Trains one preset from scratch until ``target`` or the cap; returns the curve rows."""
+    """Trains one preset (with ``options`` on top) from scratch until ``target`` or the
+    cap; returns the curve rows."""
     import deepig
     from deepig.train import ProgressPrinter
 
@@ -70,9 +105,10 @@ def run_preset(
         eval_interval=eval_interval,
         eval_episodes=episodes,
         checkpoint_minutes=5.0,
-        out=out / preset,
+        out=out / (label or preset),
         preset=preset,
         progress=progress,
+        **(options or {}),
     )
     trainer.train()
     return trainer.rows
@@ -104,14 +140,23 @@ def main() -> int:
     paper_target = 0.78 * meander
     print(f"CPU: {cpu_name()}; meander AUC on {args.episodes} held-out episodes: {meander:.2f}")
     results = []
-    for preset in args.presets:
+    for spec in args.presets:
+        label, preset, options = parse_variant(spec)
         t0 = time.time()
         rows = run_preset(
-            preset, args.minutes, paper_target, args.eval_interval, args.episodes, args.out
+            preset,
+            args.minutes,
+            paper_target,
+            args.eval_interval,
+            args.episodes,
+            args.out,
+            label=label,
+            options=options,
         )
         best = min(rows[1:] or rows, key=lambda r: r["mean_auc"])
         entry = {
-            "preset": preset,
+            "preset": label,
+            "options": {"preset": preset, **options},
             "wall_minutes": (time.time() - t0) / 60,
             "agent_steps": rows[-1]["env_steps"],
             "best_auc": best["mean_auc"],

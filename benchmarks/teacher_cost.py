@@ -1,0 +1,66 @@
+"""What a teacher costs the C++ MR-A3C trainer's throughput, side by side in one run.
+
+Teacher-guided training (`imitation_coef`, docs/training.md "Learning from a teacher")
+runs a planner on every world the learner steps; the oracle searches 4^4 move sequences
+per robot-step. Same task and protocol as benchmarks/trainer_throughput.py (boxes, 10x10,
+one robot, 42x42 observations, 2 worker threads, 8 units each, no evaluations) with the
+tuned preset's egocentric view, in --rounds interleaved rounds (without, then with, then
+with, then without, ...) of --seconds each; the table gives each one's median round and
+the median of the per-round ratios.
+
+    python benchmarks/teacher_cost.py [--teacher oracle] [--seconds 20] [--rounds 3] [--markdown]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from network_size import cpu_name  # noqa: E402
+from trainer_throughput import cpp_training  # noqa: E402
+
+
+def main() -> None:
+    """Command line: ``--teacher``, ``--seconds``, ``--rounds``, ``--units``, ``--markdown``."""
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--teacher", default="oracle", choices=["oracle", "meander", "smart_random"])
+    p.add_argument("--seconds", type=float, default=20.0)
+    p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--units", type=int, default=8, help="basic units per worker thread")
+    p.add_argument("--markdown", action="store_true")
+    args = p.parse_args()
+    base = {"view": "egocentric"}
+    configs = {
+        "no teacher": base,
+        f"teacher {args.teacher}": {
+            **base,
+            "imitation_coef": 1.0,
+            "imitation_teacher": args.teacher,
+        },
+    }
+    names = list(configs)
+    rates: dict[str, list[float]] = {n: [] for n in names}
+    for r in range(args.rounds):
+        for name in names if r % 2 == 0 else names[::-1]:
+            rates[name].append(cpp_training(args.seconds, args.units, configs[name]))
+            print(f"round {r + 1}: {name}: {rates[name][-1]:,.0f} agent-steps/s", flush=True)
+    ratio = float(np.median(np.array(rates[names[1]]) / np.array(rates[names[0]])))
+    rows = [(names[0], float(np.median(rates[names[0]])), 1.0)]
+    rows.append((names[1], float(np.median(rates[names[1]])), ratio))
+    setup = f"{args.rounds} rounds x {args.seconds:g} s, 2 threads x {args.units} units"
+    print(f"\nCPU: {cpu_name()}; {setup}")
+    if args.markdown:
+        print("\n| trainer | agent-steps/s (median) | / no teacher |\n|---|---:|---:|")
+        for name, rate, rel in rows:
+            print(f"| {name} | {rate:,.0f} | {rel:.2f} |")
+    else:
+        for name, rate, rel in rows:
+            print(f"{name:>16}: {rate:10,.0f} agent-steps/s  ({rel:.2f} x)")
+
+
+if __name__ == "__main__":
+    main()

@@ -164,6 +164,8 @@ def plot_training_stats(
         ax.set_title(key, fontsize=9)
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=7)
+    for ax in list(axes.flat)[len(keys) :]:  # an odd number of panels leaves one empty
+        ax.set_visible(False)
     axes.flat[0].legend(fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()

@@ -27,7 +27,9 @@ from trainer_throughput import cpp_training  # noqa: E402
 def main() -> None:
     """Command line: ``--teacher``, ``--seconds``, ``--rounds``, ``--units``, ``--markdown``."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--teacher", default="oracle", choices=["oracle", "meander", "smart_random"])
+    p.add_argument(
+        "--teacher", default="oracle", choices=["oracle", "meander", "smart_random", "random"]
+    )
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--units", type=int, default=8, help="basic units per worker thread")

@@ -71,6 +71,28 @@ def test_the_cli_flags_reach_the_trainer(tmp_path) -> None:
     assert header.endswith(",unsafe_mass,teacher_prob")
 
 
+def test_the_record_names_the_teacher_and_a_resume_that_switches_it_warns(tmp_path) -> None:
+    """A run with a coefficient records its teacher, the default one too; resuming a
+    checkpoint taught by another teacher with the term but no teacher named warns that
+    the run now imitates the oracle; naming the teacher, or dropping the term, does not."""
+    import warnings
+
+    t = deepig.Trainer(agent_steps=1_000, imitation_coef=0.5, **SMALL)
+    assert t.metadata["trainer"]["imitation_teacher"] == "oracle"
+    t = deepig.Trainer(agent_steps=1_000, imitation_coef=0.5, imitation_teacher="meander",
+                       out=tmp_path / "run", **SMALL)
+    t.train()
+    ckpt = tmp_path / "run" / "checkpoint.ckpt"
+    small = {k: v for k, v in SMALL.items() if k not in ("task", "robots", "rows", "cols")}
+    with pytest.warns(UserWarning, match="imitation_teacher='meander'"):
+        deepig.Trainer(resume=ckpt, agent_steps=100, imitation_coef=0.5, **small)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        deepig.Trainer(resume=ckpt, agent_steps=100, imitation_coef=0.5,
+                       imitation_teacher="meander", **small)
+        deepig.Trainer(resume=ckpt, agent_steps=100, **small)
+
+
 def test_bad_imitation_options_are_refused_by_name() -> None:
     for bad in (-1.0, 101.0, float("nan")):
         with pytest.raises(ValueError, match="imitation_coef"):
@@ -83,3 +105,6 @@ def test_bad_imitation_options_are_refused_by_name() -> None:
                            **SMALL)
     with pytest.raises((TypeError, ValueError), match="imitation_teacher"):
         deepig.Trainer(agent_steps=100, imitation_teacher=3, **SMALL)
+    # A teacher other than the default needs the term that it teaches.
+    with pytest.raises(ValueError, match="imitation_teacher.*needs imitation_coef > 0"):
+        deepig.Trainer(agent_steps=100, imitation_teacher="meander", **SMALL)

@@ -337,6 +337,22 @@ def run_options(
             "with the intent rule (pass shield_rule= / --shield-rule to keep it)",
             stacklevel=3,
         )
+    teacher = was.get("imitation_teacher") if isinstance(was, dict) else None
+    imitation = merged.get("imitation_coef", 0.0)
+    taught_by_teacher = isinstance(imitation, (int, float)) and imitation > 0
+    if (
+        teacher not in (None, "oracle")
+        and taught_by_teacher
+        and "imitation_teacher" not in options
+    ):
+        warnings.warn(
+            f"resume: the checkpoint was trained with imitation_teacher={teacher!r}; this "
+            "run imitates the oracle (pass imitation_teacher= / --imitation-teacher to keep "
+            "it)",
+            stacklevel=3,
+        )
+    if taught_by_teacher:  # the run's record names its teacher
+        merged.setdefault("imitation_teacher", EXTRA_OPTIONS["imitation_teacher"])
     return preset, merged
 
 

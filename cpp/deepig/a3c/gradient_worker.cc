@@ -234,9 +234,10 @@ void GradientWorker::AddImitation(RolloutResult* result) {
   for (size_t k = 0; k < n; ++k) {
     const size_t off = k * actions_;
     const int teacher = teacher_actions_[k];
-    prob += std::exp(static_cast<double>(log_probs_[off + teacher]));
+    // ImitationTerm checks the teacher's action before it is read here.
     total += ImitationTerm(log_probs_.data() + off, teacher, actions_, config_.imitation_coef,
                            dlogits_.data() + off);
+    prob += std::exp(static_cast<double>(log_probs_[off + teacher]));
   }
   result->imitation = total;
   result->teacher_prob = prob;

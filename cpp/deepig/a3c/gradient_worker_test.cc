@@ -362,10 +362,12 @@ TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
   c.imitation_coef = 0.0;
   c.imitation_teacher = "gp_mi";  // needs GP hyperparameters: not a teacher
   EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
-  c.imitation_teacher = "meander";
+  c.imitation_teacher = "meander";  // a teacher other than the default needs the term
+  EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
   c.imitation_coef = 1.0;
   EXPECT_NO_THROW(GradientWorker(c, 0));
   c.imitation_coef = 0.0;
+  c.imitation_teacher = "oracle";
   c.shield_penalty = 1;  // needs the shield
   EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
   c.shield = true;

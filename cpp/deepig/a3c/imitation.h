@@ -4,7 +4,9 @@
 // same state. The teacher acts only in training: the trained network still acts from
 // its own picture, as the paper's does. The states are the learner's own (the robots
 // move by the sampled actions, as in DAgger), so the term teaches what to do where the
-// learner actually goes.
+// learner actually goes. With several robots the teacher decides for all of them in
+// robot order (plan/planner.h): robot m's label treats the teacher's own choices for
+// robots 0..m-1 as taken cells, not the moves the learner sampled for them.
 //
 // The term is
 //   imitation_coef * -log pi(a_teacher | s)
@@ -12,6 +14,7 @@
 #ifndef DEEPIG_A3C_IMITATION_H_
 #define DEEPIG_A3C_IMITATION_H_
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -22,7 +25,7 @@
 namespace deepig::a3c {
 
 // The planners that can teach (they need no GP hyperparameters): random, smart_random,
-// meander, oracle.
+// meander, oracle (the default).
 const std::vector<std::string>& TeacherNames();
 
 // Throws std::invalid_argument naming imitation_teacher for a name not in TeacherNames.

@@ -153,6 +153,10 @@ void TrainerConfig::ValidateRollout() const {
   ParseAvoidanceRule(avoidance_rule);  // throws naming avoidance_rule
   RequireInRange("imitation_coef", imitation_coef, 0.0, kMaxImitationCoef);
   CheckTeacherName(imitation_teacher);  // throws naming imitation_teacher
+  if (imitation_teacher != "oracle" && !(imitation_coef > 0)) {  // the default teacher
+    Fail("imitation_teacher", "is the teacher of imitation_coef, so '" + imitation_teacher +
+                                  "' needs imitation_coef > 0");
+  }
   if (units_per_thread < 1 || units_per_thread > 4096)
     Fail("units_per_thread", "must be in [1, 4096]");
   const double need = RolloutBytes(*this);

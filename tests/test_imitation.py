@@ -83,14 +83,13 @@ def test_the_record_names_the_teacher_and_a_resume_that_switches_it_warns(tmp_pa
                        out=tmp_path / "run", **SMALL)
     t.train()
     ckpt = tmp_path / "run" / "checkpoint.ckpt"
-    small = {k: v for k, v in SMALL.items() if k not in ("task", "robots", "rows", "cols")}
     with pytest.warns(UserWarning, match="imitation_teacher='meander'"):
-        deepig.Trainer(resume=ckpt, agent_steps=100, imitation_coef=0.5, **small)
+        deepig.Trainer(resume=ckpt, agent_steps=100, imitation_coef=0.5, **SMALL)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         deepig.Trainer(resume=ckpt, agent_steps=100, imitation_coef=0.5,
-                       imitation_teacher="meander", **small)
-        deepig.Trainer(resume=ckpt, agent_steps=100, **small)
+                       imitation_teacher="meander", **SMALL)
+        deepig.Trainer(resume=ckpt, agent_steps=100, **SMALL)
 
 
 def test_bad_imitation_options_are_refused_by_name() -> None:

@@ -153,7 +153,8 @@ void TrainerConfig::ValidateRollout() const {
   ParseAvoidanceRule(avoidance_rule);  // throws naming avoidance_rule
   RequireInRange("imitation_coef", imitation_coef, 0.0, kMaxImitationCoef);
   CheckTeacherName(imitation_teacher);  // throws naming imitation_teacher
-  if (imitation_teacher != "oracle" && !(imitation_coef > 0)) {  // the default teacher
+  // A teacher other than the default ("oracle") names the teacher of a term that is on.
+  if (imitation_teacher != "oracle" && !(imitation_coef > 0)) {
     Fail("imitation_teacher", "is the teacher of imitation_coef, so '" + imitation_teacher +
                                   "' needs imitation_coef > 0");
   }

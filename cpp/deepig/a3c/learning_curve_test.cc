@@ -97,57 +97,58 @@ TEST(LearningCurveTest, SixColumnsWithoutTrainingStatsAndOnOldCurves) {
   std::remove(path.c_str());
 }
 
-TEST(LearningCurveTest, ACurveBegunBeforeTheUnsafeMassColumnKeepsFourteen) {
+// The training statistics' part of the header, without the columns added later.
+constexpr char kHeader14[] =
+    "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate,steps_per_second,"
+    "entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,train_collision_rate";
+
+// Records one row with `train` on a curve file that holds only `header`; returns its lines.
+std::vector<std::string> RecordOnCurveBegunWith(const std::string& header,
+                                                const StatsSummary& train,
+                                                const std::string& path) {
   const TrainerConfig c = testing::TinyConfig();
   const nn::ActorCriticConfig net = testing::NetOf(c);
-  const std::string path = "/tmp/deepig_curve14_" + std::to_string(::getpid()) + ".csv";
-  const std::string old_header =
-      "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate,steps_per_second,"
-      "entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,train_collision_rate";
   {
     std::ofstream out(path);
-    out << old_header << "\n";
+    out << header << "\n";
   }
   CurveOptions options;
   options.eval_episodes = 0;
   options.path = path;
+  LearningCurve(c.env, net, options).Record(InitialParams(net), 2.0, 20, 2, train);
+  return Lines(path);
+}
+
+TEST(LearningCurveTest, ACurveBegunBeforeTheUnsafeMassColumnKeepsFourteen) {
+  const TrainerConfig c = testing::TinyConfig();
+  const nn::ActorCriticConfig net = testing::NetOf(c);
+  const std::string path = "/tmp/deepig_curve14_" + std::to_string(::getpid()) + ".csv";
   StatsSummary train;
   train.unsafe_mass = 0.5;
-  LearningCurve(c.env, net, options).Record(InitialParams(net), 2.0, 20, 2, train);
-  const auto lines = Lines(path);
+  const auto lines = RecordOnCurveBegunWith(kHeader14, train, path);
   ASSERT_EQ(lines.size(), 2u);
-  EXPECT_EQ(lines[0], old_header);
+  EXPECT_EQ(lines[0], kHeader14);
   EXPECT_EQ(lines[1], "2.000,20,2,0.000000,0.000000,0.000000,10.0,0.000000,0,0,0,0,0,0.000000");
   std::remove(path.c_str());
   // A fresh curve has both columns, with the values.
   train.teacher_prob = 0.25;
+  CurveOptions options;
+  options.eval_episodes = 0;
+  options.path = path;
   LearningCurve(c.env, net, options).Record(InitialParams(net), 2.0, 20, 2, train);
   EXPECT_EQ(Lines(path)[1].substr(Lines(path)[1].size() - 18), ",0.500000,0.250000");
   std::remove(path.c_str());
 }
 
 TEST(LearningCurveTest, ACurveBegunBeforeTheTeacherColumnKeepsFifteen) {
-  const TrainerConfig c = testing::TinyConfig();
-  const nn::ActorCriticConfig net = testing::NetOf(c);
   const std::string path = "/tmp/deepig_curve15_" + std::to_string(::getpid()) + ".csv";
-  const std::string old_header =
-      "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate,steps_per_second,"
-      "entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,train_collision_rate,"
-      "unsafe_mass";
-  {
-    std::ofstream out(path);
-    out << old_header << "\n";
-  }
-  CurveOptions options;
-  options.eval_episodes = 0;
-  options.path = path;
+  const std::string header = std::string(kHeader14) + ",unsafe_mass";
   StatsSummary train;
   train.unsafe_mass = 0.5;
   train.teacher_prob = 0.25;
-  LearningCurve(c.env, net, options).Record(InitialParams(net), 2.0, 20, 2, train);
-  const auto lines = Lines(path);
+  const auto lines = RecordOnCurveBegunWith(header, train, path);
   ASSERT_EQ(lines.size(), 2u);
-  EXPECT_EQ(lines[0], old_header);
+  EXPECT_EQ(lines[0], header);
   EXPECT_EQ(lines[1],
             "2.000,20,2,0.000000,0.000000,0.000000,10.0,0.000000,0,0,0,0,0,0.000000,0.500000");
   std::remove(path.c_str());

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from trainer_throughput import cpp_training  # noqa: E402
+from trainer_throughput import interleaved_rates  # noqa: E402
 
 
 def cpu_name() -> str:
@@ -46,15 +46,12 @@ def main() -> None:
     a, b = args.sizes
     if a == b or min(a, b) < 1:
         p.error(f"--sizes: give two different sizes >= 1, got {a} and {b}")
-    rates: dict[int, list[float]] = {a: [], b: []}
-    for r in range(args.rounds):
-        for size in (a, b) if r % 2 == 0 else (b, a):
-            rates[size].append(cpp_training(args.seconds, args.units, {"hidden": size}))
-            print(f"round {r + 1}: hidden {size}: {rates[size][-1]:,.0f} agent-steps/s", flush=True)
-    ratio = float(np.median(np.array(rates[b]) / np.array(rates[a])))
+    configs = {f"hidden {size}": {"hidden": size} for size in (a, b)}
+    rates = interleaved_rates(configs, args.rounds, args.seconds, args.units)
+    ratio = float(np.median(np.array(rates[f"hidden {b}"]) / np.array(rates[f"hidden {a}"])))
     rows = [
-        (f"hidden {a}", float(np.median(rates[a])), 1.0),
-        (f"hidden {b}", float(np.median(rates[b])), ratio),
+        (f"hidden {a}", float(np.median(rates[f"hidden {a}"])), 1.0),
+        (f"hidden {b}", float(np.median(rates[f"hidden {b}"])), ratio),
     ]
     setup = f"{args.rounds} rounds x {args.seconds:g} s, 2 threads x {args.units} units"
     print(f"\nCPU: {cpu_name()}; {setup}")

@@ -21,7 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from network_size import cpu_name  # noqa: E402
-from trainer_throughput import cpp_training  # noqa: E402
+from trainer_throughput import interleaved_rates  # noqa: E402
 
 
 def main() -> None:
@@ -45,11 +45,7 @@ def main() -> None:
         },
     }
     names = list(configs)
-    rates: dict[str, list[float]] = {n: [] for n in names}
-    for r in range(args.rounds):
-        for name in names if r % 2 == 0 else names[::-1]:
-            rates[name].append(cpp_training(args.seconds, args.units, configs[name]))
-            print(f"round {r + 1}: {name}: {rates[name][-1]:,.0f} agent-steps/s", flush=True)
+    rates = interleaved_rates(configs, args.rounds, args.seconds, args.units)
     ratio = float(np.median(np.array(rates[names[1]]) / np.array(rates[names[0]])))
     rows = [(names[0], float(np.median(rates[names[0]])), 1.0)]
     rows.append((names[1], float(np.median(rates[names[1]])), ratio))

@@ -56,6 +56,18 @@ def cpp_training(seconds: float, units: int, config: dict) -> float:
     return (s1 - s0) / (t1 - t0)
 
 
+def interleaved_rates(configs: dict, rounds: int, seconds: float, units: int) -> dict:
+    """Agent-steps/s of :func:`cpp_training` for each of two named configs, in ``rounds``
+    interleaved rounds (A then B, then B then A, ...), printed as they come."""
+    names = list(configs)
+    rates: dict = {n: [] for n in names}
+    for r in range(rounds):
+        for name in names if r % 2 == 0 else names[::-1]:
+            rates[name].append(cpp_training(seconds, units, configs[name]))
+            print(f"round {r + 1}: {name}: {rates[name][-1]:,.0f} agent-steps/s", flush=True)
+    return rates
+
+
 def cpp_acting(seconds: float, batch: int) -> float:
     """Forward-only agent-steps/s of Policy.act on a batch (one thread)."""
     import deepig

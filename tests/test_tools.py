@@ -11,6 +11,8 @@ import pytest
 from deepig import _core
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+import greedy_returns  # noqa: E402
+import informed_planners  # noqa: E402
 from average_weights import average  # noqa: E402
 
 
@@ -122,3 +124,87 @@ def test_a_widened_network_trains_at_its_new_size(tmp_path):
     assert np.abs(policy.named_params()["actor_linear.weight"][:, 16:]).max() > 0
     with pytest.raises(ValueError, match="hidden: the checkpoint's LSTM has 24 units"):
         deepig.Trainer(task="boxes", robots=1, resume=path, agent_steps=100, hidden=256)
+
+
+# --- tools/informed_planners.py -------------------------------------------------------
+
+
+def _box_model() -> informed_planners.BoxModel:
+    prior = np.full((5, 5), 0.2)
+    prior[2, 3] = 0.5
+    return informed_planners.BoxModel(
+        prior=prior, p_next_to_box=0.7, floor_ratio=0.4, box_sq=9.0, phi=-0.5
+    )
+
+
+def test_informed_cell_model_matches_hand_computed_values():
+    model = _box_model()
+    meas = np.zeros((5, 5), bool)
+    vals = np.zeros((5, 5))
+    meas[2, 2], vals[2, 2] = True, 3.0  # a box cell, height 3
+    meas[1, 3] = True  # a floor cell
+    # (2, 3): next to the box (and to the floor cell): the box wins, with its height.
+    assert model.cell(meas, vals, 2, 3) == (0.7, 3.5**2)
+    # (0, 3): one floor neighbour: 0.2 x 0.4, the mean box's (h - phi)^2.
+    p, sq = model.cell(meas, vals, 0, 3)
+    assert p == pytest.approx(0.08) and sq == 9.0
+    # (4, 4): nothing measured around: the position prior.
+    assert model.cell(meas, vals, 4, 4) == (0.2, 9.0)
+    assert model.value(0.7, 12.25) == pytest.approx(0.7 * 12.25 + 0.3 * 0.25)
+    v, cells = model.values(meas, vals)
+    assert v[2, 2] == 0 and v[1, 3] == 0 and len(cells) == 23
+    assert v[2, 3] == pytest.approx(model.value(0.7, 12.25))
+
+
+def test_informed_fit_counts_the_fields_it_was_given():
+    from deepig.datasets import task_fields
+
+    config = deepig.make_config(**task_fields("boxes"), num_robots=1)
+    model = informed_planners.fit(config, 40, 123)
+    world = _core.World(config)
+    raised = []
+    for i in range(40):
+        world.reset(123 + i)
+        raised.append(np.asarray(world.field) > 0)
+    assert model.prior.mean() == pytest.approx(np.mean(raised), abs=1e-3)
+    # Boxes lie fully inside the grid: corners are raised less often than the centre.
+    assert model.prior[0, 0] < model.prior[4:6, 4:6].mean()
+    assert 0 < model.floor_ratio < 1 < model.p_next_to_box / model.prior.mean()
+
+
+def test_informed_planners_follow_a_found_box():
+    config = deepig.make_config(rows=5, cols=5, num_robots=1, nt=10, scale_with_grid=False)
+    field = np.zeros((5, 5))
+    field[1, 3] = field[2, 3] = 3.0
+    world = _core.World(config)
+    world.reset_to(field, [[1, 3]])  # on the box
+    world.step(np.array([1], np.int32))  # left, to (1, 2): floor
+    world.step(np.array([2], np.int32))  # down, to (2, 2): floor
+    assert np.asarray(world.counts)[1, 3] > 0
+    dist = informed_planners._distances(5, 5)
+    # From (2, 2) only (2, 3), right, lies next to the measured box; up was measured.
+    for act in (
+        informed_planners.greedy(_box_model(), 0.7),
+        informed_planners.greedy(_box_model(), 0.7, step_as_target=False),
+        informed_planners.expectimax(_box_model(), 2, 0.8),
+    ):
+        assert act(world, dist) == 3
+
+
+# --- tools/greedy_returns.py ----------------------------------------------------------
+
+
+def test_greedy_returns_agree_with_the_evaluator_and_with_their_definitions():
+    agent = "pretrained:boxes-n1"
+    ev = deepig.evaluate([agent], task="boxes", robots=1, episodes=3, seed=11)
+    plain = greedy_returns.rollouts(agent, 3, 11, 0.0, True, {"coverage_bonus": 0.0})
+    # The AUC through the Python loop equals the C++ evaluator's on the same episodes.
+    np.testing.assert_allclose(plain["auc"], ev["boxes-n1"].auc, rtol=1e-9)
+    # gamma 0: the return is the reward; no coverage bonus: the reward is information.
+    np.testing.assert_allclose(plain["mean_return"], plain["reward"], rtol=1e-12)
+    np.testing.assert_allclose(plain["info_reward"], plain["reward"], rtol=1e-12)
+    paid = greedy_returns.rollouts(agent, 3, 11, 0.9, True, {"coverage_bonus": 0.01})
+    # The bonus is paid once per newly measured cell, on top of the same information.
+    np.testing.assert_allclose(paid["info_reward"], plain["reward"], rtol=1e-6)  # float32 rewards
+    assert np.all(paid["reward"] > plain["reward"])
+    assert np.all(paid["mean_return"] > paid["reward"])

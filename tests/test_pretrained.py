@@ -59,9 +59,9 @@ def test_unknown_agents_name_what_ships() -> None:
 
 
 def test_shipped_boxes_agent_beats_the_meander() -> None:
-    """The tuned boxes-n1 (RESULTS.md, "Learning study"): 0.86 of the meander's AUC on
-    1000 episodes; on 100 others it must stay clearly below the meander, evaluated in the
-    egocentric view it was trained in."""
+    """The shipped boxes-n1 (RESULTS.md, "Learning study", section 25): 0.80 of the
+    meander's AUC on 1000 fresh episodes; on 100 others it must stay clearly below the
+    meander, evaluated in the egocentric view it was trained in."""
     policy = deepig.pretrained("boxes", robots=1)
     assert policy.metadata["env"]["view"] == "egocentric"
     ev = deepig.evaluate({"agent": policy, "meander": "meander"}, episodes=100, seed=4242)

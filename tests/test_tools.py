@@ -169,6 +169,23 @@ def test_informed_fit_counts_the_fields_it_was_given():
     assert model.prior.mean() == pytest.approx(np.mean(raised), abs=1e-3)
     # Boxes lie fully inside the grid: corners are raised less often than the centre.
     assert model.prior[0, 0] < model.prior[4:6, 4:6].mean()
+    # The conditionals by explicit loops over every pair of 4-neighbours.
+    box_pairs = floor_nb = box_next_to_floor = box_next_to_box = 0
+    for f in raised:
+        for r in range(10):
+            for c in range(10):
+                for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+                    rr, cc = r + dr, c + dc
+                    if not (0 <= rr < 10 and 0 <= cc < 10):
+                        continue
+                    if f[rr, cc]:
+                        box_pairs += 1
+                        box_next_to_box += int(f[r, c])
+                    else:
+                        floor_nb += 1
+                        box_next_to_floor += int(f[r, c])
+    assert model.p_next_to_box == pytest.approx(box_next_to_box / box_pairs)
+    assert model.floor_ratio == pytest.approx(box_next_to_floor / floor_nb / np.mean(raised))
     assert 0 < model.floor_ratio < 1 < model.p_next_to_box / model.prior.mean()
 
 
@@ -194,17 +211,25 @@ def test_informed_planners_follow_a_found_box():
 # --- tools/greedy_returns.py ----------------------------------------------------------
 
 
+def test_discounted_returns_by_hand():
+    r = np.array([1.0, 0.0, 2.0, -1.0])
+    expected = [1 + 0.5**2 * 2 - 0.5**3, 0.5 * 2 - 0.5**2, 2 - 0.5, -1.0]
+    np.testing.assert_allclose(greedy_returns.discounted_returns(r, 0.5), expected)
+    np.testing.assert_allclose(greedy_returns.discounted_returns(r, 0.0), r)
+
+
 def test_greedy_returns_agree_with_the_evaluator_and_with_their_definitions():
     agent = "pretrained:boxes-n1"
     ev = deepig.evaluate([agent], task="boxes", robots=1, episodes=3, seed=11)
     plain = greedy_returns.rollouts(agent, 3, 11, 0.0, True, {"coverage_bonus": 0.0})
     # The AUC through the Python loop equals the C++ evaluator's on the same episodes.
     np.testing.assert_allclose(plain["auc"], ev["boxes-n1"].auc, rtol=1e-9)
-    # gamma 0: the return is the reward; no coverage bonus: the reward is information.
+    # gamma 0: the return is the reward.
     np.testing.assert_allclose(plain["mean_return"], plain["reward"], rtol=1e-12)
-    np.testing.assert_allclose(plain["info_reward"], plain["reward"], rtol=1e-12)
     paid = greedy_returns.rollouts(agent, 3, 11, 0.9, True, {"coverage_bonus": 0.01})
     # The bonus is paid once per newly measured cell, on top of the same information.
     np.testing.assert_allclose(paid["info_reward"], plain["reward"], rtol=1e-6)  # float32 rewards
     assert np.all(paid["reward"] > plain["reward"])
     assert np.all(paid["mean_return"] > paid["reward"])
+    with pytest.raises(ValueError, match="auc_weighted_reward"):
+        greedy_returns.rollouts(agent, 1, 11, 0.9, True, {"auc_weighted_reward": True})

@@ -11,7 +11,8 @@ Per policy: the AUC, the reward per step, the information-gain part of it (the r
 less the coverage bonus of each newly measured cell) and the discounted return
 ``G_t = sum_k gamma^k r_{t+k}`` averaged over every step of every episode: that mean
 is what an actor-critic learner raises (gamma: ``--gamma``, else the first policy's
-trainer gamma). The policies act greedily unless ``--sampled``. Prints the paired
+trainer gamma). The policies act greedily unless ``--sampled`` (then with each policy's
+own random stream, not one seeded per episode as ``deepig.evaluate``'s). Prints the paired
 differences of the later policies to the first: if one earns more return and scores a
 worse AUC, the reward and the AUC disagree between them.
 """
@@ -23,10 +24,10 @@ import json
 from pathlib import Path
 from typing import Optional
 
+import deepig
 import numpy as np
 from deepig import _core
-from deepig.datasets import task_fields
-from deepig.evaluate import _policy_config, _resolve
+from deepig.shipped import load_named
 
 #: The first seed of the episodes, as tools/compare_agents.py's.
 FRESH_SEED = 7_000_000_000
@@ -36,13 +37,31 @@ FRESH_SEED = 7_000_000_000
 REWARD_FIELDS = ("coverage_bonus", "reward_mode", "collision_penalty", "auc_weighted_reward")
 
 
+def load(agent: str) -> deepig.Policy:
+    """A checkpoint path or ``pretrained:NAME``."""
+    if agent.startswith("pretrained:"):
+        return load_named(agent.split(":", 1)[1])
+    return deepig.Policy.load(agent)
+
+
+def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """``G_t = sum_k gamma^k r_{t+k}`` for every step of one episode."""
+    returns = np.empty(len(rewards))
+    acc = 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        acc = rewards[t] + gamma * acc
+        returns[t] = acc
+    return returns
+
+
 def rollouts(
     agent: str, episodes: int, seed: int, gamma: float, greedy: bool, reward: dict
 ) -> dict[str, np.ndarray]:
     """Per episode: AUC, reward per step, its information part, mean discounted return."""
-    _, policy = _resolve(agent)
-    task = {**task_fields("boxes"), "num_robots": 1, **reward}
-    config = _policy_config(policy, task)
+    if reward.get("auc_weighted_reward"):
+        raise ValueError("auc_weighted_reward: the information part assumes unweighted rewards")
+    policy = load(agent)
+    config = policy.env_config("boxes", num_robots=1, **reward)
     world = _core.World(config)
     nt, bonus = config.nt, config.coverage_bonus
     out = {k: np.empty(episodes) for k in ("auc", "reward", "info_reward", "mean_return")}
@@ -57,11 +76,7 @@ def rollouts(
             rewards[t] = float(world.rewards[0])
             now = int((np.asarray(world.counts) > 0).sum())
             new_cells[t], measured = now - measured, now
-        returns = np.empty(nt)
-        acc = 0.0
-        for t in range(nt - 1, -1, -1):
-            acc = rewards[t] + gamma * acc
-            returns[t] = acc
+        returns = discounted_returns(rewards, gamma)
         out["auc"][i] = world.auc
         out["reward"][i] = rewards.mean()
         out["info_reward"][i] = (rewards - bonus * new_cells * (rewards > -1)).mean()
@@ -79,7 +94,7 @@ def main(argv: Optional[list[str]] = None) -> None:
     ap.add_argument("--sampled", action="store_true", help="sample actions (default greedy)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
-    _, first = _resolve(args.agents[0])
+    first = load(args.agents[0])
     gamma = args.gamma
     if gamma is None:
         gamma = float(first.metadata.get("trainer", {}).get("gamma", 0.95))

@@ -35,7 +35,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Any, Callable, Optional
 
 import deepig
 import deepig.plots
@@ -137,12 +137,12 @@ def greedy(
     onto a cell worth more than every discounted target counts it twice (RESULTS.md
     section 25: the better rule, by 2-3 AUC)."""
 
-    def act(world: _core.World, dist: np.ndarray) -> int:
+    def act(world: _core.World, dist: np.ndarray, all_best: bool = False) -> Any:
         meas = np.asarray(world.counts) > 0
         v, _ = model.values(meas, np.asarray(world.measured_means))
         rows, cols = meas.shape
         r0, c0 = (int(x) for x in world.positions[0])
-        best, choice = -1.0, 0
+        scores = {}
         for a in range(4):
             r1, c1 = r0 + DR[a], c0 + DC[a]
             if not (0 <= r1 < rows and 0 <= c1 < cols):
@@ -151,10 +151,11 @@ def greedy(
             # A target is worth gamma^(steps to it after this move).
             reach = (there >= 0) if step_as_target else (there > 0)
             tail = (v.ravel() * gamma**there * reach).max()
-            score = immediate * v[r1, c1] + tail
-            if score > best + 1e-12:
-                best, choice = score, a
-        return choice
+            scores[a] = immediate * v[r1, c1] + tail
+        best = max(scores.values())
+        # The first of the best moves in action order (all of them with ``all_best``).
+        ties = [a for a, x in scores.items() if x >= best - 1e-12]
+        return ties if all_best else ties[0]
 
     return act
 
@@ -188,6 +189,7 @@ def expectimax(model: BoxModel, depth: int, gamma: float) -> Callable:
                         if weight < 1e-6:
                             continue
                         h = np.sqrt(box_sq) + model.phi if is_box else 0.0
+                        before = vals[r1, c1]
                         meas[r1, c1], vals[r1, c1] = True, h
                         saved = {nxt: (cells[nxt], v.flat[nxt])}
                         v.flat[nxt] = 0.0
@@ -202,7 +204,7 @@ def expectimax(model: BoxModel, depth: int, gamma: float) -> Callable:
                         score += weight * (gain + gamma * search(nxt, left - 1)[0])
                         for q, (cq, vq) in saved.items():
                             cells[q], v.flat[q] = cq, vq
-                        meas[r1, c1], vals[r1, c1] = False, 0.0
+                        meas[r1, c1], vals[r1, c1] = False, before
                 if score > best + 1e-12:
                     best, choice = score, a
             return best, choice
@@ -246,24 +248,30 @@ def run(name: str, act: Callable, config: _core.Config, episodes: int, seed: int
 def agreement(
     agent: str, act: Callable, task_kwargs: dict, episodes: int, seed: int, window: int = 35
 ) -> list[float]:
-    """On the agent's own episodes (greedy), the share of its moves that ``act`` would
-    have made from the same state, per window of ``window`` steps."""
+    """On the agent's own episodes (greedy), the share of its moves that are among the
+    best moves of ``act`` (a :func:`greedy` rule) from the same state, per window of
+    ``window`` steps; steps after every cell was measured (where every move ties at 0)
+    are left out."""
     from deepig.evaluate import _policy_config, _resolve
 
     _, policy = _resolve(agent)
     config = _policy_config(policy, task_kwargs)
     world = _core.World(config)
     dist = _distances(config.rows, config.cols)
-    same = np.zeros(config.nt)
+    same, counted = np.zeros(config.nt), np.zeros(config.nt)
     for i in range(episodes):
         world.reset(seed + i)
         state = policy.initial_state(1)
         for t in range(config.nt):
             actions, state = policy.act(world.observations(), state, greedy=True)
-            same[t] += int(actions[0]) == act(world, dist)
+            if world.coverage < 1.0:
+                counted[t] += 1
+                same[t] += int(actions[0]) in act(world, dist, all_best=True)
             world.step(np.asarray(actions, dtype=np.int32))
-    share = same / episodes
-    return [float(share[k : k + window].mean()) for k in range(0, config.nt, window)]
+    return [
+        float(same[k : k + window].sum() / max(counted[k : k + window].sum(), 1))
+        for k in range(0, config.nt, window)
+    ]
 
 
 def paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
@@ -343,10 +351,10 @@ def main(argv: Optional[list[str]] = None) -> None:
     if args.agreement > 0:
         fields = {**task_fields("boxes"), "num_robots": 1}
         for label, act in planners.items():
-            if label.startswith("greedy-step") or label.startswith("expectimax"):
+            if label.startswith("greedy"):
                 agree[label] = agreement(args.agent, act, fields, args.agreement, args.seed)
                 shares = ", ".join(f"{x:.2f}" for x in agree[label])
-                print(f"{label}: the agent's moves it would make, per 35 steps: {shares}")
+                print(f"{label}: share of the agent's moves among its best, per 35 steps: {shares}")
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         record = {
@@ -362,6 +370,7 @@ def main(argv: Optional[list[str]] = None) -> None:
                 "box_sq": model.box_sq,
             },
             "methods": rows,
+            "agreement_episodes": args.agreement,
             "agreement_per_35_steps": agree,
         }
         (args.out / "informed.json").write_text(json.dumps(record, indent=1))

@@ -25,6 +25,13 @@ import numpy as np
 FRESH_SEED = 7_000_000_000
 
 
+def paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """Mean and 95% half-width of ``a - b`` per episode (0 for one episode)."""
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    half = 1.96 * float(np.std(d, ddof=1)) / np.sqrt(len(d)) if len(d) > 1 else 0.0
+    return float(d.mean()), half
+
+
 def compare(
     candidate: str,
     incumbent: str,
@@ -68,9 +75,8 @@ def compare(
             "auc_ci95": list(m.auc_ci95),
             "collision_rate": float(m.collision_rate),
         }
-    diff = ev["candidate"].auc - ev["incumbent"].auc
-    half = 1.96 * float(np.std(diff, ddof=1)) / np.sqrt(len(diff))
-    summary["paired_difference"] = {"mean": float(diff.mean()), "ci95_half": half}
+    mean, half = paired(ev["candidate"].auc, ev["incumbent"].auc)
+    summary["paired_difference"] = {"mean": mean, "ci95_half": half}
     return summary
 
 

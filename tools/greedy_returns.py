@@ -26,6 +26,7 @@ from typing import Optional
 
 import deepig
 import numpy as np
+from compare_agents import paired
 from deepig import _core
 from deepig.shipped import load_named
 
@@ -116,9 +117,7 @@ def main(argv: Optional[list[str]] = None) -> None:
     for agent, r in results.items():
         row = {}
         for key, values in r.items():
-            d = values - base[key]
-            half = 1.96 * d.std(ddof=1) / np.sqrt(len(d)) if len(d) > 1 else 0.0
-            row[key] = {"mean": float(values.mean()), "paired": [float(d.mean()), float(half)]}
+            row[key] = {"mean": float(values.mean()), "paired": list(paired(values, base[key]))}
         summary["agents"][agent] = row
         print(agent)
         for key, v in row.items():

@@ -40,9 +40,11 @@ from typing import Any, Callable, Optional
 import deepig
 import deepig.plots
 import numpy as np
+from compare_agents import paired
 from deepig import _core
 from deepig.datasets import task_fields
 from deepig.evaluate import MethodResult
+from greedy_returns import load
 
 #: The first seed of the episodes, as tools/compare_agents.py's.
 FRESH_SEED = 7_000_000_000
@@ -245,17 +247,13 @@ def run(name: str, act: Callable, config: _core.Config, episodes: int, seed: int
     )
 
 
-def agreement(
-    agent: str, act: Callable, task_kwargs: dict, episodes: int, seed: int, window: int = 35
-) -> list[float]:
+def agreement(agent: str, act: Callable, episodes: int, seed: int, window: int = 35) -> list[float]:
     """On the agent's own episodes (greedy), the share of its moves that are among the
     best moves of ``act`` (a :func:`greedy` rule) from the same state, per window of
     ``window`` steps; steps after every cell was measured (where every move ties at 0)
     are left out."""
-    from deepig.evaluate import _policy_config, _resolve
-
-    _, policy = _resolve(agent)
-    config = _policy_config(policy, task_kwargs)
+    policy = load(agent)
+    config = policy.env_config("boxes", num_robots=1)
     world = _core.World(config)
     dist = _distances(config.rows, config.cols)
     same, counted = np.zeros(config.nt), np.zeros(config.nt)
@@ -272,12 +270,6 @@ def agreement(
         float(same[k : k + window].sum() / max(counted[k : k + window].sum(), 1))
         for k in range(0, config.nt, window)
     ]
-
-
-def paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-    """Mean and 95% half-width of ``a - b`` per episode."""
-    d = a - b
-    return float(d.mean()), float(1.96 * d.std(ddof=1) / np.sqrt(len(d)))
 
 
 def main(argv: Optional[list[str]] = None) -> None:
@@ -349,10 +341,9 @@ def main(argv: Optional[list[str]] = None) -> None:
         )
     agree = {}
     if args.agreement > 0:
-        fields = {**task_fields("boxes"), "num_robots": 1}
         for label, act in planners.items():
             if label.startswith("greedy"):
-                agree[label] = agreement(args.agent, act, fields, args.agreement, args.seed)
+                agree[label] = agreement(args.agent, act, args.agreement, args.seed)
                 shares = ", ".join(f"{x:.2f}" for x in agree[label])
                 print(f"{label}: share of the agent's moves among its best, per 35 steps: {shares}")
     if args.out is not None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import deepig
 import numpy as np
@@ -206,6 +207,95 @@ def test_informed_planners_follow_a_found_box():
         informed_planners.expectimax(_box_model(), 2, 0.8),
     ):
         assert act(world, dist) == 3
+
+
+def _expectimax_by_enumeration(
+    model: informed_planners.BoxModel,
+    meas: np.ndarray,
+    vals: np.ndarray,
+    pos: int,
+    depth: int,
+    gamma: float,
+    dist: np.ndarray,
+) -> dict[int, float]:
+    """Each first move's value by the definition, recomputing every cell's statistics
+    from a copied state at every node (no incremental updates, nothing restored)."""
+    rows, cols = meas.shape
+
+    def leaf(meas: np.ndarray, vals: np.ndarray, pos: int) -> float:
+        v, _ = model.values(meas, vals)
+        d = dist[pos].astype(float)
+        return float((v.ravel() * np.where(d > 0, gamma ** (d - 1), 0.0)).max())
+
+    def moves(meas: np.ndarray, vals: np.ndarray, pos: int, left: int) -> dict[int, float]:
+        out = {}
+        r0, c0 = divmod(pos, cols)
+        for a in range(4):
+            r1, c1 = r0 + informed_planners.DR[a], c0 + informed_planners.DC[a]
+            if not (0 <= r1 < rows and 0 <= c1 < cols):
+                continue
+            nxt = r1 * cols + c1
+            if meas[r1, c1]:
+                out[a] = gamma * node(meas, vals, nxt, left - 1)
+                continue
+            p, box_sq = model.cell(meas, vals, r1, c1)
+            total = 0.0
+            for h, weight in ((np.sqrt(box_sq) + model.phi, p), (0.0, 1.0 - p)):
+                m2, v2 = meas.copy(), vals.copy()
+                m2[r1, c1], v2[r1, c1] = True, h
+                total += weight * ((h - model.phi) ** 2 + gamma * node(m2, v2, nxt, left - 1))
+            out[a] = total
+        return out
+
+    def node(meas: np.ndarray, vals: np.ndarray, pos: int, left: int) -> float:
+        return leaf(meas, vals, pos) if left == 0 else max(moves(meas, vals, pos, left).values())
+
+    return moves(meas, vals, pos, depth)
+
+
+def test_expectimax_picks_a_best_move_of_the_enumerated_tree():
+    """On random partly measured states, the incremental search's move is a best first
+    move of the tree enumerated from scratch (depths 1-3)."""
+    rng = np.random.default_rng(5)
+    model = _box_model()
+    dist = informed_planners._distances(5, 5)
+    separated = 0
+    for trial in range(24):
+        meas = rng.random((5, 5)) < 0.4
+        vals = np.where(meas & (rng.random((5, 5)) < 0.3), rng.uniform(1.0, 4.0, (5, 5)), 0.0)
+        r, c = (int(x) for x in rng.integers(0, 5, 2))
+        meas[r, c] = True
+        world = SimpleNamespace(
+            counts=meas.astype(np.int32), measured_means=vals, positions=[[r, c]]
+        )
+        depth, gamma = 1 + trial % 3, (0.6, 0.9)[trial % 2]
+        choice = informed_planners.expectimax(model, depth, gamma)(world, dist)
+        values = _expectimax_by_enumeration(model, meas, vals, r * 5 + c, depth, gamma, dist)
+        best = max(values.values())
+        assert values[choice] >= best - 1e-5 * abs(best), (trial, choice, values)
+        separated += int(best - min(values.values()) > 0.05 * abs(best))
+    assert separated >= 12  # the moves' values differ: the check can tell them apart
+
+
+def test_informed_run_matches_the_cpp_evaluator():
+    """tools' episode loop (``run``) gives the C++ evaluator's NRMSE curves, AUC,
+    coverage and first full-coverage step for the same planner on the same seeds."""
+    from deepig.datasets import task_fields
+
+    config = deepig.make_config(**task_fields("boxes"), num_robots=1)
+    planner = deepig.planners.make("meander").core(config)
+
+    def act(world: _core.World, dist: np.ndarray) -> int:
+        if world.t == 0:
+            planner.reset(world)
+        return int(planner.act(world)[0])
+
+    mine = informed_planners.run("meander", act, config, 4, 77)
+    ref = planner.clone().evaluate(list(range(77, 81)))
+    np.testing.assert_allclose(mine.nrmse, ref["nrmse"], rtol=1e-6)
+    np.testing.assert_allclose(mine.auc, ref["auc"], rtol=1e-9)
+    np.testing.assert_allclose(mine.coverage, ref["coverage"])
+    np.testing.assert_array_equal(mine.cover_step, ref["cover_step"])
 
 
 # --- tools/greedy_returns.py ----------------------------------------------------------

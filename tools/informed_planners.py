@@ -53,6 +53,8 @@ FIT_SEED = 9_000_000_000
 #: Moves in the World's action order: up, left, down, right.
 DR = (-1, 0, 1, 0)
 DC = (0, -1, 0, 1)
+#: A one-robot rule: the move for a World's robot 0 (``dist``: :func:`_distances`).
+Act = Callable[[_core.World, np.ndarray], Any]
 
 
 @dataclass
@@ -131,7 +133,7 @@ def _distances(rows: int, cols: int) -> np.ndarray:
 
 def greedy(
     model: BoxModel, gamma: float, step_as_target: bool = True, immediate: float = 1.0
-) -> Callable:
+) -> Act:
     """The one-step planner: ``immediate`` x the value of the cell stepped onto, plus the
     best target anywhere else discounted by ``gamma`` per step from there.
 
@@ -162,7 +164,7 @@ def greedy(
     return act
 
 
-def expectimax(model: BoxModel, depth: int, gamma: float) -> Callable:
+def expectimax(model: BoxModel, depth: int, gamma: float) -> Act:
     """Lookahead that branches on box / floor for every cell it would measure."""
 
     def act(world: _core.World, dist: np.ndarray) -> int:
@@ -217,7 +219,7 @@ def expectimax(model: BoxModel, depth: int, gamma: float) -> Callable:
     return act
 
 
-def run(name: str, act: Callable, config: _core.Config, episodes: int, seed: int) -> MethodResult:
+def run(name: str, act: Act, config: _core.Config, episodes: int, seed: int) -> MethodResult:
     """``act`` on episodes ``seed + i`` of a one-robot ``World``: a MethodResult."""
     world = _core.World(config)
     dist = _distances(config.rows, config.cols)
@@ -247,7 +249,7 @@ def run(name: str, act: Callable, config: _core.Config, episodes: int, seed: int
     )
 
 
-def agreement(agent: str, act: Callable, episodes: int, seed: int, window: int = 35) -> list[float]:
+def agreement(agent: str, act: Act, episodes: int, seed: int, window: int = 35) -> list[float]:
     """On the agent's own episodes (greedy), the share of its moves that are among the
     best moves of ``act`` (a :func:`greedy` rule) from the same state, per window of
     ``window`` steps; steps after every cell was measured (where every move ties at 0)

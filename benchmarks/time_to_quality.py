@@ -12,9 +12,9 @@ meander's, and first reaches 0.78 of it (the paper's DeepIG / meander on boxes),
     python benchmarks/time_to_quality.py [--minutes 60] [--presets tuned paper] \
         [--out runs/time_to_quality]
 
-A variant beside the presets is ``LABEL=PRESET,OPTION=VALUE,...``, e.g.
-``--presets tuned "teacher=tuned,imitation_coef=1"`` (the tuned preset with the oracle
-as teacher, docs/training.md "Learning from a teacher").
+``--presets tuned teacher`` compares the reward-only preset with the one that has the
+oracle as a teacher (docs/training.md, "Presets"). A variant beside the presets is
+``LABEL=PRESET,OPTION=VALUE,...``, e.g. ``--presets "teacher-lr3e-4=teacher,lr=3e-4"``.
 
 The CPU matters (AVX-512 Xeons have about twice the FLOPs of AVX2 EPYCs): the script
 prints it with the results.

@@ -107,3 +107,31 @@ def test_bad_imitation_options_are_refused_by_name() -> None:
     # A teacher other than the default needs the term that it teaches.
     with pytest.raises(ValueError, match="imitation_teacher.*needs imitation_coef > 0"):
         deepig.Trainer(agent_steps=100, imitation_teacher="meander", **SMALL)
+
+
+def test_the_teacher_preset_is_tuned_with_the_oracle_and_resumes_with_it(tmp_path) -> None:
+    """``preset="teacher"`` is ``tuned`` plus the oracle at coefficient 1 (the shipped
+    ``boxes-n1``'s recipe); the CLI takes it; a resume without a preset keeps the
+    checkpoint's (the teacher with it), and an explicit coefficient overrides it."""
+    assert deepig.PRESETS["teacher"] == {
+        **deepig.PRESETS["tuned"], "imitation_coef": 1.0, "imitation_teacher": "oracle"
+    }
+    rc = main(["train", "--preset", "teacher", "--agent-steps", "2000", "--threads", "1",
+               "--units", "2", "--rows", "6", "--eval-episodes", "2", "--out",
+               str(tmp_path / "run")])
+    assert rc == 0
+    ckpt = tmp_path / "run" / "checkpoint.ckpt"
+    meta = deepig.Policy.load(ckpt).metadata
+    assert meta["preset"] == "teacher"
+    assert meta["trainer"]["imitation_coef"] == 1.0
+    assert meta["trainer"]["imitation_teacher"] == "oracle"
+    assert meta["trainer"]["entropy_coef"] == deepig.PRESETS["tuned"]["entropy_coef"]
+    small = dict(task="boxes", robots=1, threads=1, eval_episodes=2, rows=6, progress=False)
+    resumed = deepig.Trainer(resume=ckpt, agent_steps=1_000, units=2, eval_interval=0.2, **small)
+    resumed.train()
+    assert resumed.metadata["preset"] == "teacher"
+    assert resumed.metadata["trainer"]["imitation_coef"] == 1.0
+    assert all(r["teacher_prob"] > 0 for r in resumed.rows if r["train_updates"] > 0)
+    plain = deepig.Trainer(resume=ckpt, agent_steps=1_000, units=2, imitation_coef=0.0, **small)
+    plain.train()
+    assert plain.metadata["trainer"]["imitation_coef"] == 0.0

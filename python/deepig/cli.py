@@ -29,7 +29,7 @@ from deepig.evaluate import DEFAULT_SEED, evaluate
 from deepig.experiments import EXPERIMENTS, reproduce
 from deepig.planners import NAMES as PLANNER_NAMES
 from deepig.policy import SHIELD_RULES
-from deepig.train import AVOIDANCE_RULES, EXTRA_OPTIONS, IMITATION_TEACHERS, Trainer
+from deepig.train import AVOIDANCE_RULES, EXTRA_OPTIONS, IMITATION_TEACHERS, PRESETS, Trainer
 from deepig.tune import add_tune_parser, cli_tune
 
 
@@ -327,10 +327,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     t.add_argument("--threads", type=int, default=2)
     t.add_argument(
         "--preset",
-        choices=["tuned", "paper"],
+        choices=list(PRESETS),
         default=None,
-        help="tuned: the learning study's best (default; with --resume: the checkpoint's); "
-        "paper: exactly Table I (docs/training.md)",
+        help="tuned: the learning study's best from the reward alone (default; with "
+        "--resume: the checkpoint's); teacher: tuned with the oracle as a teacher "
+        "(--imitation-coef 1); paper: exactly Table I (docs/training.md)",
     )
     t.add_argument(
         "--units", type=int, default=8, help="basic units per thread (8: the study's, the agents')"

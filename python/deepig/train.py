@@ -43,7 +43,9 @@ TABLE_I: dict[str, Any] = {
 
 #: Named starting points for training (docs/training.md, "Presets"): ``paper`` is exactly
 #: Table I with the paper's observation and reward; ``tuned`` is the learning study's best
-#: (RESULTS.md, "Learning study"). Explicit options override a preset's values.
+#: from the reward alone (RESULTS.md, "Learning study"); ``teacher`` is ``tuned`` with the
+#: oracle as a teacher (``imitation_coef=1``), the recipe of the shipped ``boxes-n1``.
+#: Explicit options override a preset's values.
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {**TABLE_I, "view": "global", "coverage_bonus": 0.0},
     "tuned": {
@@ -55,6 +57,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "coverage_bonus": 0.01,
     },
 }
+PRESETS["teacher"] = {**PRESETS["tuned"], "imitation_coef": 1.0, "imitation_teacher": "oracle"}
 #: The preset that ``deepig.Trainer`` and ``deepig train`` use unless told otherwise.
 DEFAULT_PRESET = "tuned"
 
@@ -499,8 +502,9 @@ class Trainer(RunFiles):
         progress: print progress lines (or pass a callable taking the progress dict).
         tensorboard: a directory for TensorBoard logs of every learning-curve row
             (:mod:`deepig.tensorboard`; needs tensorboardX).
-        preset: ``"tuned"`` (the learning study's best) or ``"paper"`` (Table I and the
-            paper's observation); see :data:`PRESETS`. Default: the checkpoint's preset
+        preset: ``"tuned"`` (the learning study's best from the reward alone),
+            ``"teacher"`` (``tuned`` with the oracle as a teacher) or ``"paper"`` (Table I
+            and the paper's observation); see :data:`PRESETS`. Default: the checkpoint's preset
             when resuming (``"paper"`` for older checkpoints), else ``"tuned"``.
         **options: Table I hyperparameters (:data:`TABLE_I` names), the options of
             :data:`EXTRA_OPTIONS` (``epochs``, ``clip_ratio``, ``normalize_advantage``,

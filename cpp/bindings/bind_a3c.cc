@@ -14,6 +14,7 @@
 #include "bindings/bindings.h"
 #include "deepig/a3c/checkpoint.h"
 #include "deepig/a3c/evaluator.h"
+#include "deepig/a3c/imitation.h"
 #include "deepig/a3c/policy.h"
 #include "deepig/a3c/shield.h"
 #include "deepig/a3c/trainer.h"
@@ -230,6 +231,7 @@ void InitA3c(py::module_& mod) {
       },
       "The trainer options that belong to Adam (the parameter server's), not to a rollout.");
   mod.attr("MAX_HIDDEN") = a3c::kMaxHidden;
+  mod.attr("IMITATION_TEACHERS") = py::cast(a3c::TeacherNames());
   py::class_<PyPolicy>(mod, "Policy", "A trained actor-critic for batched acting.")
       .def(py::init<const py::handle&, int, int, uint64_t, int>(), py::arg("params"),
            py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("seed") = 0,

@@ -89,7 +89,8 @@ AVOIDANCE_RULES = ("reachable", "moves")
 
 #: The planners teacher-guided training can imitate (docs/training.md, "Learning from a
 #: teacher"): the oracle reads the true field; the others only what the robots measured.
-IMITATION_TEACHERS = ("oracle", "meander", "smart_random", "random")
+#: The C++ trainer's list (``a3c::TeacherNames``), the default first.
+IMITATION_TEACHERS: tuple[str, ...] = tuple(_core.IMITATION_TEACHERS)
 
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
 

@@ -6,7 +6,7 @@
 namespace deepig::a3c {
 
 const std::vector<std::string>& TeacherNames() {
-  static const std::vector<std::string> names = {"random", "smart_random", "meander", "oracle"};
+  static const std::vector<std::string> names = {"oracle", "meander", "smart_random", "random"};
   return names;
 }
 

@@ -24,8 +24,8 @@
 
 namespace deepig::a3c {
 
-// The planners that can teach (they need no GP hyperparameters): random, smart_random,
-// meander, oracle (the default).
+// The planners that can teach (they need no GP hyperparameters): oracle (the default,
+// first), meander, smart_random, random. Python's deepig.train.IMITATION_TEACHERS.
 const std::vector<std::string>& TeacherNames();
 
 // Throws std::invalid_argument naming imitation_teacher for a name not in TeacherNames.

@@ -164,6 +164,8 @@ def test_bad_input_is_a_value_error_naming_the_parameter(tmp_path):
         DistributedTrainer(minutes=1, imitation_coef=0.5)
     with pytest.raises(ValueError, match="imitation_teacher: teacher-guided training is an"):
         DistributedTrainer(minutes=1, imitation_teacher="meander")
+    with pytest.raises(ValueError, match="imitation_coef: .*preset='teacher' turns it on"):
+        DistributedTrainer(minutes=1, preset="teacher")
     with pytest.raises(ValueError, match="avoidance_rule: learned avoidance is an option"):
         DistributedTrainer(minutes=1, avoidance_rule="moves")
     with pytest.raises(ValueError, match="hidden: this run.s network has an LSTM of 64 units"):

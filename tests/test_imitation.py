@@ -131,7 +131,11 @@ def test_the_teacher_preset_is_tuned_with_the_oracle_and_resumes_with_it(tmp_pat
     resumed.train()
     assert resumed.metadata["preset"] == "teacher"
     assert resumed.metadata["trainer"]["imitation_coef"] == 1.0
-    assert all(r["teacher_prob"] > 0 for r in resumed.rows if r["train_updates"] > 0)
-    plain = deepig.Trainer(resume=ckpt, agent_steps=1_000, units=2, imitation_coef=0.0, **small)
+    trained = [r for r in resumed.rows if r["train_updates"] > 0]
+    assert trained and all(r["teacher_prob"] > 0 for r in trained), resumed.rows
+    plain = deepig.Trainer(resume=ckpt, agent_steps=1_000, units=2, eval_interval=0.2,
+                           imitation_coef=0.0, **small)
     plain.train()
     assert plain.metadata["trainer"]["imitation_coef"] == 0.0
+    trained = [r for r in plain.rows if r["train_updates"] > 0]
+    assert trained and all(r["teacher_prob"] == 0 for r in trained), plain.rows

@@ -415,7 +415,8 @@ class DistributedTrainer(RunFiles):
             if key in options and check_option(key, options.pop(key)) != EXTRA_OPTIONS[key]:
                 raise ValueError(
                     f"{key}: teacher-guided training is an option of the local trainer only "
-                    "(deepig.Trainer)"
+                    "(deepig.Trainer); preset='teacher' turns it on, so pass another preset "
+                    "(or imitation_coef=0) here"
                 )
         if "hidden" in options:
             size = check_option("hidden", options.pop("hidden"))

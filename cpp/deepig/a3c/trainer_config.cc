@@ -70,7 +70,7 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
       DEEPIG_FIELD_AS(TrainerConfig, "imitation_coef", imitation_coef,
                       "weight of -log pi(teacher's move) in the loss (teacher-guided training)"),
       DEEPIG_FIELD_AS(TrainerConfig, "imitation_teacher", imitation_teacher,
-                      "the planner imitation_coef imitates: random, smart_random, meander, oracle"),
+                      "the planner imitation_coef imitates: oracle, meander, smart_random, random"),
       DEEPIG_FIELD_AS(TrainerConfig, "threads", threads, "worker threads"),
       DEEPIG_FIELD_AS(TrainerConfig, "units_per_thread", units_per_thread,
                       "basic units (environments) per thread"),

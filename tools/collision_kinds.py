@@ -20,10 +20,9 @@ import argparse
 import json
 from typing import Callable, Optional
 
-import deepig
 import numpy as np
+from compare_agents import load
 from deepig import _core
-from deepig.shipped import load_named
 
 #: The first seed of the episodes, as tools/compare_agents.py's.
 FRESH_SEED = 7_000_000_000
@@ -31,10 +30,7 @@ FRESH_SEED = 7_000_000_000
 
 def analyse(agent: str, task: str, robots: int, episodes: int, seed: int) -> dict[str, object]:
     """The counts for one agent (a checkpoint or ``pretrained:NAME``)."""
-    if agent.startswith("pretrained:"):
-        policy = load_named(agent.split(":", 1)[1])
-    else:
-        policy = deepig.Policy.load(agent)
+    policy = load(agent)
     config = policy.env_config(task, num_robots=robots)
     world = _core.World(config)
     kinds = {"both_moved": 0, "onto_stationary": 0, "stayed_together": 0}

@@ -25,6 +25,13 @@ import numpy as np
 FRESH_SEED = 7_000_000_000
 
 
+def load(agent: str) -> deepig.Policy:
+    """A checkpoint path or ``pretrained:NAME``: the agent arguments of the tools."""
+    if agent.startswith("pretrained:"):
+        return deepig.shipped.load_named(agent.split(":", 1)[1])
+    return deepig.Policy.load(agent)
+
+
 def paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     """Mean and 95% half-width of ``a - b`` per episode (0 for one episode)."""
     d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)

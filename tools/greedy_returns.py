@@ -24,11 +24,9 @@ import json
 from pathlib import Path
 from typing import Optional
 
-import deepig
 import numpy as np
-from compare_agents import paired
+from compare_agents import load, paired
 from deepig import _core
-from deepig.shipped import load_named
 
 #: The first seed of the episodes, as tools/compare_agents.py's.
 FRESH_SEED = 7_000_000_000
@@ -36,13 +34,6 @@ FRESH_SEED = 7_000_000_000
 
 #: The config fields that make the reward.
 REWARD_FIELDS = ("coverage_bonus", "reward_mode", "collision_penalty", "auc_weighted_reward")
-
-
-def load(agent: str) -> deepig.Policy:
-    """A checkpoint path or ``pretrained:NAME``."""
-    if agent.startswith("pretrained:"):
-        return load_named(agent.split(":", 1)[1])
-    return deepig.Policy.load(agent)
 
 
 def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:

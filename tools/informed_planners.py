@@ -40,11 +40,10 @@ from typing import Any, Callable, Optional
 import deepig
 import deepig.plots
 import numpy as np
-from compare_agents import paired
+from compare_agents import load, paired
 from deepig import _core
 from deepig.datasets import task_fields
 from deepig.evaluate import MethodResult
-from greedy_returns import load
 
 #: The first seed of the episodes, as tools/compare_agents.py's.
 FRESH_SEED = 7_000_000_000

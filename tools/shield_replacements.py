@@ -18,6 +18,7 @@ from pathlib import Path
 
 import deepig
 import numpy as np
+from compare_agents import load
 from deepig.policy import SHIELD_RULES
 
 #: The comparison episodes' first seed (tools/compare_agents.py's FRESH_SEED).
@@ -28,7 +29,7 @@ def replacements(
     agent: str, robots: int, episodes: int, seed: int, rule: str = "intent"
 ) -> dict[str, object]:
     """Mean replaced robot-steps per episode and the share of episodes with one."""
-    policy = _load(agent)
+    policy = load(agent)
     shielded, plain = policy.with_shield(True, rule), policy.with_shield(False)
     cfg = shielded.env_config("boxes", num_robots=robots)
     counts = []
@@ -53,12 +54,6 @@ def replacements(
         "replacements_per_episode": float(c.mean()),
         "episodes_with_a_replacement": float((c > 0).mean()),
     }
-
-
-def _load(agent: str) -> deepig.Policy:
-    if agent.startswith("pretrained:"):
-        return deepig.shipped.load_named(agent.split(":", 1)[1])
-    return deepig.Policy.load(agent)
 
 
 def main() -> None:

@@ -68,7 +68,7 @@ def test_the_cli_flags_reach_the_trainer(tmp_path) -> None:
     assert policy.metadata["trainer"]["imitation_teacher"] == "smart_random"
     # The curve carries the statistic.
     header = (tmp_path / "run" / "learning_curve.csv").read_text().splitlines()[0]
-    assert header.endswith(",unsafe_mass,teacher_prob")
+    assert header.endswith(",unsafe_mass,teacher_prob,lr")
 
 
 def test_the_record_names_the_teacher_and_a_resume_that_switches_it_warns(tmp_path) -> None:

@@ -15,6 +15,7 @@
 #include "deepig/a3c/checkpoint.h"
 #include "deepig/a3c/evaluator.h"
 #include "deepig/a3c/imitation.h"
+#include "deepig/a3c/lr_schedule.h"
 #include "deepig/a3c/policy.h"
 #include "deepig/a3c/shield.h"
 #include "deepig/a3c/trainer.h"
@@ -208,6 +209,7 @@ py::dict CurveRowToDict(const a3c::CurveRow& r) {
   d["train_collision_rate"] = t.collision_rate;
   d["unsafe_mass"] = t.unsafe_mass;
   d["teacher_prob"] = t.teacher_prob;
+  d["lr"] = r.lr;
   return d;
 }
 
@@ -232,6 +234,7 @@ void InitA3c(py::module_& mod) {
       "The trainer options that belong to Adam (the parameter server's), not to a rollout.");
   mod.attr("MAX_HIDDEN") = a3c::kMaxHidden;
   mod.attr("IMITATION_TEACHERS") = py::cast(a3c::TeacherNames());
+  mod.attr("LR_SCHEDULES") = py::cast(a3c::LrScheduleNames());
   py::class_<PyPolicy>(mod, "Policy", "A trained actor-critic for batched acting.")
       .def(py::init<const py::handle&, int, int, uint64_t, int>(), py::arg("params"),
            py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("seed") = 0,
@@ -399,6 +402,7 @@ void InitA3c(py::module_& mod) {
                 d["updates"] = p.updates;
                 d["episodes"] = p.episodes;
                 d["steps_per_second"] = p.steps_per_second;
+                d["lr"] = p.lr;
                 d["last_eval"] = CurveRowToDict(p.last_eval);
                 try {
                   const py::object keep = progress(d);

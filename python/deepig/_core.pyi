@@ -12,6 +12,7 @@ import numpy.typing as npt
 NUM_ACTIONS: int
 MAX_HIDDEN: int
 IMITATION_TEACHERS: list[str]
+LR_SCHEDULES: list[str]
 
 class Config:
     """Environment configuration; see docs/semantics.md for every field."""

@@ -29,7 +29,14 @@ from deepig.evaluate import DEFAULT_SEED, evaluate
 from deepig.experiments import EXPERIMENTS, reproduce
 from deepig.planners import NAMES as PLANNER_NAMES
 from deepig.policy import SHIELD_RULES
-from deepig.train import AVOIDANCE_RULES, EXTRA_OPTIONS, IMITATION_TEACHERS, PRESETS, Trainer
+from deepig.train import (
+    AVOIDANCE_RULES,
+    EXTRA_OPTIONS,
+    IMITATION_TEACHERS,
+    LR_SCHEDULES,
+    PRESETS,
+    Trainer,
+)
 from deepig.tune import add_tune_parser, cli_tune
 
 
@@ -390,6 +397,21 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         "reward-scale",
     ):
         t.add_argument(f"--{name}", type=float, default=None)
+    t.add_argument(
+        "--lr-schedule",
+        choices=LR_SCHEDULES,
+        default=None,
+        help="the learning rate over this run's budget: constant (default, Table I), or from "
+        '--lr down to --lr-final along a line or a half cosine (docs/training.md, "Learning-'
+        'rate schedule"); a resumed run starts its schedule again from --lr',
+    )
+    t.add_argument(
+        "--lr-final",
+        type=float,
+        default=None,
+        metavar="LR",
+        help="where a linear or cosine --lr-schedule ends, in [0, --lr] (default 0)",
+    )
     t.add_argument("--tmax", type=int, default=None)
     t.add_argument(
         "--epochs", type=int, default=None, help="epochs per rollout (1: A3C; >1: PPO-style)"

@@ -411,6 +411,12 @@ class DistributedTrainer(RunFiles):
                     f"{key}: learned avoidance is an option of the local trainer only "
                     "(deepig.Trainer)"
                 )
+        for key in ("lr_schedule", "lr_final"):
+            if key in options and check_option(key, options.pop(key)) != EXTRA_OPTIONS[key]:
+                raise ValueError(
+                    f"{key}: the learning-rate schedule is an option of the local trainer "
+                    "only (deepig.Trainer); the parameter server's Adam keeps lr constant"
+                )
         for key in ("imitation_coef", "imitation_teacher"):
             if key in options and check_option(key, options.pop(key)) != EXTRA_OPTIONS[key]:
                 raise ValueError(

@@ -26,6 +26,7 @@ TAGS: dict[str, str] = {
     "train_collision_rate": "train/collision_rate",
     "unsafe_mass": "train/unsafe_mass",
     "teacher_prob": "train/teacher_prob",
+    "lr": "train/lr",
     "steps_per_second": "perf/agent_steps_per_second",
 }
 

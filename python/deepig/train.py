@@ -61,13 +61,15 @@ PRESETS["teacher"] = {**PRESETS["tuned"], "imitation_coef": 1.0, "imitation_teac
 #: The preset that ``deepig.Trainer`` and ``deepig train`` use unless told otherwise.
 DEFAULT_PRESET = "tuned"
 
-#: Options beside Table I: several epochs per rollout (a PPO-style update, 1 = A3C),
-#: advantage normalisation, the collision shield, the reward for the moves it replaces,
-#: its rule, the learned-avoidance term, the teacher-guided term and its teacher, and the
-#: LSTM's size (docs/training.md).
+#: Options beside Table I: the learning rate's schedule and where it ends, several epochs
+#: per rollout (a PPO-style update, 1 = A3C), advantage normalisation, the collision
+#: shield, the reward for the moves it replaces, its rule, the learned-avoidance term, the
+#: teacher-guided term and its teacher, and the LSTM's size (docs/training.md).
 EXTRA_OPTIONS: dict[str, Any] = {
     k: _CORE_DEFAULTS[k]
     for k in (
+        "lr_schedule",
+        "lr_final",
         "epochs",
         "clip_ratio",
         "normalize_advantage",
@@ -92,6 +94,12 @@ AVOIDANCE_RULES = ("reachable", "moves")
 #: The C++ trainer's list (``a3c::TeacherNames``), the default first.
 IMITATION_TEACHERS: tuple[str, ...] = tuple(_core.IMITATION_TEACHERS)
 
+#: How the learning rate moves over one training call (docs/training.md, "Learning-rate
+#: schedule"): constant (Table I), or from ``lr`` down to ``lr_final`` along a line or a
+#: half cosine as the call's budget is spent. The C++ trainer's list
+#: (``a3c::LrScheduleNames``), the default first.
+LR_SCHEDULES: tuple[str, ...] = tuple(_core.LR_SCHEDULES)
+
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
 
 
@@ -108,6 +116,8 @@ def check_option(key: str, value: Any) -> Any:
         return check_choice(key, value, AVOIDANCE_RULES)
     if key == "imitation_teacher":
         return check_choice(key, value, IMITATION_TEACHERS)
+    if key == "lr_schedule":
+        return check_choice(key, value, LR_SCHEDULES)
     if key == "hidden":
         return check_int(key, value, 1, MAX_HIDDEN)
     if isinstance(default, bool):
@@ -469,12 +479,13 @@ class ProgressPrinter:
         frac = p["budget_fraction"]
         eta = p["elapsed_seconds"] * (1 - frac) / frac if frac > 0 else float("nan")
         ev = p["last_eval"]
+        lr = f" | lr {p['lr']:.3g}" if p.get("lr") else ""  # the local trainer's rate now
         print(
             f"[{100 * frac:5.1f}%] {_format_seconds(p['elapsed_seconds'])} elapsed, "
             f"{_format_seconds(eta) if eta == eta else '?'} left | "
             f"{p['env_steps']:,} agent-steps ({p['steps_per_second']:,.0f}/s) | "
             f"{p['updates']:,} updates | eval AUC {ev['mean_auc']:.1f} ± {ev['std_auc']:.1f}, "
-            f"collisions {100 * ev['collision_rate']:.0f}%",
+            f"collisions {100 * ev['collision_rate']:.0f}%{lr}",
             file=self.stream,
             flush=True,
         )
@@ -508,7 +519,9 @@ class Trainer(RunFiles):
             and the paper's observation); see :data:`PRESETS`. Default: the checkpoint's preset
             when resuming (``"paper"`` for older checkpoints), else ``"tuned"``.
         **options: Table I hyperparameters (:data:`TABLE_I` names), the options of
-            :data:`EXTRA_OPTIONS` (``epochs``, ``clip_ratio``, ``normalize_advantage``,
+            :data:`EXTRA_OPTIONS` (``lr_schedule``: ``"constant"``, ``"linear"`` or
+            ``"cosine"``, the rate over the call's budget from ``lr`` to ``lr_final``,
+            :data:`LR_SCHEDULES`; ``epochs``, ``clip_ratio``, ``normalize_advantage``,
             ``shield``: training through the collision shield, ``shield_penalty``: the
             reward -shield_penalty for a sampled move the shield replaced, ``shield_rule``:
             its rule, ``"intent"`` or ``"positions"``, ``avoidance_coef``: the weight of

@@ -55,6 +55,7 @@ REPORTED_METRICS: dict[str, str] = {
     "train_collision_rate": "train_collision_rate",
     "unsafe_mass": "unsafe_mass",
     "teacher_prob": "teacher_prob",
+    "lr": "lr",
     "train_updates": "train_updates",
 }
 

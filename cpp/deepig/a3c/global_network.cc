@@ -7,7 +7,7 @@ namespace deepig::a3c {
 
 GlobalNetwork::GlobalNetwork(const nn::ActorCriticLayout& layout, const std::vector<float>& initial,
                              const nn::AdamConfig& adam)
-    : layout_(layout), adam_(adam), params_(initial) {
+    : layout_(layout), adam_(adam), lr_(adam.lr), params_(initial) {
   if (initial.size() != layout.num_params()) {
     throw std::invalid_argument("initial parameters do not match the network layout");
   }
@@ -27,10 +27,12 @@ void GlobalNetwork::CopyParams(float* out) const {
 
 void GlobalNetwork::ApplyGradients(const float* grads, float* params_out) {
   const auto& specs = layout_.params();
+  nn::AdamConfig adam = adam_;
+  adam.lr = lr_.load(std::memory_order_relaxed);
   for (size_t k = 0; k < specs.size(); ++k) {
     std::lock_guard<std::mutex> lock(*locks_[k]);
     const size_t off = specs[k].offset;
-    adam_states_[k].Step(adam_, params_.data() + off, grads + off,
+    adam_states_[k].Step(adam, params_.data() + off, grads + off,
                          params_out != nullptr ? params_out + off : nullptr);
   }
   updates_.fetch_add(1, std::memory_order_relaxed);

@@ -30,6 +30,10 @@ class GlobalNetwork {
   const nn::ActorCriticLayout& layout() const { return layout_; }
   size_t num_params() const { return layout_.num_params(); }
   const nn::AdamConfig& adam_config() const { return adam_; }
+  // The learning rate ApplyGradients uses from now on (the trainer's schedule,
+  // lr_schedule.h); adam_config().lr until set.
+  void set_lr(double lr) { lr_.store(lr, std::memory_order_relaxed); }
+  double lr() const { return lr_.load(std::memory_order_relaxed); }
 
   // Copies the current parameters into out[0..num_params).
   void CopyParams(float* out) const;
@@ -65,6 +69,7 @@ class GlobalNetwork {
  private:
   nn::ActorCriticLayout layout_;
   nn::AdamConfig adam_;
+  std::atomic<double> lr_;
   std::vector<float> params_;
   std::vector<nn::AdamState> adam_states_;  // one per tensor
   mutable std::vector<std::unique_ptr<std::mutex>> locks_;

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <vector>
 
 #include "deepig/a3c/test_support.h"
@@ -54,6 +55,27 @@ TEST(GlobalNetworkTest, FusedResyncEqualsACopyAfterTheUpdate) {
   EXPECT_EQ(a.m, b.m);
   EXPECT_EQ(a.v, b.v);
   EXPECT_EQ(a.steps, b.steps);
+}
+
+// set_lr changes the rate of the following steps only. Adam's first step moves each
+// parameter by lr * g / (|g| + eps) (bias corrections cancel), so by about lr.
+TEST(GlobalNetworkTest, SetLrScalesTheNextStep) {
+  const auto layout = SmallLayout();
+  const size_t n = layout.num_params();
+  const auto init = Ramp(n, 0.01f);
+  GlobalNetwork net(layout, init, nn::AdamConfig{});
+  EXPECT_EQ(net.lr(), nn::AdamConfig{}.lr);
+  net.set_lr(1e-2);
+  EXPECT_EQ(net.lr(), 1e-2);
+  std::vector<float> g(n, 0.0f);
+  for (size_t i = 0; i < n; ++i) g[i] = (i % 2 == 0) ? 0.5f : -2.0f;
+  net.ApplyGradients(g.data());
+  std::vector<float> p(n);
+  net.CopyParams(p.data());
+  for (size_t i = 0; i < n; ++i) {
+    const double expected = -1e-2 * g[i] / (std::fabs(g[i]) + 1e-8);
+    ASSERT_NEAR(p[i] - init[i], expected, 1e-6) << i;
+  }
 }
 
 }  // namespace

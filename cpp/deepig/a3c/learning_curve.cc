@@ -14,7 +14,7 @@ std::string LearningCurve::Header(bool training_stats) {
   std::string h = "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate";
   if (training_stats) {
     h += ",steps_per_second,entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,"
-         "train_collision_rate,unsafe_mass,teacher_prob";
+         "train_collision_rate,unsafe_mass,teacher_prob,lr";
   }
   return h;
 }
@@ -34,13 +34,14 @@ void LearningCurve::Start(double wall_seconds, int64_t env_steps) {
 }
 
 CurveRow LearningCurve::Record(std::vector<float> params, double wall_seconds, int64_t env_steps,
-                               int64_t updates, const StatsSummary& train) {
+                               int64_t updates, const StatsSummary& train, double lr) {
   std::lock_guard<std::mutex> lock(mu_);
   CurveRow row;
   row.wall_seconds = wall_seconds;
   row.env_steps = env_steps;
   row.updates = updates;
   row.train = train;
+  row.lr = lr;
   if (wall_seconds > last_wall_ && env_steps >= last_steps_) {
     row.steps_per_second =
         static_cast<double>(env_steps - last_steps_) / (wall_seconds - last_wall_);
@@ -66,15 +67,17 @@ void LearningCurve::Append(const CurveRow& row) const {
   const bool fresh = !probe.good() || probe.peek() == std::ifstream::traits_type::eof();
   // A curve that exists keeps its columns: six when it was begun without the training
   // columns (an older version, or the Ray trainer), fourteen when begun before the
-  // unsafe_mass column, fifteen when begun before the teacher_prob column, all sixteen
-  // otherwise (a trainer without training statistics then writes them as 0, as a run's
-  // first row has them).
+  // unsafe_mass column, fifteen when begun before the teacher_prob column, sixteen when
+  // begun before the lr column, all seventeen otherwise (a trainer without training
+  // statistics then writes them as 0, as a run's first row has them).
   std::string header;
   if (!fresh) std::getline(probe, header);
   const bool six_columns =
       fresh ? !options_.training_stats : header.find("entropy") == std::string::npos;
   const bool unsafe_column = fresh || header.find("unsafe_mass") != std::string::npos;
   const bool teacher_column = fresh || header.find("teacher_prob") != std::string::npos;
+  const bool lr_column =
+      fresh || (header.size() >= 3 && header.compare(header.size() - 3, 3, ",lr") == 0);
   probe.close();
   std::ofstream out(path, std::ios::app);
   if (!out) throw std::invalid_argument("cannot write learning curve '" + path + "'");
@@ -96,6 +99,10 @@ void LearningCurve::Append(const CurveRow& row) const {
     }
     if (unsafe_column && teacher_column) {
       std::snprintf(line, sizeof(line), ",%.6f", t.teacher_prob);
+      out << line;
+    }
+    if (unsafe_column && teacher_column && lr_column) {
+      std::snprintf(line, sizeof(line), ",%.6g", row.lr);
       out << line;
     }
   }

@@ -29,6 +29,7 @@ struct CurveRow {
   // Training since the previous row (TrainingStats; 0 in a run's first row).
   double steps_per_second = 0.0;  // agent-steps per second of wall time
   StatsSummary train;
+  double lr = 0.0;  // the learning rate when the row was made (lr_schedule.h; 0: not known)
 };
 
 struct CurveOptions {
@@ -46,7 +47,8 @@ class LearningCurve {
   // The action stream of sampled (non-greedy) held-out evaluations.
   static constexpr uint64_t kEvalActionSeed = 12345;
 
-  // The CSV header: six evaluation columns, then, with training_stats, eight more.
+  // The CSV header: six evaluation columns, then, with training_stats, eleven more (the
+  // training statistics and the learning rate).
   static std::string Header(bool training_stats);
 
   LearningCurve(const Config& env, const nn::ActorCriticConfig& net, CurveOptions options);
@@ -61,7 +63,7 @@ class LearningCurve {
   // may be asked for one from two calls at once).
   // `params` is taken by value and moved into the evaluated policy (no second copy).
   CurveRow Record(std::vector<float> params, double wall_seconds, int64_t env_steps,
-                  int64_t updates, const StatsSummary& train = {});
+                  int64_t updates, const StatsSummary& train = {}, double lr = 0.0);
 
   const CurveOptions& options() const { return options_; }
   const nn::ActorCriticConfig& net() const { return net_; }

@@ -82,7 +82,7 @@ TEST(LearningCurveTest, SixColumnsWithoutTrainingStatsAndOnOldCurves) {
   EXPECT_EQ(lines[1], "1.000,10,1,0.000000,0.000000,0.000000");
   EXPECT_EQ(lines[2], "2.000,20,2,0.000000,0.000000,0.000000");
   std::remove(path.c_str());
-  // The other way round: a curve begun with the training columns keeps all sixteen.
+  // The other way round: a curve begun with the training columns keeps all seventeen.
   options.training_stats = true;
   LearningCurve(c.env, net, options).Record(params, 1.0, 10, 1);
   options.training_stats = false;
@@ -93,7 +93,7 @@ TEST(LearningCurveTest, SixColumnsWithoutTrainingStatsAndOnOldCurves) {
   // steps_per_second counts from the new curve object's start (0 s, 0 steps): 20 / 2.
   EXPECT_EQ(both[2],
             "2.000,20,2,0.000000,0.000000,0.000000,10.0,0.000000,0,0,0,0,0,0.000000,0.000000,"
-            "0.000000");
+            "0.000000,0");
   std::remove(path.c_str());
 }
 
@@ -135,8 +135,8 @@ TEST(LearningCurveTest, ACurveBegunBeforeTheUnsafeMassColumnKeepsFourteen) {
   CurveOptions options;
   options.eval_episodes = 0;
   options.path = path;
-  LearningCurve(c.env, net, options).Record(InitialParams(net), 2.0, 20, 2, train);
-  EXPECT_EQ(Lines(path)[1].substr(Lines(path)[1].size() - 18), ",0.500000,0.250000");
+  LearningCurve(c.env, net, options).Record(InitialParams(net), 2.0, 20, 2, train, 3e-5);
+  EXPECT_EQ(Lines(path)[1].substr(Lines(path)[1].size() - 24), ",0.500000,0.250000,3e-05");
   std::remove(path.c_str());
 }
 
@@ -151,6 +151,21 @@ TEST(LearningCurveTest, ACurveBegunBeforeTheTeacherColumnKeepsFifteen) {
   EXPECT_EQ(lines[0], header);
   EXPECT_EQ(lines[1],
             "2.000,20,2,0.000000,0.000000,0.000000,10.0,0.000000,0,0,0,0,0,0.000000,0.500000");
+  std::remove(path.c_str());
+}
+
+TEST(LearningCurveTest, ACurveBegunBeforeTheLrColumnKeepsSixteen) {
+  const std::string path = "/tmp/deepig_curve16_" + std::to_string(::getpid()) + ".csv";
+  const std::string header = std::string(kHeader14) + ",unsafe_mass,teacher_prob";
+  StatsSummary train;
+  train.unsafe_mass = 0.5;
+  train.teacher_prob = 0.25;
+  const auto lines = RecordOnCurveBegunWith(header, train, path);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[0], header);
+  EXPECT_EQ(lines[1],
+            "2.000,20,2,0.000000,0.000000,0.000000,10.0,0.000000,0,0,0,0,0,0.000000,0.500000,"
+            "0.250000");
   std::remove(path.c_str());
 }
 

@@ -5,6 +5,7 @@
 #include <string>
 #include <thread>
 
+#include "deepig/a3c/lr_schedule.h"
 #include "deepig/a3c/rollout_worker.h"
 #include "deepig/a3c/shield.h"
 
@@ -59,13 +60,16 @@ Checkpoint Trainer::MakeCheckpoint() const {
 
 CurveRow Trainer::EvaluateNow(double wall) {
   return curve_->Record(params(), wall, global_->env_steps().load(), global_->updates().load(),
-                        stats_.Drain());
+                        stats_.Drain(), global_->lr());
 }
 
 std::vector<CurveRow> Trainer::Train(const std::function<bool(const Progress&)>& tick) {
   std::vector<CurveRow> rows;
   const auto start = Clock::now();
   const int64_t steps_at_start = global_->env_steps().load();
+  // Every call runs its schedule from adam.lr (a resumed run's included).
+  const LrSchedule schedule = ParseLrSchedule(config_.lr_schedule);
+  global_->set_lr(ScheduledLr(schedule, config_.adam.lr, config_.lr_final, 0.0));
   stats_.Drain();
   curve_->Start(wall_offset_, steps_at_start);
   rows.push_back(EvaluateNow(wall_offset_));
@@ -111,6 +115,7 @@ std::vector<CurveRow> Trainer::Train(const std::function<bool(const Progress&)>&
             fraction, static_cast<double>(steps) / static_cast<double>(config_.max_agent_steps));
       }
       if (fraction >= 1.0) break;
+      global_->set_lr(ScheduledLr(schedule, config_.adam.lr, config_.lr_final, fraction));
       if (Seconds(last_eval, now) >= config_.eval_interval_seconds &&
           global_->updates().load() != updates_at_eval) {
         updates_at_eval = global_->updates().load();
@@ -133,6 +138,7 @@ std::vector<CurveRow> Trainer::Train(const std::function<bool(const Progress&)>&
         p.updates = global_->updates().load();
         p.episodes = global_->episodes().load();
         p.steps_per_second = elapsed > 0 ? static_cast<double>(steps) / elapsed : 0.0;
+        p.lr = global_->lr();
         p.has_eval = true;
         p.last_eval = rows.back();
         if (!tick(p)) {

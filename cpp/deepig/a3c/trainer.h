@@ -27,6 +27,7 @@ struct Progress {
   int64_t updates = 0;
   int64_t episodes = 0;
   double steps_per_second = 0.0;  // in this call
+  double lr = 0.0;                // the learning rate now (lr_schedule.h)
   bool has_eval = false;
   CurveRow last_eval;
 };

@@ -1,11 +1,13 @@
 #include "deepig/a3c/trainer_config.h"
 
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
 #include "deepig/a3c/avoidance.h"
 #include "deepig/a3c/imitation.h"
+#include "deepig/a3c/lr_schedule.h"
 #include "deepig/a3c/shield.h"
 #include "deepig/env/vec_env.h"
 
@@ -17,10 +19,16 @@ namespace {
   throw std::invalid_argument("invalid trainer option '" + field + "': " + why);
 }
 
+// A number as %g writes it (1e-05, not std::to_string's 0.000010).
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
+}
+
 void RequireInRange(const std::string& field, double v, double lo, double hi) {
   if (!std::isfinite(v) || v < lo || v > hi) {
-    Fail(field, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                    std::to_string(v));
+    Fail(field, "must be in [" + Num(lo) + ", " + Num(hi) + "], got " + Num(v));
   }
 }
 
@@ -47,6 +55,10 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
                       "the clipped reward is multiplied by it in the loss"),
       DEEPIG_FIELD_AS(TrainerConfig, "hidden", hidden, "LSTM size (paper: 256)"),
       DEEPIG_FIELD_AS(TrainerConfig, "lr", adam.lr, "Adam learning rate"),
+      DEEPIG_FIELD_AS(TrainerConfig, "lr_schedule", lr_schedule,
+                      "the learning rate over a train() call: constant, linear or cosine"),
+      DEEPIG_FIELD_AS(TrainerConfig, "lr_final", lr_final,
+                      "the rate a linear or cosine schedule reaches at the budget's end"),
       DEEPIG_FIELD_AS(TrainerConfig, "beta1", adam.beta1, "Adam beta1"),
       DEEPIG_FIELD_AS(TrainerConfig, "beta2", adam.beta2, "Adam beta2"),
       DEEPIG_FIELD_AS(TrainerConfig, "eps", adam.eps, "Adam epsilon"),
@@ -178,6 +190,12 @@ void ValidateAdam(const nn::AdamConfig& adam) {
 void TrainerConfig::Validate() const {
   ValidateRollout();
   ValidateAdam(adam);
+  // The schedule falls from lr to lr_final; a constant one has no end to name.
+  const LrSchedule schedule = ParseLrSchedule(lr_schedule);  // throws naming lr_schedule
+  RequireInRange("lr_final", lr_final, 0.0, adam.lr);
+  if (lr_final != 0.0 && schedule == LrSchedule::kConstant) {
+    Fail("lr_final", "is where lr_schedule ends, so it needs lr_schedule linear or cosine");
+  }
   if (threads < 1 || threads > 256) Fail("threads", "must be in [1, 256]");
   {
     const double per_thread = RolloutBytes(*this);

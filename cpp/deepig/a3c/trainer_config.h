@@ -24,6 +24,10 @@ struct TrainerConfig {
   Config env;           // the task (generator, robots, grid, reward mode, ...)
   nn::A3cHyper hyper;   // gamma 0.7, GAE lambda 1, value 0.5, entropy 0.01
   nn::AdamConfig adam;  // lr 1e-4, betas (0.9, 0.999), eps 1e-8
+  // The learning rate over one Train() call (lr_schedule.h, docs/training.md): constant
+  // (Table I) or, linear or cosine, from adam.lr down to lr_final as the budget is spent.
+  std::string lr_schedule = "constant";
+  double lr_final = 0.0;
   // The LSTM's size (paper Fig. 4: 256); the only size of the network that is an option
   // (docs/training.md, "Network size"). A checkpoint records it, and a run resumes only a
   // checkpoint of its own size.

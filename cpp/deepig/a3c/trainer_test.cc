@@ -50,7 +50,7 @@ TEST(TrainerTest, TrainsResumesAndWritesCurve) {
   EXPECT_EQ(header,
             "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate,steps_per_second,"
             "entropy,policy_loss,value_loss,value_error,grad_norm,mean_reward,"
-            "train_collision_rate,unsafe_mass,teacher_prob");
+            "train_collision_rate,unsafe_mass,teacher_prob,lr");
   // A trained row carries the updates' statistics (TrainingStats).
   EXPECT_GT(rows.back().train.updates, 0);
   EXPECT_GT(rows.back().train.entropy, 0.0);
@@ -59,7 +59,8 @@ TEST(TrainerTest, TrainsResumesAndWritesCurve) {
   // Two robots on 4 x 4 meet: an untrained policy puts probability on unsafe moves.
   EXPECT_GT(rows.back().train.unsafe_mass, 0.0);
   EXPECT_LE(rows.back().train.unsafe_mass, 1.0);
-  EXPECT_EQ(rows.back().train.teacher_prob, 0.0);  // no teacher
+  EXPECT_EQ(rows.back().train.teacher_prob, 0.0);             // no teacher
+  for (const CurveRow& r : rows) EXPECT_EQ(r.lr, c.adam.lr);  // the constant schedule
 
   Trainer resumed(c);
   resumed.Resume(c.checkpoint_path);
@@ -99,6 +100,34 @@ TEST(TrainerTest, OldCurveKeepsItsColumns) {
   std::remove(c.curve_path.c_str());
 }
 
+// A linear schedule: the rate the updates use falls with the budget, from lr at the
+// start row to about lr_final at the end, and a resumed call starts again from lr.
+TEST(TrainerTest, TheLearningRateFollowsTheSchedule) {
+  TrainerConfig c = Tiny();
+  c.max_agent_steps = 0;
+  c.max_seconds = 1.0;
+  c.lr_schedule = "linear";
+  c.adam.lr = 1e-3;
+  c.lr_final = 1e-4;
+  Trainer trainer(c);
+  std::vector<Progress> ticks;
+  const auto rows = trainer.Train([&](const Progress& p) {
+    ticks.push_back(p);
+    return true;
+  });
+  ASSERT_GE(ticks.size(), 3u);
+  for (const Progress& p : ticks) {
+    EXPECT_NEAR(p.lr, 1e-3 + (1e-4 - 1e-3) * p.budget_fraction, 1e-12) << p.budget_fraction;
+  }
+  ASSERT_GE(rows.size(), 2u);
+  EXPECT_EQ(rows.front().lr, 1e-3);
+  EXPECT_LT(rows.back().lr, 1e-3);
+  EXPECT_GE(rows.back().lr, 1e-4);
+  for (size_t i = 1; i < rows.size(); ++i) EXPECT_LE(rows[i].lr, rows[i - 1].lr);
+  const auto again = trainer.Train({});
+  EXPECT_EQ(again.front().lr, 1e-3);
+}
+
 TEST(TrainerTest, TickCanStopEarly) {
   TrainerConfig c = Tiny();
   c.max_agent_steps = 0;
@@ -120,6 +149,27 @@ TEST(TrainerTest, RejectsBadOptions) {
   c = Tiny();
   c.hyper.gamma = 1.5;
   EXPECT_THROW(Trainer{c}, std::invalid_argument);
+  // The schedule's options, each refused by name.
+  const auto refuses = [](const TrainerConfig& bad, const std::string& name) {
+    try {
+      bad.Validate();
+      ADD_FAILURE() << "accepted a bad " << name;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("'" + name + "'"), std::string::npos) << e.what();
+    }
+  };
+  c = Tiny();
+  c.lr_schedule = "step";
+  refuses(c, "lr_schedule");
+  c = Tiny();
+  c.lr_schedule = "cosine";
+  c.lr_final = 2 * c.adam.lr;  // a schedule that falls: lr_final <= lr
+  refuses(c, "lr_final");
+  c.lr_final = -1e-5;
+  refuses(c, "lr_final");
+  c = Tiny();
+  c.lr_final = 1e-5;  // an end without a schedule that reaches it
+  refuses(c, "lr_final");
   // Rollouts beyond the memory limit are refused by name before anything is allocated.
   c = Tiny();
   c.units_per_thread = 4096;

@@ -48,6 +48,9 @@ if str(_TESTS_DIR) not in sys.path:
 
 from numpy_reference import ReferenceEnv  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from cpu import cpu_name  # noqa: E402
+
 #: Target: VecEnv on 2 threads reaches at least this many agent-steps per second.
 TARGET_AGENT_STEPS = 1_000_000
 #: Target: VecEnv on 2 threads is at least this many times faster than the reference.
@@ -221,15 +224,7 @@ class CpuMonitor:
 
 def machine_info() -> list[tuple[str, str]]:
     """CPU model, core counts, load, and Python / numpy / deepig versions."""
-    cpu = platform.processor() or "unknown"
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
+    cpu = cpu_name()
     usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "n/a"
     return [

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from network_size import cpu_name  # noqa: E402
+from cpu import cpu_name  # noqa: E402
 from trainer_throughput import interleaved_rates  # noqa: E402
 
 

@@ -31,6 +31,8 @@ from typing import Any, Optional
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from cpu import cpu_name  # noqa: E402
+
 EVAL_SEED = 1_000_000_007
 
 
@@ -112,18 +114,6 @@ def run_preset(
     )
     trainer.train()
     return trainer.rows
-
-
-def cpu_name() -> str:
-    """The CPU model from /proc/cpuinfo."""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown"
 
 
 def main() -> int:

@@ -24,6 +24,11 @@ def cpu_name() -> str:
             fields[key.strip()] = value.strip()
     model = fields.get("model name") or platform.processor() or "unknown CPU"
     flags = set(fields.get("flags", "").split())
-    isa = "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else "no AVX2"
+    if "avx512f" in flags:
+        isa = "AVX-512"
+    elif "avx2" in flags:
+        isa = "AVX2"
+    else:  # another architecture (aarch64: its own name) or an x86 without AVX2
+        isa = platform.machine() if platform.machine() not in ("x86_64", "i686") else "no AVX2"
     family = fields.get("cpu family")
     return f"{model} ({'family ' + family + ', ' if family else ''}{isa})"

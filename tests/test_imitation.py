@@ -37,15 +37,19 @@ def test_the_term_teaches_the_teachers_moves() -> None:
     too small to act (1e-6: the statistic is measured, the policy learns by the reward)
     and at 1.0: with the term, pi's probability on the teacher's move climbs from the
     uniform 0.25 to well above the run's without it (0.44 against 0.23 when measured)."""
-    runs = {}
+    runs, first = {}, {}
     for coef in (1e-6, 1.0):
         t = deepig.Trainer(agent_steps=40_000, eval_interval=0.5, lr=1e-3, imitation_coef=coef,
                            imitation_teacher="meander", **SMALL)
         t.train()
-        first = next(r for r in t.rows if r["train_updates"] > 0)
-        assert abs(first["teacher_prob"] - 0.25) < 0.1, first
+        first[coef] = next(r for r in t.rows if r["train_updates"] > 0)["teacher_prob"]
         runs[coef] = t
+    # Without the term the policy stays near uniform on the teacher's move. With it, the
+    # first row's mean may already have climbed (a fast CPU makes ~17k agent-steps
+    # before it, 0.36 on an AVX-512 EPYC), so it is only required to climb further.
+    assert abs(first[1e-6] - 0.25) < 0.1, runs[1e-6].rows
     plain, taught = _late_teacher_prob(runs[1e-6]), _late_teacher_prob(runs[1.0])
+    assert taught > first[1.0], (taught, first[1.0])
     assert taught > 0.35, runs[1.0].rows
     assert taught > plain + 0.1, (taught, plain)
     assert runs[1.0].metadata["trainer"]["imitation_coef"] == 1.0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
 
 import deepig
 import pytest
@@ -34,22 +35,22 @@ def _cosine(lr: float, end: float, f: float) -> float:
 
 
 def test_the_rows_follow_the_schedule_and_the_curve_records_it(tmp_path) -> None:
-    """The rate falls with the time budget from lr towards lr_final, as the cosine gives
-    for the budget's fraction at each row; the CSV's lr column holds the rows' rates."""
+    """Every periodic row's rate is the cosine at the row's own fraction of the time
+    budget (the trainer sets the rate and makes the row from one clock reading); the start
+    row's is lr, the last row's the last tick's; the CSV's lr column holds the rows'
+    rates, and the record names the schedule."""
     t = deepig.Trainer(minutes=0.05, eval_interval=0.3, lr=1e-3, lr_schedule="cosine",
                        lr_final=1e-4, out=tmp_path / "run", **SMALL)
     t.train()
     rows = t.rows
-    assert len(rows) >= 4, rows
+    assert len(rows) >= 3, rows
     assert rows[0]["lr"] == 1e-3
+    for r in rows[1:-1]:
+        f = r["wall_seconds"] / 3.0
+        assert r["lr"] == pytest.approx(_cosine(1e-3, 1e-4, f), rel=1e-9), (r, f)
+    assert 1e-4 <= rows[-1]["lr"] <= rows[-2]["lr"]
     rates = [r["lr"] for r in rows]
     assert rates == sorted(rates, reverse=True), rates
-    assert 1e-4 <= rates[-1] < 2e-4, rates  # near the end of a 3-s budget
-    # Each row's rate is the cosine at some fraction of the budget no later than its
-    # wall time (the rate is set every 0.2 s, before the row).
-    for r in rows[1:]:
-        f = r["wall_seconds"] / 3.0
-        assert r["lr"] >= _cosine(1e-3, 1e-4, min(f, 1.0)) - 1e-12, (r["lr"], f)
     with open(tmp_path / "run" / "learning_curve.csv", newline="") as f:
         read = list(csv.DictReader(f))
     assert [float(x["lr"]) for x in read] == pytest.approx(rates, rel=1e-5)
@@ -100,3 +101,22 @@ def test_the_ray_trainer_refuses_a_schedule() -> None:
         DistributedTrainer(minutes=1, lr_schedule="cosine", lr_final=1e-5)
     # The defaults are accepted (and dropped): nothing to refuse.
     DistributedTrainer(minutes=1, lr_schedule="constant", lr_final=0.0)
+
+
+def test_a_resume_that_drops_the_schedule_warns(tmp_path) -> None:
+    """A scheduled run's checkpoint, resumed without naming the schedule, trains at a
+    constant lr and says so; naming it again is quiet and schedules again from lr."""
+    t = deepig.Trainer(agent_steps=1_000, lr_schedule="linear", lr_final=1e-5,
+                       out=tmp_path / "run", **SMALL)
+    t.train()
+    ckpt = tmp_path / "run" / "checkpoint.ckpt"
+    with pytest.warns(UserWarning, match="lr_schedule='linear'.*constant lr=0.0001"):
+        plain = deepig.Trainer(agent_steps=500, resume=ckpt, **SMALL)
+    plain.train()
+    assert {r["lr"] for r in plain.rows} == {1e-4}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        again = deepig.Trainer(minutes=0.02, resume=ckpt, lr_schedule="linear",
+                               lr_final=1e-5, **SMALL)
+    again.train()
+    assert again.rows[0]["lr"] == 1e-4 and again.rows[-1]["lr"] < 1e-4

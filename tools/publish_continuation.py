@@ -96,7 +96,7 @@ def publish(
         if part[0][: len(header)] != header:
             raise ValueError(f"{r}: its learning curve's columns differ from the shipped one's")
         if len(part[0]) > len(header):
-            # Columns the shipped curve predates (unsafe_mass, teacher_prob): its earlier
+            # Columns the shipped curve predates (unsafe_mass, teacher_prob, lr): its earlier
             # rows get 0, as the C++ curve writes a statistic it did not collect.
             extra = len(part[0]) - len(header)
             header = part[0]

@@ -402,8 +402,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         choices=LR_SCHEDULES,
         default=None,
         help="the learning rate over this run's budget: constant (default, Table I), or from "
-        '--lr down to --lr-final along a line or a half cosine (docs/training.md, "Learning-'
-        'rate schedule"); a resumed run starts its schedule again from --lr',
+        '--lr down to --lr-final along a line or a half cosine (docs/training.md, "MR-A3C"); '
+        "a resumed run keeps it only when named again, and then starts it again from --lr",
     )
     t.add_argument(
         "--lr-final",

@@ -94,10 +94,10 @@ AVOIDANCE_RULES = ("reachable", "moves")
 #: The C++ trainer's list (``a3c::TeacherNames``), the default first.
 IMITATION_TEACHERS: tuple[str, ...] = tuple(_core.IMITATION_TEACHERS)
 
-#: How the learning rate moves over one training call (docs/training.md, "Learning-rate
-#: schedule"): constant (Table I), or from ``lr`` down to ``lr_final`` along a line or a
-#: half cosine as the call's budget is spent. The C++ trainer's list
-#: (``a3c::LrScheduleNames``), the default first.
+#: How the learning rate moves over one training call (docs/training.md, "MR-A3C"):
+#: constant (Table I), or from ``lr`` down to ``lr_final`` along a line or a half cosine
+#: as the call's budget is spent. The C++ trainer's list (``a3c::LrScheduleNames``), the
+#: default first.
 LR_SCHEDULES: tuple[str, ...] = tuple(_core.LR_SCHEDULES)
 
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
@@ -349,6 +349,15 @@ def run_options(
         warnings.warn(
             f"resume: the checkpoint was trained with shield_rule={rule!r}; this run trains "
             "with the intent rule (pass shield_rule= / --shield-rule to keep it)",
+            stacklevel=3,
+        )
+    schedule = was.get("lr_schedule") if isinstance(was, dict) else None
+    if schedule not in (None, "constant") and "lr_schedule" not in options:
+        warnings.warn(
+            f"resume: the checkpoint was trained with lr_schedule={schedule!r} (from lr="
+            f"{was.get('lr')} to lr_final={was.get('lr_final')}); this run trains at a "
+            f"constant lr={merged.get('lr')} (pass lr_schedule= / --lr-schedule to schedule "
+            "it again, or lr= the rate the run had reached: its curve's lr column)",
             stacklevel=3,
         )
     teacher = was.get("imitation_teacher") if isinstance(was, dict) else None

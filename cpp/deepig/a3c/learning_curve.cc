@@ -1,5 +1,6 @@
 #include "deepig/a3c/learning_curve.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <stdexcept>
@@ -9,6 +10,23 @@
 #include "deepig/a3c/policy.h"
 
 namespace deepig::a3c {
+
+namespace {
+
+// Whether a CSV header (a trailing '\r' allowed) has the column `name`.
+bool HasColumn(const std::string& header, const std::string& name) {
+  std::string line = header;
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  size_t start = 0;
+  while (start <= line.size()) {
+    const size_t end = std::min(line.find(',', start), line.size());
+    if (line.compare(start, end - start, name) == 0) return true;
+    start = end + 1;
+  }
+  return false;
+}
+
+}  // namespace
 
 std::string LearningCurve::Header(bool training_stats) {
   std::string h = "wall_seconds,env_steps,updates,mean_auc,std_auc,collision_rate";
@@ -76,8 +94,7 @@ void LearningCurve::Append(const CurveRow& row) const {
       fresh ? !options_.training_stats : header.find("entropy") == std::string::npos;
   const bool unsafe_column = fresh || header.find("unsafe_mass") != std::string::npos;
   const bool teacher_column = fresh || header.find("teacher_prob") != std::string::npos;
-  const bool lr_column =
-      fresh || (header.size() >= 3 && header.compare(header.size() - 3, 3, ",lr") == 0);
+  const bool lr_column = fresh || HasColumn(header, "lr");
   probe.close();
   std::ofstream out(path, std::ios::app);
   if (!out) throw std::invalid_argument("cannot write learning curve '" + path + "'");

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -166,6 +167,17 @@ TEST(LearningCurveTest, ACurveBegunBeforeTheLrColumnKeepsSixteen) {
   EXPECT_EQ(lines[1],
             "2.000,20,2,0.000000,0.000000,0.000000,10.0,0.000000,0,0,0,0,0,0.000000,0.500000,"
             "0.250000");
+  std::remove(path.c_str());
+}
+
+// A header written with "\r\n" (Python's csv.writer, e.g. a shipped agent's joined
+// curve) still has its last column.
+TEST(LearningCurveTest, ACurveWithACrlfHeaderKeepsItsLrColumn) {
+  const std::string path = "/tmp/deepig_curve17_" + std::to_string(::getpid()) + ".csv";
+  const std::string header = LearningCurve::Header(true) + "\r";
+  const auto lines = RecordOnCurveBegunWith(header, StatsSummary{}, path);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(std::count(lines[1].begin(), lines[1].end(), ','), 16) << lines[1];
   std::remove(path.c_str());
 }
 

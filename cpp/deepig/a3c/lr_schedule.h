@@ -1,4 +1,4 @@
-// The learning rate over one Train() call (docs/training.md, "Learning-rate schedule"):
+// The learning rate over one Train() call (docs/training.md, "MR-A3C", lr_schedule):
 // constant (Table I), or falling from lr to lr_final as the call's budget is spent,
 // along a straight line or a half cosine. The budget's fraction is the trainer's
 // (Progress::budget_fraction: the larger of the time and agent-step fractions), so a
@@ -11,6 +11,7 @@
 
 namespace deepig::a3c {
 
+// In the order of LrScheduleNames (ParseLrSchedule maps a name's index to its value).
 enum class LrSchedule { kConstant, kLinear, kCosine };
 
 // The schedules by name, the default first: constant, linear, cosine. Python's

@@ -100,32 +100,30 @@ TEST(TrainerTest, OldCurveKeepsItsColumns) {
   std::remove(c.curve_path.c_str());
 }
 
-// A linear schedule: the rate the updates use falls with the budget, from lr at the
-// start row to about lr_final at the end, and a resumed call starts again from lr.
+// A linear schedule on a time budget: every periodic row's rate is the line at the
+// row's own time (the trainer sets the rate and makes the row from one clock reading),
+// the start row's is lr, and a second call starts again from lr.
 TEST(TrainerTest, TheLearningRateFollowsTheSchedule) {
   TrainerConfig c = Tiny();
   c.max_agent_steps = 0;
-  c.max_seconds = 1.0;
+  c.max_seconds = 3.0;
+  c.eval_interval_seconds = 0.3;
   c.lr_schedule = "linear";
   c.adam.lr = 1e-3;
   c.lr_final = 1e-4;
   Trainer trainer(c);
-  std::vector<Progress> ticks;
-  const auto rows = trainer.Train([&](const Progress& p) {
-    ticks.push_back(p);
-    return true;
-  });
-  ASSERT_GE(ticks.size(), 3u);
-  for (const Progress& p : ticks) {
-    EXPECT_NEAR(p.lr, 1e-3 + (1e-4 - 1e-3) * p.budget_fraction, 1e-12) << p.budget_fraction;
-  }
-  ASSERT_GE(rows.size(), 2u);
+  const auto rows = trainer.Train({});
+  ASSERT_GE(rows.size(), 3u) << "no periodic row in 3 s";
   EXPECT_EQ(rows.front().lr, 1e-3);
-  EXPECT_LT(rows.back().lr, 1e-3);
+  for (size_t i = 1; i + 1 < rows.size(); ++i) {
+    const double f = rows[i].wall_seconds / c.max_seconds;
+    EXPECT_NEAR(rows[i].lr, 1e-3 + (1e-4 - 1e-3) * f, 1e-12) << "row " << i << " at f " << f;
+    EXPECT_LT(rows[i].lr, rows[i - 1].lr);
+  }
+  // The last row has the last tick's rate: at or below the previous row's.
+  EXPECT_LE(rows.back().lr, rows[rows.size() - 2].lr);
   EXPECT_GE(rows.back().lr, 1e-4);
-  for (size_t i = 1; i < rows.size(); ++i) EXPECT_LE(rows[i].lr, rows[i - 1].lr);
-  const auto again = trainer.Train({});
-  EXPECT_EQ(again.front().lr, 1e-3);
+  EXPECT_EQ(trainer.Train({}).front().lr, 1e-3);
 }
 
 TEST(TrainerTest, TickCanStopEarly) {

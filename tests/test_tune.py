@@ -27,7 +27,11 @@ ray = pytest.importorskip("ray")
 tune = pytest.importorskip("ray.tune")
 
 SMALL = dict(rows=5, cols=5, obs_height=10, obs_width=10, lr=1e-3)
-BUDGET = 40_000  # agent-steps per trial: about 4 s of training on 2 busy cores
+# Agent-steps per trial. One thread with one unit makes rows (every 0.5 s) a few thousand
+# agent-steps apart, so a trial reports at the grace rung and then trains on for seconds
+# while ASHA's stop reaches it. With 2 threads x 8 units an AVX-512 CPU ran the whole
+# budget before its first row (about 52k agent-steps in 0.6 s), and nothing was stopped.
+BUDGET = 40_000  # about 4 s of training on an AVX-512 EPYC, longer on slower CPUs
 GRACE = 10_000
 
 
@@ -45,8 +49,8 @@ def study(tmp_path_factory):
             task="boxes",
             agent_steps=BUDGET,
             seeds=(0, 1),
-            threads=2,
-            units=8,
+            threads=1,
+            units=1,
             eval_interval=0.5,
             eval_episodes=10,
             grace_agent_steps=GRACE,

@@ -90,10 +90,9 @@ void LearningCurve::Append(const CurveRow& row) const {
   // statistics then writes them as 0, as a run's first row has them).
   std::string header;
   if (!fresh) std::getline(probe, header);
-  const bool six_columns =
-      fresh ? !options_.training_stats : header.find("entropy") == std::string::npos;
-  const bool unsafe_column = fresh || header.find("unsafe_mass") != std::string::npos;
-  const bool teacher_column = fresh || header.find("teacher_prob") != std::string::npos;
+  const bool six_columns = fresh ? !options_.training_stats : !HasColumn(header, "entropy");
+  const bool unsafe_column = fresh || HasColumn(header, "unsafe_mass");
+  const bool teacher_column = fresh || HasColumn(header, "teacher_prob");
   const bool lr_column = fresh || HasColumn(header, "lr");
   probe.close();
   std::ofstream out(path, std::ios::app);

@@ -143,3 +143,33 @@ def test_the_teacher_preset_is_tuned_with_the_oracle_and_resumes_with_it(tmp_pat
     assert plain.metadata["trainer"]["imitation_coef"] == 0.0
     trained = [r for r in plain.rows if r["train_updates"] > 0]
     assert trained and all(r["teacher_prob"] == 0 for r in trained), plain.rows
+
+
+def test_the_value_term_teaches_the_oracles_best_moves() -> None:
+    """``teacher_value_coef`` alone (no move imitation): the same run with the term at
+    1e-6 (the statistic is measured, the policy learns by the reward) and at 200. The
+    regret under the oracle's move values pulls pi onto the oracle's best moves, so its
+    probability on the oracle's move climbs above the run's without the term."""
+    runs, first = {}, {}
+    for coef in (1e-6, 200.0):
+        t = deepig.Trainer(agent_steps=40_000, eval_interval=0.5, lr=1e-3,
+                           teacher_value_coef=coef, **SMALL)
+        t.train()
+        first[coef] = next(r for r in t.rows if r["train_updates"] > 0)["teacher_prob"]
+        runs[coef] = t
+    plain, taught = _late_teacher_prob(runs[1e-6]), _late_teacher_prob(runs[200.0])
+    assert taught > first[200.0], (taught, first[200.0])
+    assert taught > plain + 0.05, (taught, plain)
+    trainer = runs[200.0].metadata["trainer"]
+    assert trainer["teacher_value_coef"] == 200.0
+    assert trainer.get("imitation_coef", 0.0) == 0.0
+
+
+def test_the_value_term_needs_the_oracle() -> None:
+    with pytest.raises(ValueError, match="teacher_value_coef.*needs imitation_teacher='oracle'"):
+        deepig.Trainer(agent_steps=100, teacher_value_coef=1.0, imitation_coef=1.0,
+                       imitation_teacher="meander", **SMALL)
+    with pytest.raises(ValueError, match=r"teacher_value_coef.*\[0, 10000\]"):
+        deepig.Trainer(agent_steps=100, teacher_value_coef=-1.0, **SMALL)
+    with pytest.raises((TypeError, ValueError), match="teacher_value_coef"):
+        deepig.Trainer(agent_steps=100, teacher_value_coef="x", **SMALL)

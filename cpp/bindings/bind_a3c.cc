@@ -12,6 +12,7 @@
 #include <variant>
 
 #include "bindings/bindings.h"
+#include "deepig/a3c/avoidance.h"
 #include "deepig/a3c/checkpoint.h"
 #include "deepig/a3c/evaluator.h"
 #include "deepig/a3c/imitation.h"
@@ -235,6 +236,8 @@ void InitA3c(py::module_& mod) {
   mod.attr("MAX_HIDDEN") = a3c::kMaxHidden;
   mod.attr("IMITATION_TEACHERS") = py::cast(a3c::TeacherNames());
   mod.attr("LR_SCHEDULES") = py::cast(a3c::LrScheduleNames());
+  mod.attr("SHIELD_RULES") = py::cast(a3c::ShieldRuleNames());
+  mod.attr("AVOIDANCE_RULES") = py::cast(a3c::AvoidanceRuleNames());
   py::class_<PyPolicy>(mod, "Policy", "A trained actor-critic for batched acting.")
       .def(py::init<const py::handle&, int, int, uint64_t, int>(), py::arg("params"),
            py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("seed") = 0,

@@ -13,6 +13,8 @@ NUM_ACTIONS: int
 MAX_HIDDEN: int
 IMITATION_TEACHERS: list[str]
 LR_SCHEDULES: list[str]
+SHIELD_RULES: list[str]
+AVOIDANCE_RULES: list[str]
 
 class Config:
     """Environment configuration; see docs/semantics.md for every field."""

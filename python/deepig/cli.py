@@ -470,6 +470,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         'training (docs/training.md, "Learning from a teacher")',
     )
     t.add_argument(
+        "--teacher-value-coef",
+        type=float,
+        default=None,
+        metavar="C",
+        help="teacher-guided training from the oracle's move values: add C x the policy's "
+        "expected regret under the oracle's lookahead value of each move to each robot's "
+        'loss (docs/training.md, "Learning from a teacher")',
+    )
+    t.add_argument(
         "--imitation-teacher",
         choices=IMITATION_TEACHERS,
         default=None,

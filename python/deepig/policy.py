@@ -61,7 +61,7 @@ def trained_env(metadata: dict[str, Any]) -> dict[str, Any]:
 
 
 #: The collision shield's rules (:attr:`Policy.shield_rule`, docs/semantics.md).
-SHIELD_RULES = ("intent", "positions")
+SHIELD_RULES: tuple[str, ...] = tuple(_core.SHIELD_RULES)
 #: The largest LSTM size a network may have (the C++ trainer's limit), and the default
 #: one, the paper's 256 (the C++ trainer's default; docs/training.md, "Network size").
 MAX_HIDDEN: int = _core.MAX_HIDDEN

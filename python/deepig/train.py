@@ -64,7 +64,8 @@ DEFAULT_PRESET = "tuned"
 #: Options beside Table I: the learning rate's schedule and where it ends, several epochs
 #: per rollout (a PPO-style update, 1 = A3C), advantage normalisation, the collision
 #: shield, the reward for the moves it replaces, its rule, the learned-avoidance term, the
-#: teacher-guided term and its teacher, and the LSTM's size (docs/training.md).
+#: teacher-guided terms (the teacher's move, its move values) and the teacher, and the
+#: LSTM's size (docs/training.md).
 EXTRA_OPTIONS: dict[str, Any] = {
     k: _CORE_DEFAULTS[k]
     for k in (
@@ -80,6 +81,7 @@ EXTRA_OPTIONS: dict[str, Any] = {
         "avoidance_rule",
         "imitation_coef",
         "imitation_teacher",
+        "teacher_value_coef",
         "hidden",
     )
 }
@@ -87,7 +89,7 @@ EXTRA_OPTIONS: dict[str, Any] = {
 #: Which moves learned avoidance counts safe (docs/training.md, "Learned avoidance"):
 #: those whose cell no other robot can reach this step, or those whose cell no other
 #: robot moves to this step.
-AVOIDANCE_RULES = ("reachable", "moves")
+AVOIDANCE_RULES: tuple[str, ...] = tuple(_core.AVOIDANCE_RULES)
 
 #: The planners teacher-guided training can imitate (docs/training.md, "Learning from a
 #: teacher"): the oracle reads the true field; the others only what the robots measured.

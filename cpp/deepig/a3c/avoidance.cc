@@ -6,18 +6,22 @@
 #include <stdexcept>
 #include <string>
 
+#include "deepig/common/choice.h"
 #include "deepig/env/world.h"
 
 namespace deepig::a3c {
 
+const std::vector<std::string>& AvoidanceRuleNames() {
+  static const std::vector<std::string> names = {"reachable", "moves"};
+  return names;
+}
+
 const char* AvoidanceRuleName(AvoidanceRule rule) {
-  return rule == AvoidanceRule::kMoves ? "moves" : "reachable";
+  return AvoidanceRuleNames()[static_cast<size_t>(rule)].c_str();
 }
 
 AvoidanceRule ParseAvoidanceRule(const std::string& name) {
-  if (name == "reachable") return AvoidanceRule::kReachable;
-  if (name == "moves") return AvoidanceRule::kMoves;
-  throw std::invalid_argument("avoidance_rule must be one of reachable, moves; got '" + name + "'");
+  return static_cast<AvoidanceRule>(ChoiceIndex("avoidance_rule", name, AvoidanceRuleNames()));
 }
 
 int SafeMoves(const Config& config, const std::vector<Cell>& positions, int m, AvoidanceRule rule,

@@ -31,10 +31,13 @@
 
 namespace deepig::a3c {
 
+// In the order of AvoidanceRuleNames (ParseAvoidanceRule maps a name's index to its value).
 enum class AvoidanceRule { kReachable, kMoves };
 
-// "reachable" / "moves" (the Python names); Parse throws std::invalid_argument naming
-// avoidance_rule for another name.
+// "reachable", "moves": the Python names, the default first. Parse throws
+// std::invalid_argument naming avoidance_rule and these for another name
+// (common/choice.h).
+const std::vector<std::string>& AvoidanceRuleNames();
 const char* AvoidanceRuleName(AvoidanceRule rule);
 AvoidanceRule ParseAvoidanceRule(const std::string& name);
 

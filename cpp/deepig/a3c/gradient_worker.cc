@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "deepig/a3c/avoidance.h"
 #include "deepig/a3c/imitation.h"
@@ -54,7 +56,7 @@ GradientWorker::GradientWorker(const TrainerConfig& config, int index)
         config.seed + 0x5851F42D4C957F2DULL * (static_cast<uint64_t>(index) * 65537 + u + 1);
     c.seed = SplitMix64(&us);
     worlds_.push_back(std::make_unique<World>(c));
-    if (config.imitation_coef > 0) {
+    if (config.imitation_coef > 0 || config.teacher_value_coef > 0) {
       // The teacher's ties are broken by a stream of its own, so the worlds and the
       // sampled actions are those of a run without it.
       teachers_.push_back(MakeTeacher(config.imitation_teacher, c, SplitMix64(&us)));
@@ -80,6 +82,7 @@ GradientWorker::GradientWorker(const TrainerConfig& config, int index)
   shielded_.resize(static_cast<size_t>(robots_));
   if (robots_ > 1) safe_.resize(tm * b * actions_);
   if (!teachers_.empty()) teacher_actions_.resize(tm * b);
+  if (config.teacher_value_coef > 0) teacher_values_.resize(tm * b * actions_);
   bootstrap_.resize(b);
   step_logp_.resize(b * actions_);
   if (config.epochs > 1 || config.normalize_advantage) {
@@ -143,7 +146,10 @@ RolloutResult GradientWorker::Rollout() {
       }
       if (!teachers_.empty()) {
         // The teacher's moves from the state the robots see, before they move.
-        teachers_[u]->Act(w, teacher_actions_.data() + t * b + static_cast<size_t>(u) * robots_);
+        const size_t at = t * b + static_cast<size_t>(u) * robots_;
+        teachers_[u]->Act(
+            w, teacher_actions_.data() + at,
+            teacher_values_.empty() ? nullptr : teacher_values_.data() + at * actions_);
       }
       if (!safe_.empty()) {
         // Which moves are safe, from where the robots are before they move (and, by the
@@ -234,9 +240,17 @@ void GradientWorker::AddImitation(RolloutResult* result) {
   for (size_t k = 0; k < n; ++k) {
     const size_t off = k * actions_;
     const int teacher = teacher_actions_[k];
-    // ImitationTerm checks the teacher's action before it is read here.
-    total += ImitationTerm(log_probs_.data() + off, teacher, actions_, config_.imitation_coef,
-                           dlogits_.data() + off);
+    if (config_.imitation_coef > 0) {
+      // ImitationTerm checks the teacher's action before it is read here.
+      total += ImitationTerm(log_probs_.data() + off, teacher, actions_, config_.imitation_coef,
+                             dlogits_.data() + off);
+    } else if (teacher < 0 || teacher >= actions_) {
+      throw std::out_of_range("teacher action " + std::to_string(teacher) + " is not a move");
+    }
+    if (!teacher_values_.empty()) {
+      total += TeacherValueTerm(log_probs_.data() + off, teacher_values_.data() + off, actions_,
+                                config_.teacher_value_coef, dlogits_.data() + off);
+    }
     prob += std::exp(static_cast<double>(log_probs_[off + teacher]));
   }
   result->imitation = total;

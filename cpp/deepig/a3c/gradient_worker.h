@@ -38,8 +38,9 @@ struct RolloutResult {
   // pi's probability on unsafe moves (avoidance.h), summed over the robot-steps (0 with
   // one robot): how much the policy risks a collision.
   double unsafe_mass = 0.0;
-  // With imitation_coef > 0 (imitation.h): the term summed (part of loss), and pi's
-  // probability on the teacher's move summed over the robot-steps (0 without a teacher).
+  // With imitation_coef or teacher_value_coef > 0 (imitation.h): the teacher's terms
+  // summed (part of loss), and pi's probability on the teacher's move summed over the
+  // robot-steps (0 without a teacher).
   double imitation = 0.0;
   double teacher_prob = 0.0;
 };
@@ -82,8 +83,9 @@ class GradientWorker {
   // (avoidance.h) for the stored rollout's safe moves and log_probs_ added to dlogits_,
   // and the term to the result's loss.
   void AddAvoidance(RolloutResult* result);
-  // With imitation_coef > 0, the imitation term's gradient (imitation.h) for the stored
-  // rollout's teacher moves and log_probs_ added to dlogits_, the term to the loss.
+  // With a teacher, the gradient of its terms (imitation.h: imitation_coef's on the stored
+  // rollout's teacher moves, teacher_value_coef's on their values) for log_probs_ added to
+  // dlogits_, the terms to the loss.
   void AddImitation(RolloutResult* result);
   void Backward(RolloutResult* result);
 
@@ -110,9 +112,11 @@ class GradientWorker {
   std::vector<int> shielded_;                     // one unit's actions after the collision shield
   ShieldRule shield_rule_ = ShieldRule::kIntent;  // config_.shield_rule, parsed once
   AvoidanceRule avoidance_rule_ = AvoidanceRule::kReachable;  // config_.avoidance_rule
-  // With imitation_coef > 0: one teacher per unit and its moves [tmax][batch].
+  // With imitation_coef or teacher_value_coef > 0: one teacher per unit and its moves
+  // [tmax][batch]; with teacher_value_coef > 0 also their values [tmax][batch][actions].
   std::vector<std::unique_ptr<plan::Planner>> teachers_;
   std::vector<int> teacher_actions_;
+  std::vector<double> teacher_values_;
 };
 
 }  // namespace deepig::a3c

@@ -310,6 +310,35 @@ TEST(GradientWorkerTest, TheImitationTermAddsToTheLossAndNotToTheWorlds) {
   }
 }
 
+TEST(GradientWorkerTest, TheTeacherValueTermAddsToTheLossAndNotToTheWorlds) {
+  // teacher_value_coef alone: the oracle teaches (teacher_prob is measured) without the
+  // cross-entropy; the same worlds and sampled actions as without it, a loss larger by
+  // the term (>= 0: an expected regret), and another gradient.
+  for (int robots : {1, 2}) {
+    SCOPED_TRACE(robots);
+    TrainerConfig plain = Small(robots), taught = plain;
+    taught.teacher_value_coef = 20.0;
+    ParameterServer server(NetOf(plain), plain.adam, plain.seed);
+    GradientWorker w0(plain, 0), w1(taught, 0);
+    w0.SetParams(server.Params().data());
+    w1.SetParams(server.Params().data());
+    double regret = 0.0;
+    for (int k = 0; k < 5; ++k) {
+      SCOPED_TRACE(k);
+      const RolloutResult r0 = w0.Rollout(), r1 = w1.Rollout();
+      EXPECT_EQ(r0.agent_steps, r1.agent_steps);
+      EXPECT_EQ(r0.collisions, r1.collisions);
+      EXPECT_NEAR(r1.stats.reward, r0.stats.reward, 1e-9);
+      EXPECT_GE(r1.imitation, 0.0);
+      regret += r1.imitation;
+      EXPECT_NEAR(r1.teacher_prob / r1.agent_steps, 0.25, 0.02);
+      EXPECT_NEAR(r1.loss - r1.imitation, r0.loss, 1e-4 * std::max(1.0, std::fabs(r0.loss)));
+      EXPECT_GT(MaxAbsDiff(w0.grads(), w1.grads()), 1e-7);
+    }
+    EXPECT_GT(regret, 0.0);
+  }
+}
+
 TEST(GradientWorkerTest, TheImitationTermEntersEveryPpoEpoch) {
   TrainerConfig c = Small(1);
   c.epochs = 3;

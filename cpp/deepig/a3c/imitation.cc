@@ -1,7 +1,12 @@
 #include "deepig/a3c/imitation.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
+#include <string>
+
+#include "deepig/common/choice.h"
 
 namespace deepig::a3c {
 
@@ -11,16 +16,7 @@ const std::vector<std::string>& TeacherNames() {
 }
 
 void CheckTeacherName(const std::string& name) {
-  bool known = false;
-  std::string list;
-  for (const std::string& n : TeacherNames()) {
-    known = known || n == name;
-    list += (list.empty() ? "" : ", ") + n;
-  }
-  if (!known) {
-    throw std::invalid_argument("invalid trainer option 'imitation_teacher': must be one of " +
-                                list + "; got '" + name + "'");
-  }
+  ChoiceIndex("imitation_teacher", name, TeacherNames());
 }
 
 std::unique_ptr<plan::Planner> MakeTeacher(const std::string& name, const Config& config,
@@ -43,6 +39,28 @@ double ImitationTerm(const float* lp, int teacher, int actions, double coef, flo
     dz[a] += static_cast<float>(coef * g);
   }
   return -coef * static_cast<double>(lp[teacher]);
+}
+
+double TeacherValueTerm(const float* lp, const double* q, int actions, double coef, float* dz) {
+  // pi from the float log-probabilities, renormalised (their sum is 1 only to ~1e-7), so
+  // that moves of equal value give exactly no gradient.
+  double expected = 0.0, mass = 0.0, best = -std::numeric_limits<double>::infinity();
+  for (int a = 0; a < actions; ++a) {
+    if (!std::isfinite(q[a])) {
+      throw std::invalid_argument("the teacher's value of move " + std::to_string(a) +
+                                  " is not finite");
+    }
+    const double p = std::exp(static_cast<double>(lp[a]));
+    mass += p;
+    expected += p * q[a];
+    best = std::max(best, q[a]);
+  }
+  expected /= mass;
+  for (int a = 0; a < actions; ++a) {
+    const double p = std::exp(static_cast<double>(lp[a])) / mass;
+    dz[a] += static_cast<float>(-coef * p * (q[a] - expected));
+  }
+  return coef * (best - expected);
 }
 
 }  // namespace deepig::a3c

@@ -11,6 +11,16 @@
 // The term is
 //   imitation_coef * -log pi(a_teacher | s)
 // for every robot-step: the cross-entropy between the teacher's move and the policy.
+//
+// A second term learns from what each move is worth to the teacher rather than from its
+// one move (teacher_value_coef; only the oracle scores its moves, plan/planner.h):
+//   teacher_value_coef * (max_a Q(a) - sum_a pi(a | s) Q(a)),
+// Q(a) being the oracle's lookahead value of move a on the true field. It is the
+// policy's expected regret under the teacher's values, and its gradient is the
+// all-action policy gradient with Q as the critic. Where the learner cannot tell two
+// fields apart, the best it can do under the cross-entropy is the teacher's most
+// frequent move, under this term the move of the highest average value over those
+// fields (docs/training.md, "Learning from a teacher").
 #ifndef DEEPIG_A3C_IMITATION_H_
 #define DEEPIG_A3C_IMITATION_H_
 
@@ -40,6 +50,12 @@ std::unique_ptr<plan::Planner> MakeTeacher(const std::string& name, const Config
 // coef * -log pi(teacher | s), i.e. coef * (pi - onehot(teacher)), and returns that
 // term; lp are log pi(.|s). Throws std::out_of_range for teacher outside [0, actions).
 double ImitationTerm(const float* lp, int teacher, int actions, double coef, float* dz);
+
+// Adds to dz the gradient of coef * (max_a q[a] - sum_a pi(a|s) q[a]), i.e.
+// -coef * pi(b) * (q[b] - sum_a pi(a) q[a]) for each b, and returns that term (>= 0);
+// lp are log pi(.|s), q the teacher's move values [actions]. Throws
+// std::invalid_argument for a q that is not finite.
+double TeacherValueTerm(const float* lp, const double* q, int actions, double coef, float* dz);
 
 }  // namespace deepig::a3c
 

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "deepig/common/choice.h"
+
 namespace deepig::a3c {
 
 const std::vector<std::string>& LrScheduleNames() {
@@ -12,14 +14,7 @@ const std::vector<std::string>& LrScheduleNames() {
 }
 
 LrSchedule ParseLrSchedule(const std::string& name) {
-  const auto& names = LrScheduleNames();
-  for (size_t i = 0; i < names.size(); ++i) {
-    if (names[i] == name) return static_cast<LrSchedule>(i);
-  }
-  std::string all;
-  for (const std::string& n : names) all += (all.empty() ? "" : ", ") + n;
-  throw std::invalid_argument("invalid trainer option 'lr_schedule': must be one of " + all +
-                              "; got '" + name + "'");
+  return static_cast<LrSchedule>(ChoiceIndex("lr_schedule", name, LrScheduleNames()));
 }
 
 double ScheduledLr(LrSchedule schedule, double lr, double lr_final, double fraction) {

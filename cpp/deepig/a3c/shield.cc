@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "deepig/common/choice.h"
 #include "deepig/env/world.h"
 
 namespace deepig::a3c {
@@ -34,14 +35,17 @@ int SampleAllowed(const float* lp, const bool* allowed, double mass, Rng* rng) {
 
 }  // namespace
 
+const std::vector<std::string>& ShieldRuleNames() {
+  static const std::vector<std::string> names = {"intent", "positions"};
+  return names;
+}
+
 const char* ShieldRuleName(ShieldRule rule) {
-  return rule == ShieldRule::kPositions ? "positions" : "intent";
+  return ShieldRuleNames()[static_cast<size_t>(rule)].c_str();
 }
 
 ShieldRule ParseShieldRule(const std::string& name) {
-  if (name == "intent") return ShieldRule::kIntent;
-  if (name == "positions") return ShieldRule::kPositions;
-  throw std::invalid_argument("shield_rule must be one of intent, positions; got '" + name + "'");
+  return static_cast<ShieldRule>(ChoiceIndex("shield_rule", name, ShieldRuleNames()));
 }
 
 int ShieldActions(const Config& config, const std::vector<Cell>& positions, const float* log_probs,

@@ -29,10 +29,12 @@
 
 namespace deepig::a3c {
 
+// In the order of ShieldRuleNames (ParseShieldRule maps a name's index to its value).
 enum class ShieldRule { kIntent, kPositions };
 
-// "intent" / "positions" (the Python names); Parse throws std::invalid_argument naming
-// shield_rule for another name.
+// "intent", "positions": the Python names, the default first. Parse throws
+// std::invalid_argument naming shield_rule and these for another name (common/choice.h).
+const std::vector<std::string>& ShieldRuleNames();
 const char* ShieldRuleName(ShieldRule rule);
 ShieldRule ParseShieldRule(const std::string& name);
 

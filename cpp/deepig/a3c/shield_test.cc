@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "deepig/a3c/evaluator.h"
@@ -207,6 +208,10 @@ TEST(ShieldTest, RuleNames) {
   EXPECT_STREQ(ShieldRuleName(ShieldRule::kPositions), "positions");
   EXPECT_STREQ(ShieldRuleName(ShieldRule::kIntent), "intent");
   EXPECT_THROW(ParseShieldRule("nearest"), std::invalid_argument);
+  ASSERT_EQ(ShieldRuleNames().size(), 2u);
+  for (const std::string& name : ShieldRuleNames()) {
+    EXPECT_EQ(ShieldRuleName(ParseShieldRule(name)), name);
+  }
 }
 
 TEST(ShieldTest, RejectsBadArguments) {

@@ -83,6 +83,8 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
                       "weight of -log pi(teacher's move) in the loss (teacher-guided training)"),
       DEEPIG_FIELD_AS(TrainerConfig, "imitation_teacher", imitation_teacher,
                       "the planner imitation_coef imitates: oracle, meander, smart_random, random"),
+      DEEPIG_FIELD_AS(TrainerConfig, "teacher_value_coef", teacher_value_coef,
+                      "weight of the policy's regret under the oracle's move values"),
       DEEPIG_FIELD_AS(TrainerConfig, "threads", threads, "worker threads"),
       DEEPIG_FIELD_AS(TrainerConfig, "units_per_thread", units_per_thread,
                       "basic units (environments) per thread"),
@@ -109,22 +111,13 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
 }
 
 const std::vector<std::string>& TrainerConfig::RolloutOptionNames() {
-  static const std::vector<std::string> names = {"units_per_thread",
-                                                 "tmax",
-                                                 "gamma",
-                                                 "gae_lambda",
-                                                 "value_coef",
-                                                 "entropy_coef",
-                                                 "max_grad_norm",
-                                                 "reward_scale",
-                                                 "shield",
-                                                 "shield_penalty",
-                                                 "shield_rule",
-                                                 "avoidance_coef",
-                                                 "avoidance_rule",
-                                                 "imitation_coef",
-                                                 "imitation_teacher",
-                                                 "hidden"};
+  static const std::vector<std::string> names = {
+      "units_per_thread",   "tmax",           "gamma",
+      "gae_lambda",         "value_coef",     "entropy_coef",
+      "max_grad_norm",      "reward_scale",   "shield",
+      "shield_penalty",     "shield_rule",    "avoidance_coef",
+      "avoidance_rule",     "imitation_coef", "imitation_teacher",
+      "teacher_value_coef", "hidden"};
   return names;
 }
 
@@ -153,10 +146,7 @@ void TrainerConfig::ValidateRollout() const {
   if (shield_penalty > 0 && !shield) {
     Fail("shield_penalty", "pays for the shield's replacements, so it needs shield=True");
   }
-  if (shield_rule != ShieldRuleName(ShieldRule::kIntent) &&
-      shield_rule != ShieldRuleName(ShieldRule::kPositions)) {
-    Fail("shield_rule", "must be one of intent, positions; got '" + shield_rule + "'");
-  }
+  ParseShieldRule(shield_rule);  // throws naming shield_rule
   if (shield_rule != "intent" && !shield) {
     Fail("shield_rule",
          "is the collision shield's rule, so '" + shield_rule + "' needs shield=True");
@@ -169,6 +159,12 @@ void TrainerConfig::ValidateRollout() const {
   if (imitation_teacher != "oracle" && !(imitation_coef > 0)) {
     Fail("imitation_teacher", "is the teacher of imitation_coef, so '" + imitation_teacher +
                                   "' needs imitation_coef > 0");
+  }
+  RequireInRange("teacher_value_coef", teacher_value_coef, 0.0, kMaxTeacherValueCoef);
+  if (teacher_value_coef > 0 && imitation_teacher != "oracle") {
+    Fail("teacher_value_coef",
+         "learns from the oracle's move values, so it needs "
+         "imitation_teacher='oracle' (the teacher that scores its moves)");
   }
   if (units_per_thread < 1 || units_per_thread > 4096)
     Fail("units_per_thread", "must be in [1, 4096]");

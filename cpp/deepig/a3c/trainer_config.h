@@ -17,6 +17,9 @@ namespace deepig::a3c {
 inline constexpr double kMaxAvoidanceCoef = 100.0;
 // The largest imitation_coef accepted.
 inline constexpr double kMaxImitationCoef = 100.0;
+// The largest teacher_value_coef accepted (the teacher's move values are error
+// reductions of order 0.01-0.1, so its useful range lies higher than imitation_coef's).
+inline constexpr double kMaxTeacherValueCoef = 10000.0;
 // The largest LSTM size accepted (its weight_hh alone is 4 x 1024 x 1024 floats, 16 MiB).
 inline constexpr int kMaxHidden = 1024;
 
@@ -65,6 +68,11 @@ struct TrainerConfig {
   // planner imitation_teacher (TeacherNames) acting on the same world. 0: the paper's loss.
   double imitation_coef = 0.0;
   std::string imitation_teacher = "oracle";
+  // The teacher's move values instead of (or beside) its move (imitation.h,
+  // TeacherValueTerm): each robot-step adds teacher_value_coef * the policy's expected
+  // regret under the oracle's lookahead values. Needs imitation_teacher "oracle", the
+  // teacher that scores its moves. 0: off.
+  double teacher_value_coef = 0.0;
   int threads = 2;           // worker threads
   int units_per_thread = 8;  // basic units (environments) each thread steps together (the study's)
   uint64_t seed = 0;

@@ -12,7 +12,9 @@
 // already known), the robot heads for the cell c maximising
 // discount^(d(c)-1) (e - e(c measured)), d = Manhattan distance, by a free
 // distance-reducing move (random among ties; any free move if none reduces it).
-// Not deployable (it reads P): it is the ceiling.
+// Not deployable (it reads P): it is the ceiling. It scores its moves (Planner::Act's
+// scores): each free first move's lookahead value above, for teacher-guided training
+// (a3c/imitation.h, TeacherValueTerm).
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -31,6 +33,7 @@ class OraclePlanner : public Planner {
  public:
   using Planner::Planner;
   const char* name() const override { return "oracle"; }
+  bool scores_moves() const override { return true; }
   std::unique_ptr<Planner> Clone() const override {
     return std::make_unique<OraclePlanner>(options_);
   }
@@ -69,6 +72,10 @@ class OraclePlanner : public Planner {
       score[a] = (e0 - e1) + options_.discount * Search(moves[a].target, 2, s1, e1);
       overlay_.resize(mark);
       best = std::max(best, score[a]);
+    }
+    if (move_scores_ != nullptr) {
+      // The lookahead values (>= 0: a noise-free measurement never raises the error).
+      for (int a = 0; a < World::kNumActions; ++a) move_scores_[a] = ok[a] ? score[a] : 0.0;
     }
     if (best > 1e-12) return ArgmaxRandomTie(score, ok, World::kNumActions);
 

@@ -1,5 +1,6 @@
 #include "deepig/plan/planner.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -85,7 +86,10 @@ void Planner::Sync(const World& world) {
   synced_t_ = t;
 }
 
-void Planner::Act(const World& world, int* actions) {
+void Planner::Act(const World& world, int* actions, double* scores) {
+  if (scores != nullptr && !scores_moves()) {
+    throw std::logic_error(std::string("planner ") + name() + " does not score its moves");
+  }
   Sync(world);
   const Config& c = world.config();
   const int n = world.num_robots();
@@ -115,8 +119,12 @@ void Planner::Act(const World& world, int* actions) {
       any_free = any_free || (mv.on_grid && mv.free);
     }
     int a = -1;
+    double* robot_scores = scores != nullptr ? scores + m * World::kNumActions : nullptr;
+    if (robot_scores != nullptr) std::fill_n(robot_scores, World::kNumActions, 0.0);
     if (any_free) {
+      move_scores_ = robot_scores;
       a = Choose(world, m, moves, chosen_);
+      move_scores_ = nullptr;
       if (a < 0 || a >= World::kNumActions || !moves[a].free) {
         throw std::logic_error(std::string("planner ") + name() + " chose a held cell");
       }

@@ -64,7 +64,13 @@ class Planner {
   // Writes world.num_robots() actions (0 up, 1 left, 2 down, 3 right). Throws
   // std::invalid_argument if the world's grid does not match the one the planner was
   // built for, std::logic_error before the world's first reset.
-  void Act(const World& world, int* actions);
+  // With `scores` (num_robots x kNumActions), also writes how much each move is worth to
+  // the planner, for a planner that scores its moves (scores_moves(); else
+  // std::logic_error): the oracle's lookahead value of each move, 0 for a move that is
+  // not free, and 0 for every move of a robot with no free move.
+  void Act(const World& world, int* actions, double* scores = nullptr);
+  // Whether Act can write move scores (the oracle).
+  virtual bool scores_moves() const { return false; }
 
   const PlannerOptions& options() const { return options_; }
 
@@ -88,6 +94,9 @@ class Planner {
 
   PlannerOptions options_;
   Rng rng_;
+  // Set by Act, during a Choose that must score its moves, to the deciding robot's
+  // kNumActions scores (nullptr otherwise); a planner with scores_moves() writes them.
+  double* move_scores_ = nullptr;
 
  private:
   void Sync(const World& world);

@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <memory>
 #include <set>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "deepig/env/vec_env.h"
@@ -183,6 +185,106 @@ TEST(OracleTest, BeyondTheHorizonHeadsForTheRemainingCells) {
   }
   EXPECT_EQ(w.positions()[0], (Cell{7, 7}));
   EXPECT_EQ(w.nrmse(), 0.0);
+}
+
+// The oracle's value of a first move by brute force in the real World: the best
+// discounted error reduction over every on-grid sequence of `depth` moves that starts
+// with it (discount 0.9 per move, the oracle's defaults), each sequence replayed from the
+// episode's start.
+double BruteForceValue(const Config& c, const Grid& field, const Cell& start,
+                       const std::vector<int>& before, int first, int depth) {
+  World w(c);
+  w.ResetTo(field, {start});
+  Drive(&w, before);
+  const double e0 = w.nrmse();
+  double best = -1.0;
+  const int sequences = 1 << (2 * (depth - 1));
+  for (int code = 0; code < sequences; ++code) {
+    std::vector<int> seq = {first};
+    for (int k = 0, rest = code; k < depth - 1; ++k, rest /= 4) seq.push_back(rest % 4);
+    World v(c);
+    v.ResetTo(field, {start});
+    Drive(&v, before);
+    double value = 0.0, e = e0, weight = 1.0;
+    bool on_grid = true;
+    for (int a : seq) {
+      const Cell at = v.positions()[0];
+      const Cell to = World::MoveTarget(c, at, a);
+      if (to == at) on_grid = false;
+      Drive(&v, {a});
+      value += weight * (e - v.nrmse());
+      e = v.nrmse();
+      weight *= 0.9;
+    }
+    if (on_grid) best = std::max(best, value);
+  }
+  return best;
+}
+
+TEST(OracleTest, ScoresEachMoveByItsLookahead) {
+  const Config c = SmallConfig(9, 9, 1);
+  Grid field = Grid::Zero(9, 9);
+  field.block(3, 0, 3, 2).setConstant(4.0);
+  field.block(3, 7, 3, 2).setConstant(1.0);
+  field(1, 4) = 2.0;
+  const Cell start{4, 4};
+  const std::vector<int> before = {0, 2};  // up and back: (3, 4) is measured
+  World w(c);
+  w.ResetTo(field, {start});
+  Drive(&w, before);
+  auto p = Make("oracle", c);
+  ASSERT_TRUE(p->scores_moves());
+  int a;
+  double scores[World::kNumActions];
+  p->Act(w, &a, scores);
+  for (int m = 0; m < World::kNumActions; ++m) {
+    SCOPED_TRACE(m);
+    EXPECT_NEAR(scores[m], BruteForceValue(c, field, start, before, m, 4), 1e-12);
+    EXPECT_GE(scores[m], 0.0);
+    EXPECT_LE(scores[m], scores[a]);  // the move taken is a best one
+  }
+  EXPECT_EQ(a, 1);  // towards the tall box
+  EXPECT_GT(scores[1], scores[3]);
+}
+
+TEST(OracleTest, MovesOffTheGridScoreZero) {
+  const Config c = SmallConfig(5, 5, 1);
+  const Grid field = Grid::Constant(5, 5, 2.0);
+  World w(c);
+  w.ResetTo(field, {{0, 0}});
+  auto p = Make("oracle", c);
+  int a;
+  double scores[World::kNumActions];
+  p->Act(w, &a, scores);
+  EXPECT_EQ(scores[0], 0.0);  // up
+  EXPECT_EQ(scores[1], 0.0);  // left
+  EXPECT_GT(scores[2], 0.0);
+  EXPECT_GT(scores[3], 0.0);
+}
+
+TEST(PlannerTest, OnlyTheOracleScoresItsMoves) {
+  const Config c = SmallConfig(5, 5, 2);
+  World w(c);
+  w.Reset(3);
+  for (const std::string& name : PlannerNames()) {
+    SCOPED_TRACE(name);
+    auto p = Make(name, c);
+    int a[2];
+    double scores[2 * World::kNumActions];
+    EXPECT_EQ(p->scores_moves(), name == "oracle");
+    if (p->scores_moves()) {
+      p->Act(w, a, scores);
+      // Robot 1 decides after robot 0's choice, which it treats as measured.
+      for (int r = 0; r < 2; ++r) {
+        double best = 0.0;
+        for (int m = 0; m < World::kNumActions; ++m) best = std::max(best, scores[r * 4 + m]);
+        EXPECT_EQ(scores[r * 4 + a[r]], best);
+      }
+    } else {
+      EXPECT_THROW(p->Act(w, a, scores), std::logic_error);
+      EXPECT_NO_THROW(p->Act(w, a));
+    }
+  }
 }
 
 TEST(SmartRandomTest, PrefersUnmeasuredCells) {

@@ -209,6 +209,22 @@ def test_informed_planners_follow_a_found_box():
         assert act(world, dist) == 3
 
 
+def test_greedy_moves_lists_every_tied_best_move_and_greedy_takes_the_first() -> None:
+    """At the centre of a fresh 5 x 5 grid every move is worth the same by symmetry: the
+    rule's best moves are all four, in action order, and the planner takes the first."""
+    config = deepig.make_config(rows=5, cols=5, num_robots=1, nt=10, scale_with_grid=False)
+    world = _core.World(config)
+    world.reset_to(np.zeros((5, 5)), [[2, 2]])
+    dist = informed_planners._distances(5, 5)
+    model = informed_planners.BoxModel(  # a uniform prior: no cell stands out
+        prior=np.full((5, 5), 0.2), p_next_to_box=0.7, floor_ratio=0.4, box_sq=9.0, phi=-0.5
+    )
+    for step in (True, False):
+        best = informed_planners.greedy_moves(model, 0.7, step_as_target=step)(world, dist)
+        assert best == [0, 1, 2, 3]
+        assert informed_planners.greedy(model, 0.7, step_as_target=step)(world, dist) == 0
+
+
 def _expectimax_by_enumeration(
     model: informed_planners.BoxModel,
     meas: np.ndarray,

@@ -54,6 +54,8 @@ DR = (-1, 0, 1, 0)
 DC = (0, -1, 0, 1)
 #: A one-robot rule: the move for a World's robot 0 (``dist``: :func:`_distances`).
 Act = Callable[[_core.World, np.ndarray], Any]
+#: A rule's best moves from a state (all that tie), in action order.
+Moves = Callable[[_core.World, np.ndarray], list[int]]
 
 
 @dataclass
@@ -130,17 +132,18 @@ def _distances(rows: int, cols: int) -> np.ndarray:
     return np.abs(r[:, None] - r[None]) + np.abs(c[:, None] - c[None])
 
 
-def greedy(
+def greedy_moves(
     model: BoxModel, gamma: float, step_as_target: bool = True, immediate: float = 1.0
-) -> Act:
-    """The one-step planner: ``immediate`` x the value of the cell stepped onto, plus the
-    best target anywhere else discounted by ``gamma`` per step from there.
+) -> Moves:
+    """The one-step planner's best moves, in action order: ``immediate`` x the value of
+    the cell stepped onto, plus the best target anywhere else discounted by ``gamma`` per
+    step from there.
 
     ``step_as_target``: the cell stepped onto also competes as that target, so a move
     onto a cell worth more than every discounted target counts it twice (RESULTS.md
     section 25: the better rule, by 2-3 AUC)."""
 
-    def act(world: _core.World, dist: np.ndarray, all_best: bool = False) -> Any:
+    def moves(world: _core.World, dist: np.ndarray) -> list[int]:
         meas = np.asarray(world.counts) > 0
         v, _ = model.values(meas, np.asarray(world.measured_means))
         rows, cols = meas.shape
@@ -156,9 +159,19 @@ def greedy(
             tail = (v.ravel() * gamma**there * reach).max()
             scores[a] = immediate * v[r1, c1] + tail
         best = max(scores.values())
-        # The first of the best moves in action order (all of them with ``all_best``).
-        ties = [a for a, x in scores.items() if x >= best - 1e-12]
-        return ties if all_best else ties[0]
+        return [a for a, x in scores.items() if x >= best - 1e-12]
+
+    return moves
+
+
+def greedy(
+    model: BoxModel, gamma: float, step_as_target: bool = True, immediate: float = 1.0
+) -> Act:
+    """The one-step planner (:func:`greedy_moves`): the first of its best moves."""
+    moves = greedy_moves(model, gamma, step_as_target, immediate)
+
+    def act(world: _core.World, dist: np.ndarray) -> int:
+        return moves(world, dist)[0]
 
     return act
 
@@ -248,9 +261,11 @@ def run(name: str, act: Act, config: _core.Config, episodes: int, seed: int) -> 
     )
 
 
-def agreement(agent: str, act: Act, episodes: int, seed: int, window: int = 35) -> list[float]:
+def agreement(
+    agent: str, best: Moves, episodes: int, seed: int, window: int = 35
+) -> list[float]:
     """On the agent's own episodes (greedy), the share of its moves that are among the
-    best moves of ``act`` (a :func:`greedy` rule) from the same state, per window of
+    best moves ``best`` gives (a :func:`greedy_moves` rule) from the same state, per window of
     ``window`` steps; steps after every cell was measured (where every move ties at 0)
     are left out."""
     policy = load(agent)
@@ -265,7 +280,7 @@ def agreement(agent: str, act: Act, episodes: int, seed: int, window: int = 35) 
             actions, state = policy.act(world.observations(), state, greedy=True)
             if world.coverage < 1.0:
                 counted[t] += 1
-                same[t] += int(actions[0]) in act(world, dist, all_best=True)
+                same[t] += int(actions[0]) in best(world, dist)
             world.step(np.asarray(actions, dtype=np.int32))
     return [
         float(same[k : k + window].sum() / max(counted[k : k + window].sum(), 1))
@@ -307,12 +322,15 @@ def main(argv: Optional[list[str]] = None) -> None:
         episodes=args.episodes,
         seed=args.seed,
     )
-    planners = {}
+    planners: dict[str, Act] = {}
+    rules: dict[str, Moves] = {}  # the greedy rules' best moves, for --agreement
     for g in args.gamma:
-        planners[f"greedy-step (gamma {g})"] = greedy(model, g)
-        planners[f"greedy (gamma {g})"] = greedy(model, g, step_as_target=False)
+        for label, step in ((f"greedy-step (gamma {g})", True), (f"greedy (gamma {g})", False)):
+            rules[label] = greedy_moves(model, g, step_as_target=step)
+            planners[label] = greedy(model, g, step_as_target=step)
     for w in args.immediate:
         label = f"greedy (gamma {args.gamma[0]}, immediate x{w})"
+        rules[label] = greedy_moves(model, args.gamma[0], step_as_target=False, immediate=w)
         planners[label] = greedy(model, args.gamma[0], step_as_target=False, immediate=w)
     if args.depth > 0:
         label = f"expectimax (depth {args.depth}, gamma {args.expectimax_gamma})"
@@ -342,11 +360,10 @@ def main(argv: Optional[list[str]] = None) -> None:
         )
     agree = {}
     if args.agreement > 0:
-        for label, act in planners.items():
-            if label.startswith("greedy"):
-                agree[label] = agreement(args.agent, act, args.agreement, args.seed)
-                shares = ", ".join(f"{x:.2f}" for x in agree[label])
-                print(f"{label}: share of the agent's moves among its best, per 35 steps: {shares}")
+        for label, best in rules.items():
+            agree[label] = agreement(args.agent, best, args.agreement, args.seed)
+            shares = ", ".join(f"{x:.2f}" for x in agree[label])
+            print(f"{label}: share of the agent's moves among its best, per 35 steps: {shares}")
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         record = {

@@ -12,10 +12,15 @@ import argparse
 import json
 import platform
 import shutil
+import sys
 from pathlib import Path
 
 import deepig
 from deepig.shipped import AGENTS_DIR
+
+# The benchmarks' CPU name (model, family, vector extension: BENCHMARKS.md).
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from cpu import cpu_name  # noqa: E402
 
 
 def publish(name: str, runs: Path, command: str = "") -> Path:
@@ -24,15 +29,7 @@ def publish(name: str, runs: Path, command: str = "") -> Path:
     run = runs / name
     policy = deepig.Policy.load(run / "checkpoint.ckpt")
     meta = json.loads((run / "config.json").read_text())
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    trained_on = f"{cpu}, {meta['trainer']['threads']} threads ({platform.machine()})"
+    trained_on = f"{cpu_name()}, {meta['trainer']['threads']} threads ({platform.machine()})"
     record = {
         "name": name,
         "task": meta["task"],

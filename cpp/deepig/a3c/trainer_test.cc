@@ -153,12 +153,17 @@ TEST(TrainerTest, RejectsBadOptions) {
       bad.Validate();
       ADD_FAILURE() << "accepted a bad " << name;
     } catch (const std::invalid_argument& e) {
-      EXPECT_NE(std::string(e.what()).find("'" + name + "'"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
     }
   };
   c = Tiny();
   c.lr_schedule = "step";
   refuses(c, "lr_schedule");
+  try {
+    c.Validate();
+  } catch (const std::invalid_argument& e) {  // common/choice.h's wording
+    EXPECT_STREQ(e.what(), "lr_schedule must be one of constant, linear, cosine; got 'step'");
+  }
   c = Tiny();
   c.lr_schedule = "cosine";
   c.lr_final = 2 * c.adam.lr;  // a schedule that falls: lr_final <= lr

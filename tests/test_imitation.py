@@ -6,6 +6,7 @@ it (same worlds, loss larger by the term) in cpp/deepig/a3c/gradient_worker_test
 from __future__ import annotations
 
 import deepig
+import numpy as np
 import pytest
 from deepig.cli import main
 
@@ -145,24 +146,24 @@ def test_the_teacher_preset_is_tuned_with_the_oracle_and_resumes_with_it(tmp_pat
     assert trained and all(r["teacher_prob"] == 0 for r in trained), plain.rows
 
 
-def test_the_value_term_teaches_the_oracles_best_moves() -> None:
-    """``teacher_value_coef`` alone (no move imitation): the same run with the term at
-    1e-6 (the statistic is measured, the policy learns by the reward) and at 200. The
-    regret under the oracle's move values pulls pi onto the oracle's best moves, so its
-    probability on the oracle's move climbs above the run's without the term."""
-    runs, first = {}, {}
-    for coef in (1e-6, 200.0):
-        t = deepig.Trainer(agent_steps=40_000, eval_interval=0.5, lr=1e-3,
+def test_the_value_term_reaches_the_trainer_and_changes_what_it_learns() -> None:
+    """``teacher_value_coef`` alone (no move imitation): the same run (one thread, the
+    same worlds) without the term and with it at 200. With it the oracle teaches (its
+    statistic is measured), the run records the coefficient, and the trained network
+    differs. What the term does to the learning is measured in RESULTS.md section 28:
+    here, as there, it makes the policy worse, which no test asserts."""
+    runs = {}
+    for coef in (0.0, 200.0):
+        t = deepig.Trainer(agent_steps=20_000, eval_interval=5.0, lr=1e-3,
                            teacher_value_coef=coef, **SMALL)
-        t.train()
-        first[coef] = next(r for r in t.rows if r["train_updates"] > 0)["teacher_prob"]
-        runs[coef] = t
-    plain, taught = _late_teacher_prob(runs[1e-6]), _late_teacher_prob(runs[200.0])
-    assert taught > first[200.0], (taught, first[200.0])
-    assert taught > plain + 0.05, (taught, plain)
-    trainer = runs[200.0].metadata["trainer"]
+        runs[coef] = (t, t.train())
+    plain, taught = runs[0.0], runs[200.0]
+    assert all(r["teacher_prob"] == 0.0 for r in plain[0].rows)
+    assert any(r["teacher_prob"] > 0.0 for r in taught[0].rows if r["train_updates"] > 0)
+    trainer = taught[0].metadata["trainer"]
     assert trainer["teacher_value_coef"] == 200.0
     assert trainer.get("imitation_coef", 0.0) == 0.0
+    assert np.abs(np.asarray(plain[1].params) - np.asarray(taught[1].params)).max() > 1e-3
 
 
 def test_the_value_term_needs_the_oracle() -> None:

@@ -39,6 +39,16 @@ def paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     return float(d.mean()), half
 
 
+def save_summary(out: Optional[Path], summary: dict) -> None:
+    """Writes a tool's summary as JSON to ``out`` (its folder made), unless ``out`` is
+    None, and says so: the ``--out`` of the tools that import this one."""
+    if out is None:
+        return
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(summary, indent=1))
+    print(f"wrote {out}")
+
+
 def compare(
     candidate: str,
     incumbent: str,

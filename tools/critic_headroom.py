@@ -21,12 +21,11 @@ for the cells ahead of each of the four moves (a quarter-plane cone each).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Optional
 
 import numpy as np
-from compare_agents import load
+from compare_agents import load, save_summary
 from deepig import _core
 
 
@@ -110,10 +109,7 @@ def main(argv: Optional[list[str]] = None) -> None:
     }
     for k, val in summary.items():
         print(f"{k:32s} {val}")
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(summary, indent=1))
-        print(f"wrote {args.out}")
+    save_summary(args.out, summary)
 
 
 if __name__ == "__main__":

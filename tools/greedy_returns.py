@@ -20,12 +20,11 @@ worse AUC, the reward and the AUC disagree between them.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Optional
 
 import numpy as np
-from compare_agents import load, paired
+from compare_agents import load, paired, save_summary
 from deepig import _core
 
 #: The first seed of the episodes, as tools/compare_agents.py's.
@@ -114,10 +113,7 @@ def main(argv: Optional[list[str]] = None) -> None:
         for key, v in row.items():
             d, half = v["paired"]
             print(f"  {key:12s} {v['mean']:10.5f}  vs first {d:+.5f} ± {half:.5f}")
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(summary, indent=1))
-        print(f"wrote {args.out}")
+    save_summary(args.out, summary)
 
 
 if __name__ == "__main__":

@@ -14,12 +14,11 @@ best single network (mean and 95% interval). The networks must see the same pict
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Optional
 
 import numpy as np
-from compare_agents import load, paired
+from compare_agents import load, paired, save_summary
 from deepig import _core
 
 
@@ -70,10 +69,7 @@ def main(argv: Optional[list[str]] = None) -> None:
         d, half = paired(e, auc[best])
         summary["ensemble"][mode] = {"auc": float(e.mean()), "paired_to_best": [d, half]}
         print(f"ensemble ({mode}) {e.mean():7.3f}  vs best single ({best}) {d:+.3f} ± {half:.3f}")
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(summary, indent=1))
-        print(f"wrote {args.out}")
+    save_summary(args.out, summary)
 
 
 if __name__ == "__main__":

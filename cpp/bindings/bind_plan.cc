@@ -58,7 +58,8 @@ class PyPlanner {
 plan::PlannerOptions OptionsFromKwargs(const std::string& name, const py::kwargs& kwargs) {
   plan::PlannerOptions o;
   const bool is_gp = name == "gp_entropy" || name == "gp_mi";
-  const bool is_oracle = name == "oracle";
+  const bool looks_ahead = name == "oracle" || name == "posterior";
+  const bool is_posterior = name == "posterior";
   std::set<std::string> gp_keys;
   for (const auto& item : kwargs) {
     const std::string key = py::str(item.first);
@@ -88,9 +89,9 @@ plan::PlannerOptions OptionsFromKwargs(const std::string& name, const py::kwargs
       if (key == "sigma_n") o.gp.sigma_n = x;
       gp_keys.insert(key);
     } else if (key == "depth" || key == "discount") {
-      if (!is_oracle) {
+      if (!looks_ahead) {
         throw py::value_error("planner '" + name + "' takes no option '" + key +
-                              "' (only the oracle looks ahead)");
+                              "' (only oracle and posterior look ahead)");
       }
       if (key == "depth") {
         if (!py::isinstance<py::int_>(v) || py::isinstance<py::bool_>(v)) {
@@ -100,10 +101,24 @@ plan::PlannerOptions OptionsFromKwargs(const std::string& name, const py::kwargs
       } else {
         o.discount = number();
       }
+    } else if (key == "samples" || key == "tail_discount") {
+      if (!is_posterior) {
+        throw py::value_error("planner '" + name + "' takes no option '" + key +
+                              "' (only posterior samples fields)");
+      }
+      if (key == "samples") {
+        if (!py::isinstance<py::int_>(v) || py::isinstance<py::bool_>(v)) {
+          throw py::type_error("planner option 'samples' must be an int");
+        }
+        o.samples = v.cast<int>();
+      } else {
+        o.tail_discount = number();
+      }
     } else {
       throw py::value_error("unknown planner option '" + key +
                             "'; options: seed, lengthscale, sigma_f, sigma_n (gp_entropy, "
-                            "gp_mi), depth, discount (oracle)");
+                            "gp_mi), depth, discount (oracle, posterior), samples, "
+                            "tail_discount (posterior)");
     }
   }
   if (is_gp) {
@@ -125,9 +140,13 @@ py::dict OptionsDict(const PyPlanner& p, const plan::PlannerOptions& o) {
     d["sigma_f"] = o.gp.sigma_f;
     d["sigma_n"] = o.gp.sigma_n;
   }
-  if (p.name() == "oracle") {
+  if (p.name() == "oracle" || p.name() == "posterior") {
     d["depth"] = o.depth;
     d["discount"] = o.discount;
+  }
+  if (p.name() == "posterior") {
+    d["samples"] = o.samples;
+    d["tail_discount"] = o.tail_discount;
   }
   return d;
 }

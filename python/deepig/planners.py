@@ -23,6 +23,12 @@ Planners (paper Sec. V-B, V-C; behaviour spec, section Baselines), all in C++:
     knows the field; picks the move that maximises the discounted NRMSE reduction of
     the world's estimate over a lookahead of ``depth = 4`` moves, ``discount = 0.9``
     (the ceiling, not deployable).
+``posterior`` (ours, boxes with noise-free measurements only)
+    sees only what the robots measured, as a learned agent does, and knows how the
+    boxes generator makes its fields: each decision draws ``samples = 64`` fields from
+    the exact posterior given the measurements and scores every sequence of ``depth``
+    moves by the oracle's rule on each, averaged, plus the best cell beyond the horizon
+    discounted by ``tail_discount = 0.9`` per step (docs/planners.md, "posterior").
 
 With N > 1 robots every planner decides sequentially in robot order: a robot treats the
 cells chosen by earlier robots this step as measured and never moves onto a cell held
@@ -34,7 +40,8 @@ Options (:func:`make`): ``seed`` (all); ``lengthscale``, ``sigma_f``, ``sigma_n`
 planners; when not given they are learned with :func:`deepig.gp.fit` on ``fit_fields``
 (default 32) fresh fields of the task, seeds from ``fit_seed`` (default
 :data:`deepig.gp.DEFAULT_FIT_SEED`), when the planner first meets a task); ``depth`` and
-``discount`` (oracle); ``num_threads`` (threads that decide for a batch of environments).
+``discount`` (oracle, posterior); ``samples`` and ``tail_discount`` (posterior);
+``num_threads`` (threads that decide for a batch of environments).
 
 The agent interface
 -------------------
@@ -84,6 +91,7 @@ _OPTIONS = {
     "gp_entropy": {"seed", "num_threads", "fit_fields", "fit_seed", *_GP_KEYS},
     "gp_mi": {"seed", "num_threads", "fit_fields", "fit_seed", *_GP_KEYS},
     "oracle": {"seed", "num_threads", "depth", "discount"},
+    "posterior": {"seed", "num_threads", "depth", "discount", "samples", "tail_discount"},
 }
 
 
@@ -123,6 +131,8 @@ _OPTION_CHECKS: dict[str, Any] = {
     "num_threads": lambda k, v: check_int(k, v, 1, 1024),
     "depth": lambda k, v: check_int(k, v, 1, 8),
     "discount": lambda k, v: check_float(k, v, 0.0, 1.0),
+    "samples": lambda k, v: check_int(k, v, 1, 4096),
+    "tail_discount": lambda k, v: check_float(k, v, 0.0, 1.0),
     "fit_fields": lambda k, v: check_int(k, v, 1, 100_000),
     "fit_seed": check_seed,
     "lengthscale": lambda k, v: check_float(k, v, 1e-3, 1e6),
@@ -197,7 +207,7 @@ class Planner:
             kwargs: dict[str, Any] = {}
             if "seed" in self._options:
                 kwargs["seed"] = int(self._options["seed"])
-            for k in ("depth", "discount"):
+            for k in ("depth", "discount", "samples", "tail_discount"):
                 if k in self._options:
                     kwargs[k] = self._options[k]
             hyper = self.hyperparameters(config)

@@ -14,6 +14,7 @@ std::unique_ptr<Planner> MakeMeander(const Config& config, const PlannerOptions&
 std::unique_ptr<Planner> MakeGpEntropy(const Config& config, const PlannerOptions& options);
 std::unique_ptr<Planner> MakeGpMi(const Config& config, const PlannerOptions& options);
 std::unique_ptr<Planner> MakeOracle(const Config& config, const PlannerOptions& options);
+std::unique_ptr<Planner> MakePosterior(const Config& config, const PlannerOptions& options);
 
 }  // namespace deepig::plan
 

@@ -164,9 +164,25 @@ int Planner::ArgmaxRandomTie(const double* score, const bool* allowed, int n) {
   return ties_[count == 1 ? 0 : static_cast<size_t>(rng_.UniformInt(0, count - 1))];
 }
 
+namespace {
+
+// The oracle's and the posterior's lookahead options.
+void CheckLookahead(const std::string& name, const PlannerOptions& options) {
+  if (options.depth < 1 || options.depth > 8) {
+    throw std::invalid_argument(name + " depth must be in 1..8, got " +
+                                std::to_string(options.depth));
+  }
+  if (!(options.discount > 0.0 && options.discount <= 1.0)) {
+    throw std::invalid_argument(name + " discount must be in (0, 1], got " +
+                                std::to_string(options.discount));
+  }
+}
+
+}  // namespace
+
 const std::vector<std::string>& PlannerNames() {
-  static const std::vector<std::string> names = {"random",     "smart_random", "meander",
-                                                 "gp_entropy", "gp_mi",        "oracle"};
+  static const std::vector<std::string> names = {"random", "smart_random", "meander",  "gp_entropy",
+                                                 "gp_mi",  "oracle",       "posterior"};
   return names;
 }
 
@@ -186,15 +202,20 @@ std::unique_ptr<Planner> MakePlanner(const std::string& name, const Config& conf
     return name == "gp_entropy" ? MakeGpEntropy(config, options) : MakeGpMi(config, options);
   }
   if (name == "oracle") {
-    if (options.depth < 1 || options.depth > 8) {
-      throw std::invalid_argument("oracle depth must be in 1..8, got " +
-                                  std::to_string(options.depth));
-    }
-    if (!(options.discount > 0.0 && options.discount <= 1.0)) {
-      throw std::invalid_argument("oracle discount must be in (0, 1], got " +
-                                  std::to_string(options.discount));
-    }
+    CheckLookahead(name, options);
     return MakeOracle(config, options);
+  }
+  if (name == "posterior") {
+    CheckLookahead(name, options);
+    if (options.samples < 1 || options.samples > 4096) {
+      throw std::invalid_argument("posterior samples must be in 1..4096, got " +
+                                  std::to_string(options.samples));
+    }
+    if (!(options.tail_discount >= 0.0 && options.tail_discount <= 1.0)) {
+      throw std::invalid_argument("posterior tail_discount must be in [0, 1], got " +
+                                  std::to_string(options.tail_discount));
+    }
+    return MakePosterior(config, options);
   }
   std::string known;
   for (const auto& n : PlannerNames()) known += (known.empty() ? "" : ", ") + n;

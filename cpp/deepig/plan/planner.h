@@ -1,5 +1,6 @@
 // Baseline decision-makers of the paper (Sec. V-B, V-C; behaviour spec, section
-// Baselines): random, smart_random, meander, gp_entropy, gp_mi, oracle.
+// Baselines): random, smart_random, meander, gp_entropy, gp_mi, oracle; and ours:
+// posterior (boxes only; docs/planners.md).
 //
 // A planner reads a World (positions, measurement counts, position history, the field
 // for the oracle, the config) and writes one action per robot. It keeps its own state
@@ -33,11 +34,13 @@
 namespace deepig::plan {
 
 struct PlannerOptions {
-  uint64_t seed = 0;      // tie-breaking and the random planners
-  bool has_gp = false;    // gp_entropy, gp_mi: hyperparameters are required
-  gp::Hyper gp;           // (learn them with gp::Fit on sample fields of the task)
-  int depth = 4;          // oracle lookahead (moves)
-  double discount = 0.9;  // oracle discount per move
+  uint64_t seed = 0;           // tie-breaking and the random planners
+  bool has_gp = false;         // gp_entropy, gp_mi: hyperparameters are required
+  gp::Hyper gp;                // (learn them with gp::Fit on sample fields of the task)
+  int depth = 4;               // oracle, posterior: lookahead (moves)
+  double discount = 0.9;       // oracle, posterior: discount per move
+  int samples = 64;            // posterior: fields drawn per decision
+  double tail_discount = 0.9;  // posterior: per cell beyond the lookahead (0: none)
 };
 
 // One candidate move of the robot that is deciding.
@@ -69,7 +72,7 @@ class Planner {
   // std::logic_error): the oracle's lookahead value of each move, 0 for a move that is
   // not free, and 0 for every move of a robot with no free move.
   void Act(const World& world, int* actions, double* scores = nullptr);
-  // Whether Act can write move scores (the oracle).
+  // Whether Act can write move scores (oracle, posterior).
   virtual bool scores_moves() const { return false; }
 
   const PlannerOptions& options() const { return options_; }

@@ -262,7 +262,7 @@ TEST(OracleTest, MovesOffTheGridScoreZero) {
   EXPECT_GT(scores[3], 0.0);
 }
 
-TEST(PlannerTest, OnlyTheOracleScoresItsMoves) {
+TEST(PlannerTest, OnlyTheLookaheadPlannersScoreTheirMoves) {
   const Config c = SmallConfig(5, 5, 2);
   World w(c);
   w.Reset(3);
@@ -271,7 +271,7 @@ TEST(PlannerTest, OnlyTheOracleScoresItsMoves) {
     auto p = Make(name, c);
     int a[2];
     double scores[2 * World::kNumActions];
-    EXPECT_EQ(p->scores_moves(), name == "oracle");
+    EXPECT_EQ(p->scores_moves(), name == "oracle" || name == "posterior");
     if (p->scores_moves()) {
       p->Act(w, a, scores);
       // Robot 1 decides after robot 0's choice, which it treats as measured.
@@ -285,6 +285,46 @@ TEST(PlannerTest, OnlyTheOracleScoresItsMoves) {
       EXPECT_NO_THROW(p->Act(w, a));
     }
   }
+}
+
+TEST(PosteriorTest, BeatsTheMeanderOnBoxes) {
+  // 10 x 10 boxes, one robot: the posterior planner, which sees only measurements,
+  // has a lower mean AUC than the meander and the smart random walk on the same
+  // episodes (RESULTS.md, section 29: about 0.76 of the meander's on 10 x 10).
+  Config c = SmallConfig(10, 10, 1);
+  c.generator = "boxes";
+  std::vector<uint64_t> seeds;
+  for (uint64_t s = 0; s < 40; ++s) seeds.push_back(500 + s);
+  PlannerOptions o;
+  o.seed = 1;
+  o.samples = 32;
+  auto mean_auc = [&](const std::string& name) {
+    auto p = MakePlanner(name, c, o);
+    const Evaluation e = Evaluate(c, *p, seeds, 2);
+    double sum = 0.0;
+    for (int i = 0; i < e.num_episodes; ++i) sum += e.auc[i];
+    return sum / e.num_episodes;
+  };
+  const double posterior = mean_auc("posterior");
+  EXPECT_LT(posterior, 0.9 * mean_auc("meander"));
+  EXPECT_LT(posterior, 0.8 * mean_auc("smart_random"));
+  EXPECT_GT(posterior, mean_auc("oracle"));
+}
+
+TEST(PosteriorTest, RefusesOtherTasksAndBadOptions) {
+  Config c = SmallConfig(6, 6, 1);
+  c.generator = "gaussian";
+  EXPECT_THROW(MakePlanner("posterior", c, PlannerOptions{}), std::invalid_argument);
+  c.generator = "boxes";
+  PlannerOptions o;
+  o.samples = 0;
+  EXPECT_THROW(MakePlanner("posterior", c, o), std::invalid_argument);
+  o = PlannerOptions{};
+  o.tail_discount = 1.5;
+  EXPECT_THROW(MakePlanner("posterior", c, o), std::invalid_argument);
+  o = PlannerOptions{};
+  o.depth = 9;
+  EXPECT_THROW(MakePlanner("posterior", c, o), std::invalid_argument);
 }
 
 TEST(SmartRandomTest, PrefersUnmeasuredCells) {

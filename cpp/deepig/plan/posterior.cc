@@ -1,0 +1,198 @@
+// posterior: sees only what the robots measured, as a learned agent does, and knows how
+// the boxes generator makes its fields (docs/planners.md, "posterior"). Each decision
+// draws `samples` fields from the exact posterior given the measurements
+// (plan/box_posterior.h) and scores every sequence of `depth` moves as the oracle does
+// on each of them (oracle.cc: the discounted NRMSE reductions, discount `discount`),
+// averaged over the samples, plus beyond the horizon
+//   discount^depth max_c tail_discount^d(end, c) g(c),
+// g(c) = the samples' mean NRMSE reduction of measuring cell c alone now, over the cells
+// c off the sequence (tail_discount 0: no tail). The robot takes the first move of the
+// best sequence, replanning every step; cells chosen this step by earlier robots count
+// as measured (planner.h). Where no sequence gains, it heads for the cell maximising
+// discount^(d - 1) g(c), as the oracle does. It scores its moves (Planner::Act): each
+// free first move's value above.
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+
+#include "deepig/plan/box_posterior.h"
+#include "deepig/plan/factories.h"
+
+namespace deepig::plan {
+
+namespace {
+
+constexpr int kDr[World::kNumActions] = {-1, 0, 1, 0};
+constexpr int kDc[World::kNumActions] = {0, -1, 0, 1};
+
+class PosteriorPlanner : public Planner {
+ public:
+  PosteriorPlanner(const Config& config, const PlannerOptions& options)
+      : Planner(options), config_(config), posterior_(config), phi_(config.phi) {}
+  const char* name() const override { return "posterior"; }
+  bool scores_moves() const override { return true; }
+  std::unique_ptr<Planner> Clone() const override {
+    return std::make_unique<PosteriorPlanner>(config_, options_);
+  }
+
+ protected:
+  int Choose(const World& world, int m, const Move* moves,
+             const std::vector<int>& chosen) override {
+    const Config& c = world.config();
+    rows_ = c.rows;
+    cols_ = c.cols;
+    const int n = c.num_cells();
+    const int k = options_.samples;
+    k_ = k;
+    const int* counts = world.estimate().counts().data();
+    posterior_.Condition(counts, world.estimate().values().data());
+
+    // gain_[v * k + s]: sample s's squared error at cell v while it is unmeasured.
+    known_.assign(static_cast<size_t>(n), 0);
+    for (int v = 0; v < n; ++v) known_[v] = counts[v] > 0;
+    for (int v : chosen) known_[v] = 1;
+    field_.resize(static_cast<size_t>(n));
+    gain_.resize(static_cast<size_t>(n) * k);
+    inv_norm_.assign(static_cast<size_t>(k), 0.0);
+    sse_.assign(static_cast<size_t>(k) * (options_.depth + 1), 0.0);
+    for (int s = 0; s < k; ++s) {
+      posterior_.Sample(&rng_, field_.data());
+      double norm = 0.0, sse = 0.0;
+      for (int v = 0; v < n; ++v) {
+        const double d2 = (field_[v] - phi_) * (field_[v] - phi_);
+        norm += d2;
+        const double g = known_[v] ? 0.0 : d2;
+        gain_[static_cast<size_t>(v) * k + s] = g;
+        sse += g;
+      }
+      inv_norm_[s] = norm > 0.0 ? 1.0 / norm : 0.0;
+      sse_[s] = sse;
+    }
+    e0_ = 0.0;
+    for (int s = 0; s < k; ++s) e0_ += std::sqrt(sse_[s] * inv_norm_[s]);
+    e0_ /= k;
+    // g(c): the mean NRMSE reduction of measuring c alone now.
+    cell_gain_.assign(static_cast<size_t>(n), 0.0);
+    for (int v = 0; v < n; ++v) {
+      if (known_[v]) continue;
+      double sum = 0.0;
+      const double* g = &gain_[static_cast<size_t>(v) * k];
+      for (int s = 0; s < k; ++s) {
+        sum += (std::sqrt(sse_[s]) - std::sqrt(std::max(sse_[s] - g[s], 0.0))) *
+               std::sqrt(inv_norm_[s]);
+      }
+      cell_gain_[v] = sum / k;
+    }
+    tail_pow_.resize(static_cast<size_t>(rows_ + cols_ + 1));
+    for (size_t d = 0; d < tail_pow_.size(); ++d) {
+      tail_pow_[d] = std::pow(options_.tail_discount, static_cast<double>(d));
+    }
+
+    double score[World::kNumActions];
+    bool ok[World::kNumActions];
+    double best = -std::numeric_limits<double>::infinity();
+    path_.clear();
+    for (int a = 0; a < World::kNumActions; ++a) {
+      ok[a] = moves[a].on_grid && moves[a].free;
+      score[a] = -std::numeric_limits<double>::infinity();
+      if (!ok[a]) continue;
+      score[a] = Search(moves[a].target, 1, e0_);
+      best = std::max(best, score[a]);
+    }
+    if (move_scores_ != nullptr) {
+      for (int a = 0; a < World::kNumActions; ++a) move_scores_[a] = ok[a] ? score[a] : 0.0;
+    }
+    if (best > 1e-12) return ArgmaxRandomTie(score, ok, World::kNumActions);
+
+    // Nothing to gain within the horizon: head for the best discounted single cell.
+    const Cell& p = world.positions()[m];
+    cell_score_.assign(static_cast<size_t>(n), 0.0);
+    if (cell_ok_size_ < n) {
+      cell_ok_ = std::make_unique<bool[]>(static_cast<size_t>(n));
+      cell_ok_size_ = n;
+    }
+    std::fill_n(cell_ok_.get(), n, false);
+    bool any = false;
+    for (int v = 0; v < n; ++v) {
+      const int d = std::abs(v / cols_ - p.row) + std::abs(v % cols_ - p.col);
+      if (d == 0) continue;
+      cell_score_[v] = std::pow(options_.discount, d - 1) * cell_gain_[v];
+      cell_ok_[v] = true;
+      any = any || cell_gain_[v] > 1e-15;
+    }
+    if (!any) return ArgmaxRandomTie(score, ok, World::kNumActions);
+    const int goal = ArgmaxRandomTie(cell_score_.data(), cell_ok_.get(), n);
+    const Cell g{goal / cols_, goal % cols_};
+    const int here = std::abs(g.row - p.row) + std::abs(g.col - p.col);
+    double closer[World::kNumActions];
+    for (int a = 0; a < World::kNumActions; ++a) {
+      const Cell& t = moves[a].target;
+      closer[a] = (std::abs(g.row - t.row) + std::abs(g.col - t.col)) < here ? 1.0 : 0.0;
+    }
+    return ArgmaxRandomTie(closer, ok, World::kNumActions);
+  }
+
+ private:
+  // Value of moving onto `at` as move `step` (1-based) of a sequence and the best
+  // continuation; e_prev: the samples' mean NRMSE before this move. sse_ row step - 1
+  // holds each sample's SSE before it; row step receives the SSE after it.
+  double Search(const Cell& at, int step, double e_prev) {
+    const int cell = at.row * cols_ + at.col;
+    const double* before = &sse_[static_cast<size_t>(step - 1) * k_];
+    double* after = &sse_[static_cast<size_t>(step) * k_];
+    const bool fresh = !known_[cell] && std::find(path_.begin(), path_.end(), cell) == path_.end();
+    double e = e_prev;
+    if (fresh) {
+      const double* g = &gain_[static_cast<size_t>(cell) * k_];
+      double sum = 0.0;
+      for (int s = 0; s < k_; ++s) {
+        after[s] = std::max(before[s] - g[s], 0.0);
+        sum += std::sqrt(after[s] * inv_norm_[s]);
+      }
+      e = sum / k_;
+    } else {
+      std::copy(before, before + k_, after);
+    }
+    path_.push_back(cell);
+    double rest = 0.0;
+    if (step < options_.depth) {
+      bool any = false;
+      for (int a = 0; a < World::kNumActions; ++a) {
+        const int r = at.row + kDr[a], cc = at.col + kDc[a];
+        if (r < 0 || r >= rows_ || cc < 0 || cc >= cols_) continue;
+        const double v = Search({r, cc}, step + 1, e);
+        if (!any || v > rest) rest = v;
+        any = true;
+      }
+    } else if (options_.tail_discount > 0.0) {
+      for (int v = 0; v < rows_ * cols_; ++v) {
+        if (cell_gain_[v] <= 0.0) continue;
+        if (std::find(path_.begin(), path_.end(), v) != path_.end()) continue;
+        const int d = std::abs(v / cols_ - at.row) + std::abs(v % cols_ - at.col);
+        rest = std::max(rest, tail_pow_[d] * cell_gain_[v]);
+      }
+    }
+    path_.pop_back();
+    return (e_prev - e) + options_.discount * rest;
+  }
+
+  Config config_;
+  BoxPosterior posterior_;
+  double phi_;
+  int rows_ = 0, cols_ = 0, k_ = 0;
+  double e0_ = 0.0;
+  std::vector<char> known_;
+  std::vector<double> field_, gain_, inv_norm_, sse_, cell_gain_, tail_pow_, cell_score_;
+  std::unique_ptr<bool[]> cell_ok_;
+  int cell_ok_size_ = 0;
+  std::vector<int> path_;
+};
+
+}  // namespace
+
+std::unique_ptr<Planner> MakePosterior(const Config& config, const PlannerOptions& options) {
+  return std::make_unique<PosteriorPlanner>(config, options);
+}
+
+}  // namespace deepig::plan

@@ -220,3 +220,39 @@ def test_bad_planner_options():
         world = deepig.World(deepig.make_config(rows=6))
         world.reset(1)
         core.act(world)
+
+
+def test_posterior_sees_only_measurements_and_beats_the_meander():
+    # Two worlds with the same measurements and different unmeasured cells: the
+    # posterior planner (which reads only counts and measured values) makes the same
+    # move from the same seed, where the oracle (which reads the field) does not.
+    a = np.zeros((6, 6))
+    b = np.zeros((6, 6))
+    b[0, 3:6] = 3.0  # a box to the right, out of sight
+    a[3:6, 0] = 3.0  # a box below, out of sight
+    moves = {}
+    for name in ("posterior", "oracle"):
+        moves[name] = [int(_act(planners.make(name, seed=4), _world(6, 6, f))[0]) for f in (a, b)]
+    assert moves["posterior"][0] == moves["posterior"][1]
+    assert moves["oracle"] == [DOWN, RIGHT]
+    # Over the same 60 boxes episodes it has a lower mean AUC than the meander.
+    seeds = range(2_000, 2_060)
+    post = planners.make("posterior", samples=32, seed=1).evaluate(seeds)["auc"].mean()
+    meander = planners.make("meander").evaluate(seeds)["auc"].mean()
+    assert post < 0.9 * meander
+
+
+def test_posterior_options_and_tasks():
+    assert "posterior" in planners.NAMES and "posterior" in planners.BOXES_ONLY
+    p = planners.make("posterior", samples=8, tail_discount=0.0, depth=2, discount=0.8)
+    assert p.evaluate([1, 2])["auc"].shape == (2,)
+    with pytest.raises(ValueError, match="samples"):
+        planners.make("posterior", samples=0)
+    with pytest.raises(ValueError, match="tail_discount"):
+        planners.make("posterior", tail_discount=1.5)
+    with pytest.raises(ValueError, match="takes no option"):
+        planners.make("oracle", samples=4)
+    with pytest.raises(ValueError, match="boxes"):
+        planners.make("posterior").evaluate([1], generator="gaussian")
+    with pytest.raises(ValueError, match="noise_std"):
+        planners.make("posterior").evaluate([1], noise_std=0.1)

@@ -267,6 +267,7 @@ def test_cli_train_writes_outputs(tmp_path):
             "--planners",
             "random",
             "meander",
+            "posterior",
         ],
         capture_output=True,
         text=True,
@@ -274,6 +275,9 @@ def test_cli_train_writes_outputs(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert "| meander |" in r.stdout
+    # The boxes-only planner has a number for boxes and none for the Gaussian fields.
+    row = next(line for line in r.stdout.splitlines() if line.startswith("| posterior |"))
+    assert "+-" in row.split("|")[2] and "n/a (boxes only)" in row.split("|")[3]
 
 
 def test_bad_trainer_options():

@@ -256,6 +256,9 @@ def _baselines(args: argparse.Namespace) -> int:
     for name in args.planners:
         cells = []
         for task in args.task:
+            if name in planners.BOXES_ONLY and task != "boxes":
+                cells.append("n/a (boxes only)")
+                continue
             r = planners.make(name, seed=0).evaluate(seeds, generator=task, num_robots=args.robots)
             auc = np.asarray(r["auc"])
             cells.append(f"{auc.mean():.1f} +- {auc.std():.1f}")
@@ -482,7 +485,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         "--imitation-teacher",
         choices=IMITATION_TEACHERS,
         default=None,
-        help="the planner --imitation-coef imitates (default oracle, which reads the true field)",
+        help="the planner --imitation-coef imitates (default oracle, which reads the true field; "
+        "posterior sees only the measurements, boxes only)",
     )
     t.add_argument(
         "--hidden",

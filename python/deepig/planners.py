@@ -80,8 +80,10 @@ from deepig.config import config_dict, make_config
 from deepig.datasets import fingerprint
 from deepig.vector import VecEnv
 
-#: Every planner name, in the paper's order.
+#: Every planner name, in the paper's order (ours last).
 NAMES: tuple[str, ...] = tuple(_core.PLANNER_NAMES)
+#: The planners that model the boxes generator and refuse other tasks.
+BOXES_ONLY: tuple[str, ...] = ("posterior",)
 
 _GP_KEYS = ("lengthscale", "sigma_f", "sigma_n")
 _OPTIONS = {

@@ -11,7 +11,8 @@
 namespace deepig::a3c {
 
 const std::vector<std::string>& TeacherNames() {
-  static const std::vector<std::string> names = {"oracle", "meander", "smart_random", "random"};
+  static const std::vector<std::string> names = {"oracle", "posterior", "meander", "smart_random",
+                                                 "random"};
   return names;
 }
 

@@ -84,6 +84,8 @@ class PosteriorPlanner : public Planner {
       }
       cell_gain_[v] = sum / k;
     }
+    ++stamp_;  // the tail bests of the last decision are stale
+    tail_.resize(static_cast<size_t>(n));
     tail_pow_.resize(static_cast<size_t>(rows_ + cols_ + 1));
     for (size_t d = 0; d < tail_pow_.size(); ++d) {
       tail_pow_[d] = std::pow(options_.tail_discount, static_cast<double>(d));
@@ -166,15 +168,49 @@ class PosteriorPlanner : public Planner {
         any = true;
       }
     } else if (options_.tail_discount > 0.0) {
-      for (int v = 0; v < rows_ * cols_; ++v) {
-        if (cell_gain_[v] <= 0.0) continue;
-        if (std::find(path_.begin(), path_.end(), v) != path_.end()) continue;
-        const int d = std::abs(v / cols_ - at.row) + std::abs(v % cols_ - at.col);
-        rest = std::max(rest, tail_pow_[d] * cell_gain_[v]);
+      // The best tail cell off the path: among the end cell's depth + 1 best (the path
+      // holds at most depth cells), the first not on it.
+      const TailBest& top = Tail(at);
+      for (int i = 0; i < top.size; ++i) {
+        if (std::find(path_.begin(), path_.end(), top.cell[i]) == path_.end()) {
+          rest = top.value[i];
+          break;
+        }
       }
     }
     path_.pop_back();
     return (e_prev - e) + options_.discount * rest;
+  }
+
+  // The kMaxTail best cells by tail_discount^d(end, c) g(c) from one end cell,
+  // descending (cells with g(c) > 0 only).
+  static constexpr int kMaxTail = 9;  // depth (<= 8) + 1
+  struct TailBest {
+    int stamp = -1;
+    int size = 0;
+    int cell[kMaxTail];
+    double value[kMaxTail];
+  };
+  const TailBest& Tail(const Cell& end) {
+    TailBest& top = tail_[static_cast<size_t>(end.row * cols_ + end.col)];
+    if (top.stamp == stamp_) return top;
+    top.stamp = stamp_;
+    top.size = 0;
+    const int keep = options_.depth + 1;
+    for (int v = 0; v < rows_ * cols_; ++v) {
+      if (cell_gain_[v] <= 0.0) continue;
+      const int d = std::abs(v / cols_ - end.row) + std::abs(v % cols_ - end.col);
+      const double x = tail_pow_[d] * cell_gain_[v];
+      if (top.size == keep && x <= top.value[keep - 1]) continue;
+      int i = top.size < keep ? top.size++ : keep - 1;
+      for (; i > 0 && top.value[i - 1] < x; --i) {
+        top.value[i] = top.value[i - 1];
+        top.cell[i] = top.cell[i - 1];
+      }
+      top.value[i] = x;
+      top.cell[i] = v;
+    }
+    return top;
   }
 
   Config config_;
@@ -187,6 +223,8 @@ class PosteriorPlanner : public Planner {
   std::unique_ptr<bool[]> cell_ok_;
   int cell_ok_size_ = 0;
   std::vector<int> path_;
+  std::vector<TailBest> tail_;
+  int stamp_ = 0;
 };
 
 }  // namespace

@@ -1,7 +1,7 @@
 """A planner that sees only what the robot measured and samples the boxes it implies.
 
-    python tools/posterior_planner.py --episodes 1000 --samples 32 --depth 4 \
-        --seed 18000000000 --out docs/results/s18/posterior.json
+    python tools/posterior_planner.py --episodes 1000 --samples 32 64 128 256 \
+        --seed 18000000000 --numpy-episodes 300 --out docs/results/s18
 
 How well can a robot do that sees only what it measured, as the learned agent does, but
 reasons exactly about how the boxes task makes its fields (RESULTS.md, section 29)?
@@ -19,11 +19,17 @@ reasons exactly about how the boxes task makes its fields (RESULTS.md, section 2
 * **The plan** (:func:`posterior_act`): the oracle's lookahead (``cpp/deepig/plan/
   oracle.cc``: every sequence of ``depth`` moves, scored by the discounted NRMSE
   reductions) on each of ``samples`` sampled fields, averaged; the robot takes the
-  first move of the best average, replanning every step. Where no sequence gains on
-  any sample, it heads for the cell of the largest expected gain discounted by distance.
+  first move of the best average, replanning every step. Beyond the horizon each
+  sequence adds ``discount^depth`` times the best cell off it, its samples' mean NRMSE
+  reduction discounted by ``tail_discount`` per step from the sequence's end. Where no
+  sequence gains on any sample, it heads for the cell of the largest expected gain
+  discounted by distance.
 
-Prints its AUC against the meander, the oracle and ``--agent`` on the same episodes
-(seeds from ``--seed``), with the paired difference per episode.
+The planner itself is C++ (``deepig.planners.make("posterior")``, docs/semantics.md's
+baselines); this module's NumPy version is its prototype and an independent check of it
+(``--numpy-episodes``). Prints each one's AUC against the meander, the oracle and
+``--agent`` on the same episodes (seeds from ``--seed``), with the paired difference per
+episode; ``--out`` writes ``posterior.json`` and the NRMSE curves.
 """
 
 from __future__ import annotations
@@ -35,10 +41,12 @@ from pathlib import Path
 from typing import Optional
 
 import deepig
+import deepig.plots
 import numpy as np
 from compare_agents import paired, save_summary
 from deepig import _core
 from deepig.datasets import task_fields
+from deepig.evaluate import MethodResult
 from informed_planners import DC, DR, Act, run
 
 #: Measured values closer than this are one box's height (measurements are noise-free).
@@ -93,8 +101,9 @@ class BoxPosterior:
                 raise ValueError(f"no box of height {h} fits the measurements")
             seen.append((h, w / w.sum()))
         # An unseen box: its height interval (between the seen heights) sets what it avoids.
-        cuts = np.concatenate([[self.h_lo], heights[(heights > self.h_lo) & (heights < self.h_hi)],
-                               [self.h_hi]])
+        cuts = np.concatenate(
+            [[self.h_lo], heights[(heights > self.h_lo) & (heights < self.h_hi)], [self.h_hi]]
+        )
         span = self.h_hi - self.h_lo
         intervals = []
         for lo, hi in zip(cuts[:-1], cuts[1:]):
@@ -108,8 +117,12 @@ class BoxPosterior:
         if len(ns) == 0:
             raise ValueError("more box heights measured than the generator makes")
         logw = np.array(
-            [math.lgamma(n + 1) - math.lgamma(n - n_seen + 1)
-             + (n - n_seen) * math.log(max(q, 1e-300)) for n in ns]
+            [
+                math.lgamma(n + 1)
+                - math.lgamma(n - n_seen + 1)
+                + (n - n_seen) * math.log(max(q, 1e-300))
+                for n in ns
+            ]
         )
         pn = np.exp(logw - logw.max())
         pn /= pn.sum()
@@ -147,8 +160,14 @@ def _paths(depth: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def posterior_act(
-    post: BoxPosterior, config: _core.Config, samples: int, depth: int, discount: float,
-    seed: int, tail: str = "none", tail_discount: float = 0.9
+    post: BoxPosterior,
+    config: _core.Config,
+    samples: int,
+    depth: int,
+    discount: float,
+    seed: int,
+    tail: str = "none",
+    tail_discount: float = 0.9,
 ) -> Act:
     """The sampled-posterior lookahead (module doc) as a one-robot rule."""
     rows, cols, phi = config.rows, config.cols, config.phi
@@ -172,23 +191,32 @@ def posterior_act(
         sse = sse0[:, None, None] - np.cumsum(g, axis=2)
         e = np.sqrt(np.maximum(sse, 0.0) / norm[:, None, None])
         e_prev = np.concatenate(
-            [np.broadcast_to(np.sqrt(sse0 / norm)[:, None, None], (len(fields), e.shape[1], 1)),
-             e[:, :, :-1]], axis=2)
+            [
+                np.broadcast_to(np.sqrt(sse0 / norm)[:, None, None], (len(fields), e.shape[1], 1)),
+                e[:, :, :-1],
+            ],
+            axis=2,
+        )
         value = ((e_prev - e) * disc).sum(axis=2).mean(axis=0)  # (paths,)
         if tail != "none":
             # Beyond the horizon: each cell's expected NRMSE gain, discounted by its
             # distance from the path's end (the best cell, or all of them summed).
-            cell_gain = ((np.sqrt(sse0)[:, None] - np.sqrt(np.maximum(sse0[:, None] - gain, 0)))
-                         / np.sqrt(norm)[:, None]).mean(axis=0)
+            cell_gain = (
+                (np.sqrt(sse0)[:, None] - np.sqrt(np.maximum(sse0[:, None] - gain, 0)))
+                / np.sqrt(norm)[:, None]
+            ).mean(axis=0)
             ends = cells[on][:, -1]
             touched = np.zeros((len(ends), rows * cols), dtype=bool)
             np.put_along_axis(touched, cells[on], True, axis=1)
             w = tail_discount ** dist[ends] * ~touched * cell_gain[None]
             t = w.max(axis=1) if tail == "max" else w.sum(axis=1)
-            value = value + discount ** depth * t
+            value = value + discount**depth * t
         firsts = np.flatnonzero(on)
-        move_of = (np.argmax(np.stack([dr[:, 0] == DR[a] for a in range(4)])
-                             & np.stack([dc[:, 0] == DC[a] for a in range(4)]), axis=0))
+        move_of = np.argmax(
+            np.stack([dr[:, 0] == DR[a] for a in range(4)])
+            & np.stack([dc[:, 0] == DC[a] for a in range(4)]),
+            axis=0,
+        )
         best = np.full(4, -np.inf)
         for p, v in zip(firsts, value):
             best[move_of[p]] = max(best[move_of[p]], v)
@@ -212,42 +240,93 @@ def posterior_act(
 def main(argv: Optional[list[str]] = None) -> None:
     """Command line: see the module doc."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--episodes", type=int, default=200)
+    ap.add_argument("--episodes", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=18_000_000_000)
     ap.add_argument("--agent", default="pretrained:boxes-n1")
-    ap.add_argument("--samples", type=int, nargs="+", default=[32])
+    ap.add_argument("--samples", type=int, nargs="+", default=[32, 64, 128])
     ap.add_argument("--depth", type=int, default=4)
     ap.add_argument("--discount", type=float, default=0.9)
-    ap.add_argument("--tail", choices=["none", "max", "sum"], default="none")
     ap.add_argument("--tail-discount", type=float, default=0.9)
-    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument(
+        "--numpy-episodes",
+        type=int,
+        default=0,
+        help="also run this NumPy prototype (64 samples) on the first N episodes",
+    )
+    ap.add_argument("--out", type=Path, default=None, help="a folder: JSON and NRMSE figure")
     args = ap.parse_args(argv)
 
     config = deepig.make_config(**task_fields("boxes"), num_robots=1)
-    post = BoxPosterior(config)
-    ev = deepig.evaluate(
-        {"agent": args.agent, "meander": "meander", "oracle": "oracle"},
-        task="boxes", robots=1, episodes=args.episodes, seed=args.seed,
-    )
+    methods: dict[str, object] = {"agent": args.agent, "meander": "meander", "oracle": "oracle"}
     for k in args.samples:
-        label = (f"posterior (samples {k}, depth {args.depth}, discount {args.discount}, "
-                 f"tail {args.tail} {args.tail_discount})")
-        act = posterior_act(post, config, k, args.depth, args.discount, seed=args.seed,
-                            tail=args.tail, tail_discount=args.tail_discount)
-        ev.methods[label] = run(label, act, config, args.episodes, args.seed)
-        print(f"{label}: {ev.methods[label].seconds:.0f} s", flush=True)
-    meander = ev["meander"].auc_mean
-    agent = ev["agent"].auc
+        methods[f"posterior ({k} samples)"] = deepig.planners.make(
+            "posterior",
+            samples=k,
+            depth=args.depth,
+            discount=args.discount,
+            tail_discount=args.tail_discount,
+            seed=1,
+        )
+    ev = deepig.evaluate(methods, task="boxes", robots=1, episodes=args.episodes, seed=args.seed)
     rows = []
-    for label, m in ev.methods.items():
+
+    def report(label: str, m: MethodResult, agent: np.ndarray, meander: float) -> None:
         diff = paired(m.auc, agent) if label != "agent" else (0.0, 0.0)
         lo, hi = m.auc_ci95
-        rows.append({"method": label, "auc": m.auc_mean, "ci95": [lo, hi],
-                     "ratio_to_meander": m.auc_mean / meander, "paired_to_agent": diff})
-        print(f"{label:48s} AUC {m.auc_mean:6.2f} [{lo:.2f}, {hi:.2f}]  / meander "
-              f"{m.auc_mean / meander:.3f}  vs agent {diff[0]:+.2f} ± {diff[1]:.2f}", flush=True)
-    save_summary(args.out, {"episodes": args.episodes, "seed": args.seed, "agent": args.agent,
-                            "depth": args.depth, "discount": args.discount, "methods": rows})
+        rows.append(
+            {
+                "method": label,
+                "episodes": len(m.auc),
+                "auc": m.auc_mean,
+                "ci95": [lo, hi],
+                "ratio_to_meander": m.auc_mean / meander,
+                "paired_to_agent": diff,
+                "seconds": m.seconds,
+            }
+        )
+        print(
+            f"{label:34s} {len(m.auc):5d} ep  AUC {m.auc_mean:6.2f} [{lo:.2f}, {hi:.2f}]  "
+            f"/ meander {m.auc_mean / meander:.3f}  vs agent {diff[0]:+.2f} ± {diff[1]:.2f}",
+            flush=True,
+        )
+
+    for label, m in ev.methods.items():
+        report(label, m, ev["agent"].auc, ev["meander"].auc_mean)
+    if args.numpy_episodes > 0:
+        n = args.numpy_episodes
+        post = BoxPosterior(config)
+        act = posterior_act(
+            post,
+            config,
+            64,
+            args.depth,
+            args.discount,
+            seed=args.seed,
+            tail="max",
+            tail_discount=args.tail_discount,
+        )
+        m = run("numpy prototype (64 samples)", act, config, n, args.seed)
+        report(m.name, m, ev["agent"].auc[:n], float(ev["meander"].auc[:n].mean()))
+    if args.out is not None:
+        save_summary(
+            args.out / "posterior.json",
+            {
+                "episodes": args.episodes,
+                "seed": args.seed,
+                "agent": args.agent,
+                "depth": args.depth,
+                "discount": args.discount,
+                "tail_discount": args.tail_discount,
+                "methods": rows,
+            },
+        )
+        deepig.plots.plot_nrmse(
+            ev,
+            args.out / "posterior_nrmse.png",
+            title=f"boxes, one robot, {args.episodes} fresh episodes",
+            band=False,
+        )
+        print(f"wrote {args.out / 'posterior_nrmse.png'}")
 
 
 if __name__ == "__main__":

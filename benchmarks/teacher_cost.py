@@ -2,13 +2,15 @@
 
 Teacher-guided training (`imitation_coef`, docs/training.md "Learning from a teacher")
 runs a planner on every world the learner steps; the oracle searches 4^4 move sequences
-per robot-step. Same task and protocol as benchmarks/trainer_throughput.py (boxes, 10x10,
+per robot-step, the posterior planner 64 sampled fields and as many sequences on each.
+Same task and protocol as benchmarks/trainer_throughput.py (boxes, 10x10,
 one robot, 42x42 observations, 2 worker threads, 8 units each, no evaluations) with the
 tuned preset's egocentric view, in --rounds interleaved rounds (without, then with, then
 with, then without, ...) of --seconds each; the table gives each one's median round and
 the median of the per-round ratios.
 
-    python benchmarks/teacher_cost.py [--teacher oracle] [--seconds 20] [--rounds 3] [--markdown]
+    python benchmarks/teacher_cost.py [--teacher oracle|posterior] [--seconds 20] [--rounds 3] \
+        [--markdown]
 """
 
 from __future__ import annotations
@@ -28,7 +30,9 @@ def main() -> None:
     """Command line: ``--teacher``, ``--seconds``, ``--rounds``, ``--units``, ``--markdown``."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument(
-        "--teacher", default="oracle", choices=["oracle", "meander", "smart_random", "random"]
+        "--teacher",
+        default="oracle",
+        choices=["oracle", "posterior", "meander", "smart_random", "random"],
     )
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--rounds", type=int, default=3)

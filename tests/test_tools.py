@@ -14,6 +14,8 @@ from deepig import _core
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
 import greedy_returns  # noqa: E402
 import informed_planners  # noqa: E402
+import posterior_planner  # noqa: E402
+import teacher_agreement  # noqa: E402
 from average_weights import average  # noqa: E402
 
 
@@ -339,3 +341,33 @@ def test_greedy_returns_agree_with_the_evaluator_and_with_their_definitions():
     assert np.all(paid["mean_return"] > paid["reward"])
     with pytest.raises(ValueError, match="auc_weighted_reward"):
         greedy_returns.rollouts(agent, 1, 11, 0.9, True, {"auc_weighted_reward": True})
+
+
+def test_numpy_posterior_keeps_measurements_and_spans_a_seen_box():
+    # The NumPy prototype of the posterior planner's sampler (the C++ one is checked
+    # against rejection from the generator in box_posterior_test): two cells at one
+    # height imply a box over the cells between them, stopping above a floor cell.
+    config = deepig.make_config(generator="boxes", num_robots=1)
+    post = posterior_planner.BoxPosterior(config)
+    meas = np.zeros(100, dtype=bool)
+    vals = np.zeros(100)
+    meas[[22, 24, 33]] = True
+    vals[[22, 24]] = 3.0
+    fields = post.sample(meas, vals, 200, np.random.default_rng(0))
+    assert (fields[:, 23] >= 3.0).all() and (fields[:, 33] == 0.0).all()
+    assert (fields[:, 22] == 3.0).all() and (fields >= 0).all()
+    # With nothing measured its cells are boxes about as often as the generator's.
+    prior = post.sample(np.zeros(100, dtype=bool), np.zeros(100), 3000, np.random.default_rng(1))
+    world = _core.World(config)
+    made = []
+    for i in range(3000):
+        world.reset(40_000 + i)
+        made.append(np.asarray(world.field).ravel() > 0)
+    assert abs((prior > 0).mean() - np.mean(made)) < 0.01
+
+
+def test_teacher_agreement_of_a_deterministic_planner_is_one():
+    states, self_agree, agree = teacher_agreement.agreement(
+        "pretrained:boxes-n1", "meander", 64, 2, 5
+    )
+    assert states > 100 and self_agree == 1.0 and 0.0 <= agree < 1.0

@@ -110,8 +110,12 @@ def test_bad_imitation_options_are_refused_by_name() -> None:
     with pytest.raises((TypeError, ValueError), match="imitation_teacher"):
         deepig.Trainer(agent_steps=100, imitation_teacher=3, **SMALL)
     # A teacher other than the default needs the term that it teaches.
-    with pytest.raises(ValueError, match="imitation_teacher.*needs imitation_coef > 0"):
+    with pytest.raises(ValueError, match="imitation_teacher.*needs one of them > 0"):
         deepig.Trainer(agent_steps=100, imitation_teacher="meander", **SMALL)
+    # The posterior planner scores its moves, so it can teach through the value term
+    # alone.
+    deepig.Trainer(agent_steps=100, imitation_teacher="posterior", teacher_value_coef=1.0,
+                   **SMALL)
 
 
 def test_the_teacher_preset_is_tuned_with_the_oracle_and_resumes_with_it(tmp_path) -> None:
@@ -167,7 +171,7 @@ def test_the_value_term_reaches_the_trainer_and_changes_what_it_learns() -> None
 
 
 def test_the_value_term_needs_the_oracle() -> None:
-    with pytest.raises(ValueError, match="teacher_value_coef.*needs imitation_teacher='oracle'"):
+    with pytest.raises(ValueError, match="teacher_value_coef.*needs imitation_teacher 'oracle'"):
         deepig.Trainer(agent_steps=100, teacher_value_coef=1.0, imitation_coef=1.0,
                        imitation_teacher="meander", **SMALL)
     with pytest.raises(ValueError, match=r"teacher_value_coef.*\[0, 10000\]"):

@@ -13,7 +13,8 @@
 // for every robot-step: the cross-entropy between the teacher's move and the policy.
 //
 // A second term learns from what each move is worth to the teacher rather than from its
-// one move (teacher_value_coef; only the oracle scores its moves, plan/planner.h):
+// one move (teacher_value_coef; the oracle and the posterior planner score their moves,
+// plan/planner.h):
 //   teacher_value_coef * (max_a Q(a) - sum_a pi(a | s) Q(a)),
 // Q(a) being the oracle's lookahead value of move a on the true field. It is the
 // policy's expected regret under the teacher's values, and its gradient is the

@@ -156,15 +156,17 @@ void TrainerConfig::ValidateRollout() const {
   RequireInRange("imitation_coef", imitation_coef, 0.0, kMaxImitationCoef);
   CheckTeacherName(imitation_teacher);  // throws naming imitation_teacher
   // A teacher other than the default ("oracle") names the teacher of a term that is on.
-  if (imitation_teacher != "oracle" && !(imitation_coef > 0)) {
-    Fail("imitation_teacher", "is the teacher of imitation_coef, so '" + imitation_teacher +
-                                  "' needs imitation_coef > 0");
-  }
   RequireInRange("teacher_value_coef", teacher_value_coef, 0.0, kMaxTeacherValueCoef);
-  if (teacher_value_coef > 0 && imitation_teacher != "oracle") {
+  const bool scores = imitation_teacher == "oracle" || imitation_teacher == "posterior";
+  if (imitation_teacher != "oracle" && !(imitation_coef > 0) &&
+      !(scores && teacher_value_coef > 0)) {
+    Fail("imitation_teacher", "is the teacher of imitation_coef or teacher_value_coef, so '" +
+                                  imitation_teacher + "' needs one of them > 0");
+  }
+  if (teacher_value_coef > 0 && !scores) {
     Fail("teacher_value_coef",
-         "learns from the oracle's move values, so it needs "
-         "imitation_teacher='oracle' (the teacher that scores its moves)");
+         "learns from the teacher's move values, so it needs imitation_teacher 'oracle' or "
+         "'posterior' (the teachers that score their moves)");
   }
   if (units_per_thread < 1 || units_per_thread > 4096)
     Fail("units_per_thread", "must be in [1, 4096]");

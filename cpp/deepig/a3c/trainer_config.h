@@ -70,8 +70,8 @@ struct TrainerConfig {
   std::string imitation_teacher = "oracle";
   // The teacher's move values instead of (or beside) its move (imitation.h,
   // TeacherValueTerm): each robot-step adds teacher_value_coef * the policy's expected
-  // regret under the oracle's lookahead values. Needs imitation_teacher "oracle", the
-  // teacher that scores its moves. 0: off.
+  // regret under the teacher's lookahead values. Needs imitation_teacher "oracle" or
+  // "posterior", the teachers that score their moves. 0: off.
   double teacher_value_coef = 0.0;
   int threads = 2;           // worker threads
   int units_per_thread = 8;  // basic units (environments) each thread steps together (the study's)

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
+#include <string>
 
 namespace deepig::plan {
 
@@ -39,6 +41,17 @@ BoxPosterior::BoxPosterior(const Config& config) : rows_(config.rows), cols_(con
   const int hi_h = std::max(lo_h, ScaledSide(config.box_side_max, sr, rows_));
   const int lo_w = ScaledSide(config.box_side_min, sc, cols_);
   const int hi_w = std::max(lo_w, ScaledSide(config.box_side_max, sc, cols_));
+  double placements_h = 0.0, placements_w = 0.0;
+  for (int h = lo_h; h <= hi_h; ++h) placements_h += rows_ - h + 1;
+  for (int w = lo_w; w <= hi_w; ++w) placements_w += cols_ - w + 1;
+  if (placements_h * placements_w > kMaxRects) {
+    throw std::invalid_argument("planner 'posterior' enumerates every box placement: " +
+                                std::to_string(static_cast<int64_t>(placements_h * placements_w)) +
+                                " for this " + std::to_string(rows_) + "x" + std::to_string(cols_) +
+                                " grid and its box sides, more than its limit " +
+                                std::to_string(kMaxRects) +
+                                " (square grids up to 36x36 with the default sides)");
+  }
   const double sides = static_cast<double>(hi_h - lo_h + 1) * (hi_w - lo_w + 1);
   for (int h = lo_h; h <= hi_h; ++h) {
     for (int w = lo_w; w <= hi_w; ++w) {

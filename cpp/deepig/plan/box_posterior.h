@@ -28,7 +28,11 @@ namespace deepig::plan {
 
 class BoxPosterior {
  public:
-  // Throws std::invalid_argument unless config's generator is boxes with noise_std 0.
+  // The most box placements (rectangles) enumerated: each decision scans them all.
+  static constexpr int kMaxRects = 100'000;
+
+  // Throws std::invalid_argument unless config's generator is boxes with noise_std 0,
+  // and for a grid with more than kMaxRects box placements.
   explicit BoxPosterior(const Config& config);
 
   // Conditions on the measured cells: counts[v] > 0 marks cell v (row-major) measured

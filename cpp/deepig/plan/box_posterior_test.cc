@@ -78,6 +78,10 @@ TEST(BoxPosteriorTest, RefusesOtherGeneratorsAndNoise) {
   c.noise_std = 0.1;
   EXPECT_THROW(BoxPosterior{c}, std::invalid_argument);
   EXPECT_THROW(BoxPosterior(Boxes(6, 6)).Sample(nullptr, nullptr), std::logic_error);
+  // 50 x 50 scales the sides to 5..20: 616^2 placements, more than the limit.
+  EXPECT_THROW(BoxPosterior{Boxes(50, 50)}, std::invalid_argument);
+  EXPECT_NO_THROW(BoxPosterior{Boxes(36, 36)});
+  EXPECT_THROW(BoxPosterior{Boxes(37, 37)}, std::invalid_argument);
 }
 
 TEST(BoxPosteriorTest, CountsTheGeneratorsRectangles) {

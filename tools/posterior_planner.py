@@ -168,8 +168,13 @@ def posterior_act(
     seed: int,
     tail: str = "none",
     tail_discount: float = 0.9,
+    scale_blind: Optional[float] = None,
 ) -> Act:
-    """The sampled-posterior lookahead (module doc) as a one-robot rule."""
+    """The sampled-posterior lookahead (module doc) as a one-robot rule.
+
+    ``scale_blind``: the planner sees the measured values only up to their scale, as
+    the network's picture shows them (min-max normalised over the measured cells), and
+    takes the tallest measured box to be this tall (the others in proportion)."""
     rows, cols, phi = config.rows, config.cols, config.phi
     dr, dc, first = _paths(depth)
     disc = discount ** np.arange(depth)
@@ -178,6 +183,10 @@ def posterior_act(
     def act(world: _core.World, dist: np.ndarray) -> int:
         meas = (np.asarray(world.counts) > 0).ravel()
         vals = np.asarray(world.measured_means, dtype=np.float64).ravel()
+        if scale_blind is not None:
+            top = vals[meas].max() if meas.any() else 0.0
+            if top > SAME:
+                vals = vals * (scale_blind / top)
         fields = post.sample(meas, vals, samples, rng)
         sq = (fields - phi) ** 2  # (k, cells)
         norm = sq.sum(axis=1)
@@ -253,6 +262,13 @@ def main(argv: Optional[list[str]] = None) -> None:
         default=0,
         help="also run this NumPy prototype (64 samples) on the first N episodes",
     )
+    ap.add_argument(
+        "--scale-blind",
+        type=float,
+        default=None,
+        help="with --numpy-episodes, also the prototype that sees the measured values only "
+        "up to their scale and takes the tallest measured box to be this tall",
+    )
     ap.add_argument("--out", type=Path, default=None, help="a folder: JSON and NRMSE figure")
     args = ap.parse_args(argv)
 
@@ -307,6 +323,22 @@ def main(argv: Optional[list[str]] = None) -> None:
         )
         m = run("numpy prototype (64 samples)", act, config, n, args.seed)
         report(m.name, m, ev["agent"].auc[:n], float(ev["meander"].auc[:n].mean()))
+        if args.scale_blind is not None:
+            blind = posterior_act(
+                post,
+                config,
+                64,
+                args.depth,
+                args.discount,
+                seed=args.seed,
+                tail="max",
+                tail_discount=args.tail_discount,
+                scale_blind=args.scale_blind,
+            )
+            b = run(f"numpy, scale-blind ({args.scale_blind})", blind, config, n, args.seed)
+            report(b.name, b, ev["agent"].auc[:n], float(ev["meander"].auc[:n].mean()))
+            diff = paired(b.auc, m.auc)
+            print(f"scale-blind - prototype, paired: {diff[0]:+.2f} ± {diff[1]:.2f}")
     if args.out is not None:
         save_summary(
             args.out / "posterior.json",

@@ -50,7 +50,7 @@ def publish(name: str, runs: Path, command: str = "") -> Path:
         # (policy only: the counters start at 0, and its steps come on top of this run's).
         source = warm.read_text().strip()
         ckpt = runs / source / "checkpoint.ckpt"
-        if ckpt.is_file():
+        if ckpt.is_file() and source != name:  # (a run never starts from itself)
             base = deepig.Policy.load(ckpt).metadata
             record["warm_start"] = {
                 "from": source,

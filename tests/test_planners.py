@@ -252,6 +252,8 @@ def test_posterior_options_and_tasks():
         planners.make("posterior", tail_discount=1.5)
     with pytest.raises(ValueError, match="takes no option"):
         planners.make("oracle", samples=4)
+    with pytest.raises(ValueError, match=r"samples x 4\^depth"):
+        planners.make("posterior", samples=4096, depth=8).evaluate([1])
     with pytest.raises(ValueError, match="boxes"):
         planners.make("posterior").evaluate([1], generator="gaussian")
     with pytest.raises(ValueError, match="noise_std"):

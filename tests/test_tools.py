@@ -354,8 +354,9 @@ def test_numpy_posterior_keeps_measurements_and_spans_a_seen_box():
     meas[[22, 24, 33]] = True
     vals[[22, 24]] = 3.0
     fields = post.sample(meas, vals, 200, np.random.default_rng(0))
-    assert (fields[:, 23] >= 3.0).all() and (fields[:, 33] == 0.0).all()
-    assert (fields[:, 22] == 3.0).all() and (fields >= 0).all()
+    assert (fields[:, 23] >= 3.0).all() and (fields >= 0).all()
+    # A box of height 3 over row 3 would cover the floor cell 33.
+    assert (fields[:, 32] != 3.0).all() and (fields[:, 34] != 3.0).all()
     # With nothing measured its cells are boxes about as often as the generator's.
     prior = post.sample(np.zeros(100, dtype=bool), np.zeros(100), 3000, np.random.default_rng(1))
     world = _core.World(config)

@@ -477,8 +477,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         type=float,
         default=None,
         metavar="C",
-        help="teacher-guided training from the oracle's move values: add C x the policy's "
-        "expected regret under the oracle's lookahead value of each move to each robot's "
+        help="teacher-guided training from the teacher's move values (oracle or posterior): "
+        "add C x the policy's expected regret under the teacher's lookahead value of each "
+        "move to each robot's "
         'loss (docs/training.md, "Learning from a teacher")',
     )
     t.add_argument(

@@ -28,7 +28,7 @@ Planners (paper Sec. V-B, V-C; behaviour spec, section Baselines), all in C++:
     boxes generator makes its fields: each decision draws ``samples = 64`` fields from
     the exact posterior given the measurements and scores every sequence of ``depth``
     moves by the oracle's rule on each, averaged, plus the best cell beyond the horizon
-    discounted by ``tail_discount = 0.9`` per step (docs/planners.md, "posterior").
+    discounted by ``tail_discount = 0.9`` per step (docs/semantics.md, Baselines, "posterior").
 
 With N > 1 robots every planner decides sequentially in robot order: a robot treats the
 cells chosen by earlier robots this step as measured and never moves onto a cell held

@@ -16,7 +16,8 @@
 // one move (teacher_value_coef; the oracle and the posterior planner score their moves,
 // plan/planner.h):
 //   teacher_value_coef * (max_a Q(a) - sum_a pi(a | s) Q(a)),
-// Q(a) being the oracle's lookahead value of move a on the true field. It is the
+// Q(a) being the teacher's lookahead value of move a (the oracle's on the true field,
+// the posterior planner's averaged over its sampled fields). It is the
 // policy's expected regret under the teacher's values, and its gradient is the
 // all-action policy gradient with Q as the critic. Where the learner cannot tell two
 // fields apart, the best it can do under the cross-entropy is the teacher's most
@@ -36,7 +37,8 @@
 namespace deepig::a3c {
 
 // The planners that can teach (they need no GP hyperparameters): oracle (the default,
-// first), meander, smart_random, random. Python's deepig.train.IMITATION_TEACHERS.
+// first), posterior (boxes only), meander, smart_random, random. Python's
+// deepig.train.IMITATION_TEACHERS.
 const std::vector<std::string>& TeacherNames();
 
 // Throws std::invalid_argument naming imitation_teacher for a name not in TeacherNames.

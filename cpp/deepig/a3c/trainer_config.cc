@@ -81,10 +81,12 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
                       "which moves learned avoidance counts safe: reachable or moves"),
       DEEPIG_FIELD_AS(TrainerConfig, "imitation_coef", imitation_coef,
                       "weight of -log pi(teacher's move) in the loss (teacher-guided training)"),
-      DEEPIG_FIELD_AS(TrainerConfig, "imitation_teacher", imitation_teacher,
-                      "the planner imitation_coef imitates: oracle, meander, smart_random, random"),
+      DEEPIG_FIELD_AS(
+          TrainerConfig, "imitation_teacher", imitation_teacher,
+          "the planner imitation_coef imitates: oracle, posterior, meander, smart_random, "
+          "random"),
       DEEPIG_FIELD_AS(TrainerConfig, "teacher_value_coef", teacher_value_coef,
-                      "weight of the policy's regret under the oracle's move values"),
+                      "weight of the policy's regret under the teacher's move values"),
       DEEPIG_FIELD_AS(TrainerConfig, "threads", threads, "worker threads"),
       DEEPIG_FIELD_AS(TrainerConfig, "units_per_thread", units_per_thread,
                       "basic units (environments) per thread"),

@@ -10,8 +10,9 @@ namespace deepig::plan {
 
 namespace {
 
-// Measured values closer than this are one box's height (measurements are noise-free).
-constexpr double kSame = 1e-9;
+// Measured values closer than this share of the amplitude are one box's height
+// (measurements are noise-free).
+constexpr double kSameShare = 1e-9;
 
 // The generator's side range (env/field_generator.cc, ScaledSide).
 int ScaledSide(double cells, double scale, int limit) {
@@ -65,6 +66,13 @@ BoxPosterior::BoxPosterior(const Config& config) : rows_(config.rows), cols_(con
   n_hi_ = config.boxes_max;
   h_lo_ = config.box_height_min * config.amplitude;
   h_hi_ = config.box_height_max * config.amplitude;
+  same_ = kSameShare * config.amplitude;
+  if (!(h_hi_ - h_lo_ > 1e3 * same_)) {
+    throw std::invalid_argument(
+        "planner 'posterior' tells boxes apart by their heights, so it needs box_height_max > "
+        "box_height_min, got " +
+        std::to_string(config.box_height_min) + " and " + std::to_string(config.box_height_max));
+  }
   sat_.assign(static_cast<size_t>((rows_ + 1) * (cols_ + 1)), 0);
 }
 
@@ -112,11 +120,11 @@ void BoxPosterior::Condition(const int* counts, const double* values) {
     if (counts[v] <= 0) continue;
     measured_.push_back(v);
     measured_v_.push_back(values[v]);
-    if (values[v] > kSame) heights_.push_back(values[v]);
+    if (values[v] > same_) heights_.push_back(values[v]);
   }
   std::sort(heights_.begin(), heights_.end());
   heights_.erase(std::unique(heights_.begin(), heights_.end(),
-                             [](double a, double b) { return std::abs(a - b) <= kSame; }),
+                             [this](double a, double b) { return std::abs(a - b) <= same_; }),
                  heights_.end());
 
   // Seen boxes: a rectangle covering the bounding box of the cells at that height and
@@ -126,14 +134,14 @@ void BoxPosterior::Condition(const int* counts, const double* values) {
   for (const double h : heights_) {
     int rmin = rows_, rmax = -1, cmin = cols_, cmax = -1;
     for (size_t i = 0; i < measured_.size(); ++i) {
-      if (std::abs(measured_v_[i] - h) > kSame) continue;
+      if (std::abs(measured_v_[i] - h) > same_) continue;
       const int r = measured_[i] / cols_, c = measured_[i] % cols_;
       rmin = std::min(rmin, r);
       rmax = std::max(rmax, r);
       cmin = std::min(cmin, c);
       cmax = std::max(cmax, c);
     }
-    Choice choice = Fitting(h - kSame, rmin, rmax, cmin, cmax);
+    Choice choice = Fitting(h - same_, rmin, rmax, cmin, cmax);
     if (choice.total() > 0.0) {
       seen_.push_back(std::move(choice));
       seen_h_.push_back(h);
@@ -154,10 +162,8 @@ void BoxPosterior::Condition(const int* counts, const double* values) {
     if (hi <= lo) continue;
     hi = std::min(hi, h_hi_);
     Choice choice = Fitting(0.5 * (lo + hi));
-    // A box of zero height range (box_height_min == box_height_max) has weight 1.
-    const double share = span > 0.0 ? (hi - lo) / span : 1.0;
     if (choice.total() > 0.0) {
-      q += share * choice.total();
+      q += (hi - lo) / span * choice.total();
       cut_lo_.push_back(lo);
       cut_hi_.push_back(hi);
       unseen_.push_back(std::move(choice));
@@ -165,17 +171,6 @@ void BoxPosterior::Condition(const int* counts, const double* values) {
     }
     lo = hi;
     if (lo >= h_hi_) break;
-  }
-  if (span <= 0.0 && unseen_.empty()) {
-    // Every box has height h_lo: one interval of weight 1 (it avoids cells below h_lo).
-    Choice choice = Fitting(h_lo_);
-    if (choice.total() > 0.0) {
-      q = choice.total();
-      cut_lo_.push_back(h_lo_);
-      cut_hi_.push_back(h_lo_);
-      unseen_.push_back(std::move(choice));
-      interval_cum_.push_back(q);
-    }
   }
 
   // P(N | data) ~ N! / (N - k)! q^(N - k) over N in [max(n_lo, k), n_hi] (uniform P(N)).
@@ -227,7 +222,7 @@ void BoxPosterior::Sample(Rng* rng, double* field) const {
         static_cast<size_t>(std::upper_bound(interval_cum_.begin(), interval_cum_.end(), ui) -
                             interval_cum_.begin()),
         interval_cum_.size() - 1);
-    const double g = cut_hi_[j] > cut_lo_[j] ? rng->Uniform(cut_lo_[j], cut_hi_[j]) : cut_lo_[j];
+    const double g = rng->Uniform(cut_lo_[j], cut_hi_[j]);
     paint(rects_[unseen_[j].Draw(rng)], g);
   }
   for (size_t i = 0; i < measured_.size(); ++i) field[measured_[i]] = measured_v_[i];

@@ -1,4 +1,4 @@
-// The exact posterior of a boxes field given noise-free measurements (docs/planners.md,
+// The exact posterior of a boxes field given noise-free measurements (docs/semantics.md, Baselines,
 // "posterior"), for the posterior planner.
 //
 // The boxes generator (env/field_generator.cc) draws N ~ U{boxes_min..boxes_max} boxes,
@@ -31,8 +31,9 @@ class BoxPosterior {
   // The most box placements (rectangles) enumerated: each decision scans them all.
   static constexpr int kMaxRects = 100'000;
 
-  // Throws std::invalid_argument unless config's generator is boxes with noise_std 0,
-  // and for a grid with more than kMaxRects box placements.
+  // Throws std::invalid_argument unless config's generator is boxes with noise_std 0
+  // and box_height_max > box_height_min (heights tell the boxes apart), and for a grid
+  // with more than kMaxRects box placements.
   explicit BoxPosterior(const Config& config);
 
   // Conditions on the measured cells: counts[v] > 0 marks cell v (row-major) measured
@@ -71,7 +72,7 @@ class BoxPosterior {
 
   int rows_, cols_;
   int n_lo_, n_hi_;
-  double h_lo_, h_hi_;
+  double h_lo_, h_hi_, same_;
   std::vector<Rect> rects_;
 
   const int* counts_ = nullptr;

@@ -78,6 +78,9 @@ TEST(BoxPosteriorTest, RefusesOtherGeneratorsAndNoise) {
   c.noise_std = 0.1;
   EXPECT_THROW(BoxPosterior{c}, std::invalid_argument);
   EXPECT_THROW(BoxPosterior(Boxes(6, 6)).Sample(nullptr, nullptr), std::logic_error);
+  c = Boxes(6, 6);
+  c.box_height_min = c.box_height_max = 0.5;  // every box one height: heights tell nothing
+  EXPECT_THROW(BoxPosterior{c}, std::invalid_argument);
   // 50 x 50 scales the sides to 5..20: 616^2 placements, more than the limit.
   EXPECT_THROW(BoxPosterior{Boxes(50, 50)}, std::invalid_argument);
   EXPECT_NO_THROW(BoxPosterior{Boxes(36, 36)});
@@ -151,8 +154,9 @@ TEST(BoxPosteriorTest, ASeenBoxCoversItsCellsAndAvoidsLowerOnes) {
   for (int i = 0; i < 500; ++i) {
     post.Sample(&rng, f.data());
     EXPECT_GE(f[23], 3.0);  // the box spans the cells between
-    EXPECT_EQ(f[33], 0.0);  // and stops above the floor cell
-    EXPECT_EQ(f[22], 3.0);
+    // and stops above the floor cell (33): a box of height 3 over row 3 would cover it.
+    EXPECT_NE(f[32], 3.0);
+    EXPECT_NE(f[34], 3.0);
     for (int v = 0; v < 100; ++v) EXPECT_GE(f[v], 0.0);
   }
 }
@@ -168,12 +172,15 @@ TEST(BoxPosteriorTest, MeasurementsTheGeneratorCannotMakeAreKept) {
   BoxPosterior post(c);
   post.Condition(counts.data(), vals.data());
   EXPECT_TRUE(post.seen_heights().size() == 1u);
+  // The height no rectangle fits is dropped: no seen box, so N keeps its prior range.
+  EXPECT_EQ(post.n_first(), 2);
+  EXPECT_EQ(post.n_probs().size(), 4u);
   Rng rng(1);
   std::vector<double> f(36);
   for (int i = 0; i < 100; ++i) {
     post.Sample(&rng, f.data());
-    EXPECT_EQ(f[0], 2.0);
-    EXPECT_EQ(f[7], 0.0);
+    EXPECT_EQ(f[0], 2.0);                                    // measured cells keep values
+    for (int v = 8; v < 36; ++v) EXPECT_NE(f[v], 2.0) << v;  // nothing paints 2 beyond
     for (double x : f) EXPECT_TRUE(std::isfinite(x));
   }
 }

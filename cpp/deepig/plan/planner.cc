@@ -211,6 +211,13 @@ std::unique_ptr<Planner> MakePlanner(const std::string& name, const Config& conf
       throw std::invalid_argument("posterior samples must be in 1..4096, got " +
                                   std::to_string(options.samples));
     }
+    // Each decision scores samples x 4^depth sequences: at most 2^20 (16 samples at depth
+    // 8, 4096 at depth 4), so that a decision stays within about a second.
+    if (static_cast<double>(options.samples) * std::pow(4.0, options.depth) > 1048576.0) {
+      throw std::invalid_argument("posterior samples x 4^depth must be <= 1048576, got " +
+                                  std::to_string(options.samples) + " x 4^" +
+                                  std::to_string(options.depth));
+    }
     if (!(options.tail_discount >= 0.0 && options.tail_discount <= 1.0)) {
       throw std::invalid_argument("posterior tail_discount must be in [0, 1], got " +
                                   std::to_string(options.tail_discount));

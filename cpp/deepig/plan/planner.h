@@ -1,6 +1,6 @@
 // Baseline decision-makers of the paper (Sec. V-B, V-C; behaviour spec, section
 // Baselines): random, smart_random, meander, gp_entropy, gp_mi, oracle; and ours:
-// posterior (boxes only; docs/planners.md).
+// posterior (boxes only; docs/semantics.md, Baselines).
 //
 // A planner reads a World (positions, measurement counts, position history, the field
 // for the oracle, the config) and writes one action per robot. It keeps its own state

@@ -325,6 +325,12 @@ TEST(PosteriorTest, RefusesOtherTasksAndBadOptions) {
   o = PlannerOptions{};
   o.depth = 9;
   EXPECT_THROW(MakePlanner("posterior", c, o), std::invalid_argument);
+  o = PlannerOptions{};
+  o.depth = 8;
+  o.samples = 17;  // 17 x 4^8 > 2^20 sequences per decision
+  EXPECT_THROW(MakePlanner("posterior", c, o), std::invalid_argument);
+  o.samples = 16;
+  EXPECT_NO_THROW(MakePlanner("posterior", c, o));
 }
 
 TEST(SmartRandomTest, PrefersUnmeasuredCells) {

@@ -1,5 +1,5 @@
 // posterior: sees only what the robots measured, as a learned agent does, and knows how
-// the boxes generator makes its fields (docs/planners.md, "posterior"). Each decision
+// the boxes generator makes its fields (docs/semantics.md, Baselines, "posterior"). Each decision
 // draws `samples` fields from the exact posterior given the measurements
 // (plan/box_posterior.h) and scores every sequence of `depth` moves as the oracle does
 // on each of them (oracle.cc: the discounted NRMSE reductions, discount `discount`),

@@ -185,7 +185,10 @@ void BoxPosterior::Condition(const int* counts, const double* values) {
     std::vector<double> logw;
     double top = -INFINITY;
     for (int m = n_first_; m <= n_hi_; ++m) {
-      const double lw = std::lgamma(m + 1.0) - std::lgamma(m - k + 1.0) + (m - k) * std::log(q);
+      // log(m! / (m - k)!) summed directly: std::lgamma writes the global signgam, a
+      // data race when planners decide on several threads.
+      double lw = (m - k) * std::log(q);
+      for (int i = m - k + 1; i <= m; ++i) lw += std::log(static_cast<double>(i));
       logw.push_back(lw);
       top = std::max(top, lw);
     }

@@ -178,3 +178,38 @@ def test_the_value_term_needs_the_oracle() -> None:
         deepig.Trainer(agent_steps=100, teacher_value_coef=-1.0, **SMALL)
     with pytest.raises((TypeError, ValueError), match="teacher_value_coef"):
         deepig.Trainer(agent_steps=100, teacher_value_coef="x", **SMALL)
+
+
+def test_the_posterior_teachers_sample_count_reaches_it(tmp_path) -> None:
+    """``teacher_samples`` end to end: a run taught by the posterior planner records how
+    many fields it drew (the default 64 too), and the CLI flag reaches it. That the count
+    reaches the teacher (other labels on the same worlds) is checked on the worker in
+    cpp/deepig/a3c/gradient_worker_test.cc, where a rollout is deterministic."""
+    for samples in (None, 16):
+        extra = {} if samples is None else {"teacher_samples": samples}
+        t = deepig.Trainer(agent_steps=1_000, eval_interval=60.0, imitation_coef=1.0,
+                           imitation_teacher="posterior", **extra, **SMALL)
+        t.train()
+        assert t.metadata["trainer"]["teacher_samples"] == (64 if samples is None else samples)
+    rc = main(["train", "--agent-steps", "1000", "--threads", "1", "--units", "2", "--rows",
+               "6", "--eval-episodes", "2", "--imitation-coef", "1", "--imitation-teacher",
+               "posterior", "--teacher-samples", "8", "--out", str(tmp_path / "run")])
+    assert rc == 0
+    policy = deepig.Policy.load(tmp_path / "run" / "checkpoint.ckpt")
+    assert policy.metadata["trainer"]["teacher_samples"] == 8
+
+
+def test_bad_teacher_samples_are_refused_by_name() -> None:
+    for bad in (0, 4097, -3):
+        with pytest.raises(ValueError, match=r"teacher_samples.*\[1, 4096\]"):
+            deepig.Trainer(agent_steps=100, imitation_coef=1.0, imitation_teacher="posterior",
+                           teacher_samples=bad, **SMALL)
+    for bad in (2.5, "64", True):
+        with pytest.raises(TypeError, match="teacher_samples"):
+            deepig.Trainer(agent_steps=100, imitation_coef=1.0, imitation_teacher="posterior",
+                           teacher_samples=bad, **SMALL)
+    # Only the posterior planner draws fields: another count for another teacher is a
+    # forgotten imitation_teacher.
+    with pytest.raises(ValueError, match="teacher_samples.*needs imitation_teacher 'posterior'"):
+        deepig.Trainer(agent_steps=100, imitation_coef=1.0, teacher_samples=128, **SMALL)
+    deepig.Trainer(agent_steps=100, imitation_coef=1.0, teacher_samples=64, **SMALL)

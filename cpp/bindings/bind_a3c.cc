@@ -234,6 +234,7 @@ void InitA3c(py::module_& mod) {
       },
       "The trainer options that belong to Adam (the parameter server's), not to a rollout.");
   mod.attr("MAX_HIDDEN") = a3c::kMaxHidden;
+  mod.attr("MAX_TEACHER_SAMPLES") = a3c::kMaxTeacherSamples;
   mod.attr("IMITATION_TEACHERS") = py::cast(a3c::TeacherNames());
   mod.attr("LR_SCHEDULES") = py::cast(a3c::LrScheduleNames());
   mod.attr("SHIELD_RULES") = py::cast(a3c::ShieldRuleNames());

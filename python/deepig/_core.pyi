@@ -11,6 +11,7 @@ import numpy.typing as npt
 
 NUM_ACTIONS: int
 MAX_HIDDEN: int
+MAX_TEACHER_SAMPLES: int
 IMITATION_TEACHERS: list[str]
 LR_SCHEDULES: list[str]
 SHIELD_RULES: list[str]

@@ -490,6 +490,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         "posterior sees only the measurements, boxes only)",
     )
     t.add_argument(
+        "--teacher-samples",
+        type=int,
+        default=None,
+        metavar="K",
+        help="fields the posterior teacher draws per decision (default 64, in [1, 4096]): "
+        "more give less noisy labels at a proportional cost in teacher time",
+    )
+    t.add_argument(
         "--hidden",
         type=int,
         default=None,

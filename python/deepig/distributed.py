@@ -417,7 +417,7 @@ class DistributedTrainer(RunFiles):
                     f"{key}: the learning-rate schedule is an option of the local trainer "
                     "only (deepig.Trainer); the parameter server's Adam keeps lr constant"
                 )
-        for key in ("imitation_coef", "imitation_teacher", "teacher_value_coef"):
+        for key in ("imitation_coef", "imitation_teacher", "teacher_value_coef", "teacher_samples"):
             if key in options and check_option(key, options.pop(key)) != EXTRA_OPTIONS[key]:
                 raise ValueError(
                     f"{key}: teacher-guided training is an option of the local trainer only "

@@ -64,8 +64,8 @@ DEFAULT_PRESET = "tuned"
 #: Options beside Table I: the learning rate's schedule and where it ends, several epochs
 #: per rollout (a PPO-style update, 1 = A3C), advantage normalisation, the collision
 #: shield, the reward for the moves it replaces, its rule, the learned-avoidance term, the
-#: teacher-guided terms (the teacher's move, its move values) and the teacher, and the
-#: LSTM's size (docs/training.md).
+#: teacher-guided terms (the teacher's move, its move values), the teacher and the fields
+#: the posterior teacher draws per decision, and the LSTM's size (docs/training.md).
 EXTRA_OPTIONS: dict[str, Any] = {
     k: _CORE_DEFAULTS[k]
     for k in (
@@ -82,6 +82,7 @@ EXTRA_OPTIONS: dict[str, Any] = {
         "imitation_coef",
         "imitation_teacher",
         "teacher_value_coef",
+        "teacher_samples",
         "hidden",
     )
 }
@@ -101,6 +102,9 @@ IMITATION_TEACHERS: tuple[str, ...] = tuple(_core.IMITATION_TEACHERS)
 #: as the call's budget is spent. The C++ trainer's list (``a3c::LrScheduleNames``), the
 #: default first.
 LR_SCHEDULES: tuple[str, ...] = tuple(_core.LR_SCHEDULES)
+
+#: The most fields the posterior teacher may draw per decision (``teacher_samples``).
+MAX_TEACHER_SAMPLES: int = _core.MAX_TEACHER_SAMPLES
 
 _TRAINER_OPTIONS = set(TABLE_I) | set(EXTRA_OPTIONS) | {"units_per_thread", "eval_greedy"}
 
@@ -122,6 +126,8 @@ def check_option(key: str, value: Any) -> Any:
         return check_choice(key, value, LR_SCHEDULES)
     if key == "hidden":
         return check_int(key, value, 1, MAX_HIDDEN)
+    if key == "teacher_samples":
+        return check_int(key, value, 1, MAX_TEACHER_SAMPLES)
     if isinstance(default, bool):
         return check_bool(key, value)
     if isinstance(default, int):
@@ -376,8 +382,12 @@ def run_options(
             "it)",
             stacklevel=3,
         )
-    if taught_by_teacher:  # the run's record names its teacher
+    value_coef = merged.get("teacher_value_coef", 0.0)
+    taught_by_values = isinstance(value_coef, (int, float)) and value_coef > 0
+    if taught_by_teacher or taught_by_values:  # the run's record names its teacher
         merged.setdefault("imitation_teacher", EXTRA_OPTIONS["imitation_teacher"])
+        if merged["imitation_teacher"] == "posterior":  # and how many fields it drew
+            merged.setdefault("teacher_samples", EXTRA_OPTIONS["teacher_samples"])
     return preset, merged
 
 

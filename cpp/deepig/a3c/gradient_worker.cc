@@ -59,7 +59,8 @@ GradientWorker::GradientWorker(const TrainerConfig& config, int index)
     if (config.imitation_coef > 0 || config.teacher_value_coef > 0) {
       // The teacher's ties are broken by a stream of its own, so the worlds and the
       // sampled actions are those of a run without it.
-      teachers_.push_back(MakeTeacher(config.imitation_teacher, c, SplitMix64(&us)));
+      teachers_.push_back(
+          MakeTeacher(config.imitation_teacher, c, SplitMix64(&us), config.teacher_samples));
     }
   }
   for (int t = 0; t < config.tmax; ++t) caches_.push_back(model_.NewCache(batch_));

@@ -339,6 +339,31 @@ TEST(GradientWorkerTest, TheTeacherValueTermAddsToTheLossAndNotToTheWorlds) {
   }
 }
 
+TEST(GradientWorkerTest, ThePosteriorTeacherDrawsTheConfiguredFields) {
+  // teacher_samples reaches the posterior teacher: naming its default (64) gives the
+  // worker of the default config exactly, one field per decision other labels and so
+  // another loss and gradient on the same worlds.
+  TrainerConfig base = Small(1);
+  base.imitation_coef = 1.0;
+  base.imitation_teacher = "posterior";
+  TrainerConfig named = base, one = base;
+  named.teacher_samples = 64;
+  one.teacher_samples = 1;
+  ParameterServer server(NetOf(base), base.adam, base.seed);
+  GradientWorker w0(base, 0), w64(named, 0), w1(one, 0);
+  for (GradientWorker* w : {&w0, &w64, &w1}) w->SetParams(server.Params().data());
+  double differs = 0.0;
+  for (int k = 0; k < 5; ++k) {
+    SCOPED_TRACE(k);
+    const RolloutResult r0 = w0.Rollout(), r64 = w64.Rollout(), r1 = w1.Rollout();
+    EXPECT_EQ(r0.imitation, r64.imitation);
+    EXPECT_EQ(MaxAbsDiff(w0.grads(), w64.grads()), 0.0);
+    EXPECT_EQ(r0.agent_steps, r1.agent_steps);  // the same worlds and sampled moves
+    differs = std::max(differs, std::fabs(r1.imitation - r0.imitation));
+  }
+  EXPECT_GT(differs, 1e-6);
+}
+
 TEST(GradientWorkerTest, TheImitationTermEntersEveryPpoEpoch) {
   TrainerConfig c = Small(1);
   c.epochs = 3;

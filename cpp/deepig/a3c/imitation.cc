@@ -21,10 +21,11 @@ void CheckTeacherName(const std::string& name) {
 }
 
 std::unique_ptr<plan::Planner> MakeTeacher(const std::string& name, const Config& config,
-                                           uint64_t seed) {
+                                           uint64_t seed, int samples) {
   CheckTeacherName(name);
   plan::PlannerOptions options;
   options.seed = seed;
+  options.samples = samples;
   return plan::MakePlanner(name, config, options);
 }
 

@@ -44,10 +44,11 @@ const std::vector<std::string>& TeacherNames();
 // Throws std::invalid_argument naming imitation_teacher for a name not in TeacherNames.
 void CheckTeacherName(const std::string& name);
 
-// A teacher for worlds of `config`, its ties broken by a stream drawn from `seed`.
-// Throws as CheckTeacherName.
+// A teacher for worlds of `config`, its ties broken by a stream drawn from `seed`; the
+// posterior teacher draws `samples` fields per decision (the others ignore it). Throws as
+// CheckTeacherName, and as plan::MakePlanner for a task or sample count it refuses.
 std::unique_ptr<plan::Planner> MakeTeacher(const std::string& name, const Config& config,
-                                           uint64_t seed);
+                                           uint64_t seed, int samples = 64);
 
 // Adds to dz (d/dlogits through the log-softmax, [actions]) the gradient of
 // coef * -log pi(teacher | s), i.e. coef * (pi - onehot(teacher)), and returns that

@@ -87,6 +87,8 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
           "random"),
       DEEPIG_FIELD_AS(TrainerConfig, "teacher_value_coef", teacher_value_coef,
                       "weight of the policy's regret under the teacher's move values"),
+      DEEPIG_FIELD_AS(TrainerConfig, "teacher_samples", teacher_samples,
+                      "fields the posterior teacher draws per decision"),
       DEEPIG_FIELD_AS(TrainerConfig, "threads", threads, "worker threads"),
       DEEPIG_FIELD_AS(TrainerConfig, "units_per_thread", units_per_thread,
                       "basic units (environments) per thread"),
@@ -113,13 +115,24 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
 }
 
 const std::vector<std::string>& TrainerConfig::RolloutOptionNames() {
-  static const std::vector<std::string> names = {
-      "units_per_thread",   "tmax",           "gamma",
-      "gae_lambda",         "value_coef",     "entropy_coef",
-      "max_grad_norm",      "reward_scale",   "shield",
-      "shield_penalty",     "shield_rule",    "avoidance_coef",
-      "avoidance_rule",     "imitation_coef", "imitation_teacher",
-      "teacher_value_coef", "hidden"};
+  static const std::vector<std::string> names = {"units_per_thread",
+                                                 "tmax",
+                                                 "gamma",
+                                                 "gae_lambda",
+                                                 "value_coef",
+                                                 "entropy_coef",
+                                                 "max_grad_norm",
+                                                 "reward_scale",
+                                                 "shield",
+                                                 "shield_penalty",
+                                                 "shield_rule",
+                                                 "avoidance_coef",
+                                                 "avoidance_rule",
+                                                 "imitation_coef",
+                                                 "imitation_teacher",
+                                                 "teacher_value_coef",
+                                                 "teacher_samples",
+                                                 "hidden"};
   return names;
 }
 
@@ -169,6 +182,14 @@ void TrainerConfig::ValidateRollout() const {
     Fail("teacher_value_coef",
          "learns from the teacher's move values, so it needs imitation_teacher 'oracle' or "
          "'posterior' (the teachers that score their moves)");
+  }
+  if (teacher_samples < 1 || teacher_samples > kMaxTeacherSamples) {
+    Fail("teacher_samples", "must be in [1, " + std::to_string(kMaxTeacherSamples) + "], got " +
+                                std::to_string(teacher_samples));
+  }
+  if (teacher_samples != TrainerConfig().teacher_samples && imitation_teacher != "posterior") {
+    Fail("teacher_samples",
+         "is the posterior teacher's, so it needs imitation_teacher 'posterior'");
   }
   if (units_per_thread < 1 || units_per_thread > 4096)
     Fail("units_per_thread", "must be in [1, 4096]");

@@ -173,6 +173,20 @@ TEST(TrainerTest, RejectsBadOptions) {
   c = Tiny();
   c.lr_final = 1e-5;  // an end without a schedule that reaches it
   refuses(c, "lr_final");
+  // The posterior teacher's sample count: in [1, 4096], and only for that teacher.
+  c = Tiny();
+  c.imitation_coef = 1.0;
+  c.imitation_teacher = "posterior";
+  for (int bad : {0, -1, kMaxTeacherSamples + 1}) {
+    c.teacher_samples = bad;
+    refuses(c, "teacher_samples");
+  }
+  c.teacher_samples = kMaxTeacherSamples;
+  c.Validate();
+  c.imitation_teacher = "oracle";
+  refuses(c, "teacher_samples");
+  c.teacher_samples = 64;
+  c.Validate();
   // Rollouts beyond the memory limit are refused by name before anything is allocated.
   c = Tiny();
   c.units_per_thread = 4096;

@@ -61,7 +61,6 @@ class OraclePlanner : public Planner {
 
     double score[World::kNumActions];
     bool ok[World::kNumActions];
-    double best = -std::numeric_limits<double>::infinity();
     for (int a = 0; a < World::kNumActions; ++a) {
       ok[a] = moves[a].on_grid && moves[a].free;
       score[a] = -std::numeric_limits<double>::infinity();
@@ -71,43 +70,14 @@ class OraclePlanner : public Planner {
       const double e1 = Nrmse(s1);
       score[a] = (e0 - e1) + options_.discount * Search(moves[a].target, 2, s1, e1);
       overlay_.resize(mark);
-      best = std::max(best, score[a]);
     }
-    if (move_scores_ != nullptr) {
-      // The lookahead values (>= 0: a noise-free measurement never raises the error).
-      for (int a = 0; a < World::kNumActions; ++a) move_scores_[a] = ok[a] ? score[a] : 0.0;
-    }
-    if (best > 1e-12) return ArgmaxRandomTie(score, ok, World::kNumActions);
-
-    // Nothing to gain within the horizon: head for the best discounted single cell.
-    const Cell& p = world.positions()[m];
-    cell_score_.assign(static_cast<size_t>(n), 0.0);
-    if (cell_ok_size_ < n) {
-      cell_ok_ = std::make_unique<bool[]>(static_cast<size_t>(n));
-      cell_ok_size_ = n;
-    }
-    std::fill_n(cell_ok_.get(), n, false);
-    bool any = false;
-    for (int v = 0; v < n; ++v) {
-      const int d = std::abs(v / cols_ - p.row) + std::abs(v % cols_ - p.col);
-      if (d == 0) continue;
+    // Beyond the horizon: what measuring cell v alone now would gain.
+    return LookaheadMove(world, m, moves, score, ok, [&](int v) {
       const size_t mark = overlay_.size();
       const double gain = e0 - Nrmse(Measure(v, sse));
       overlay_.resize(mark);
-      cell_score_[v] = std::pow(options_.discount, d - 1) * gain;
-      cell_ok_[v] = true;
-      any = any || gain > 1e-15;
-    }
-    if (!any) return ArgmaxRandomTie(score, ok, World::kNumActions);
-    const int goal = ArgmaxRandomTie(cell_score_.data(), cell_ok_.get(), n);
-    const Cell g{goal / cols_, goal % cols_};
-    const int here = std::abs(g.row - p.row) + std::abs(g.col - p.col);
-    double closer[World::kNumActions];
-    for (int a = 0; a < World::kNumActions; ++a) {
-      const Cell& t = moves[a].target;
-      closer[a] = (std::abs(g.row - t.row) + std::abs(g.col - t.col)) < here ? 1.0 : 0.0;
-    }
-    return ArgmaxRandomTie(closer, ok, World::kNumActions);
+      return gain;
+    });
   }
 
  private:
@@ -168,9 +138,6 @@ class OraclePlanner : public Planner {
   const int* counts_ = nullptr;
   double phi_ = 0.0, sse_phi_ = 0.0;
   std::vector<Entry> overlay_;
-  std::vector<double> cell_score_;
-  std::unique_ptr<bool[]> cell_ok_;
-  int cell_ok_size_ = 0;
 };
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <stdexcept>
 
@@ -162,6 +163,48 @@ int Planner::ArgmaxRandomTie(const double* score, const bool* allowed, int n) {
   if (ties_.empty()) return -1;
   const int64_t count = static_cast<int64_t>(ties_.size());
   return ties_[count == 1 ? 0 : static_cast<size_t>(rng_.UniformInt(0, count - 1))];
+}
+
+int Planner::LookaheadMove(const World& world, int m, const Move* moves, const double* score,
+                           const bool* ok, const std::function<double(int)>& cell_gain) {
+  double best = -std::numeric_limits<double>::infinity();
+  for (int a = 0; a < World::kNumActions; ++a) {
+    if (ok[a]) best = std::max(best, score[a]);
+  }
+  if (move_scores_ != nullptr) {
+    // The lookahead values (>= 0: a noise-free measurement never raises the error).
+    for (int a = 0; a < World::kNumActions; ++a) move_scores_[a] = ok[a] ? score[a] : 0.0;
+  }
+  if (best > 1e-12) return ArgmaxRandomTie(score, ok, World::kNumActions);
+
+  // Nothing to gain within the horizon: head for the best discounted single cell.
+  const int n = world.config().num_cells(), cols = world.config().cols;
+  const Cell& p = world.positions()[m];
+  cell_score_.assign(static_cast<size_t>(n), 0.0);
+  if (cell_ok_size_ < n) {
+    cell_ok_ = std::make_unique<bool[]>(static_cast<size_t>(n));
+    cell_ok_size_ = n;
+  }
+  std::fill_n(cell_ok_.get(), n, false);
+  bool any = false;
+  for (int v = 0; v < n; ++v) {
+    const int d = std::abs(v / cols - p.row) + std::abs(v % cols - p.col);
+    if (d == 0) continue;
+    const double gain = cell_gain(v);
+    cell_score_[v] = std::pow(options_.discount, d - 1) * gain;
+    cell_ok_[v] = true;
+    any = any || gain > 1e-15;
+  }
+  if (!any) return ArgmaxRandomTie(score, ok, World::kNumActions);
+  const int goal = ArgmaxRandomTie(cell_score_.data(), cell_ok_.get(), n);
+  const Cell g{goal / cols, goal % cols};
+  const int here = std::abs(g.row - p.row) + std::abs(g.col - p.col);
+  double closer[World::kNumActions];
+  for (int a = 0; a < World::kNumActions; ++a) {
+    const Cell& t = moves[a].target;
+    closer[a] = (std::abs(g.row - t.row) + std::abs(g.col - t.col)) < here ? 1.0 : 0.0;
+  }
+  return ArgmaxRandomTie(closer, ok, World::kNumActions);
 }
 
 namespace {

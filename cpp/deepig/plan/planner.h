@@ -22,6 +22,7 @@
 #define DEEPIG_PLAN_PLANNER_H_
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -95,6 +96,16 @@ class Planner {
   // a relative 1e-12).
   int ArgmaxRandomTie(const double* score, const bool* allowed, int n);
 
+  // The common end of a lookahead planner's Choose (oracle, posterior; docs/semantics.md's
+  // baselines). score: each move's lookahead value, ok: which moves are free. Writes the
+  // scores to move_scores_ when asked (0 for a move that is not free). Returns the best
+  // move when one gains anything within the horizon; otherwise a move that gets closer to
+  // the cell v of the largest discount^(d - 1) x cell_gain(v), d its Manhattan distance
+  // from robot m (cell_gain is called only then, for every cell but robot m's); and the
+  // best move again when no cell has anything to gain.
+  int LookaheadMove(const World& world, int m, const Move* moves, const double* score,
+                    const bool* ok, const std::function<double(int)>& cell_gain);
+
   PlannerOptions options_;
   Rng rng_;
   // Set by Act, during a Choose that must score its moves, to the deciding robot's
@@ -112,6 +123,9 @@ class Planner {
   std::vector<int> chosen_;
   std::vector<Cell> held_;
   std::vector<int> ties_;
+  std::vector<double> cell_score_;   // LookaheadMove's per-cell values
+  std::unique_ptr<bool[]> cell_ok_;  // and which cells are candidates
+  int cell_ok_size_ = 0;
 };
 
 // Names accepted by MakePlanner, in the paper's order.

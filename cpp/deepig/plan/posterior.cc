@@ -93,46 +93,14 @@ class PosteriorPlanner : public Planner {
 
     double score[World::kNumActions];
     bool ok[World::kNumActions];
-    double best = -std::numeric_limits<double>::infinity();
     path_.clear();
     for (int a = 0; a < World::kNumActions; ++a) {
       ok[a] = moves[a].on_grid && moves[a].free;
       score[a] = -std::numeric_limits<double>::infinity();
       if (!ok[a]) continue;
       score[a] = Search(moves[a].target, 1, e0_);
-      best = std::max(best, score[a]);
     }
-    if (move_scores_ != nullptr) {
-      for (int a = 0; a < World::kNumActions; ++a) move_scores_[a] = ok[a] ? score[a] : 0.0;
-    }
-    if (best > 1e-12) return ArgmaxRandomTie(score, ok, World::kNumActions);
-
-    // Nothing to gain within the horizon: head for the best discounted single cell.
-    const Cell& p = world.positions()[m];
-    cell_score_.assign(static_cast<size_t>(n), 0.0);
-    if (cell_ok_size_ < n) {
-      cell_ok_ = std::make_unique<bool[]>(static_cast<size_t>(n));
-      cell_ok_size_ = n;
-    }
-    std::fill_n(cell_ok_.get(), n, false);
-    bool any = false;
-    for (int v = 0; v < n; ++v) {
-      const int d = std::abs(v / cols_ - p.row) + std::abs(v % cols_ - p.col);
-      if (d == 0) continue;
-      cell_score_[v] = std::pow(options_.discount, d - 1) * cell_gain_[v];
-      cell_ok_[v] = true;
-      any = any || cell_gain_[v] > 1e-15;
-    }
-    if (!any) return ArgmaxRandomTie(score, ok, World::kNumActions);
-    const int goal = ArgmaxRandomTie(cell_score_.data(), cell_ok_.get(), n);
-    const Cell g{goal / cols_, goal % cols_};
-    const int here = std::abs(g.row - p.row) + std::abs(g.col - p.col);
-    double closer[World::kNumActions];
-    for (int a = 0; a < World::kNumActions; ++a) {
-      const Cell& t = moves[a].target;
-      closer[a] = (std::abs(g.row - t.row) + std::abs(g.col - t.col)) < here ? 1.0 : 0.0;
-    }
-    return ArgmaxRandomTie(closer, ok, World::kNumActions);
+    return LookaheadMove(world, m, moves, score, ok, [&](int v) { return cell_gain_[v]; });
   }
 
  private:
@@ -219,9 +187,7 @@ class PosteriorPlanner : public Planner {
   int rows_ = 0, cols_ = 0, k_ = 0;
   double e0_ = 0.0;
   std::vector<char> known_;
-  std::vector<double> field_, gain_, inv_norm_, sse_, cell_gain_, tail_pow_, cell_score_;
-  std::unique_ptr<bool[]> cell_ok_;
-  int cell_ok_size_ = 0;
+  std::vector<double> field_, gain_, inv_norm_, sse_, cell_gain_, tail_pow_;
   std::vector<int> path_;
   std::vector<TailBest> tail_;
   int stamp_ = 0;

@@ -250,6 +250,12 @@ def test_posterior_options_and_tasks():
         planners.make("posterior", samples=0)
     with pytest.raises(ValueError, match="tail_discount"):
         planners.make("posterior", tail_discount=1.5)
+    # The lookahead's discount is in (0, 1]: 0 is refused when the planner is made, as
+    # the C++ planner refuses it, rather than at its first decision.
+    for name in ("oracle", "posterior"):
+        with pytest.raises(ValueError, match=r"discount.*\(0, 1\]"):
+            planners.make(name, discount=0.0)
+        planners.make(name, discount=1.0)
     with pytest.raises(ValueError, match="takes no option"):
         planners.make("oracle", samples=4)
     with pytest.raises(ValueError, match=r"samples x 4\^depth"):

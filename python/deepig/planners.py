@@ -132,7 +132,7 @@ _OPTION_CHECKS: dict[str, Any] = {
     "seed": check_seed,
     "num_threads": lambda k, v: check_int(k, v, 1, 1024),
     "depth": lambda k, v: check_int(k, v, 1, 8),
-    "discount": lambda k, v: check_float(k, v, 0.0, 1.0),
+    "discount": lambda k, v: check_float(k, v, 0.0, 1.0, lo_open=True),
     "samples": lambda k, v: check_int(k, v, 1, 4096),
     "tail_discount": lambda k, v: check_float(k, v, 0.0, 1.0),
     "fit_fields": lambda k, v: check_int(k, v, 1, 100_000),

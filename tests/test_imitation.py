@@ -213,3 +213,16 @@ def test_bad_teacher_samples_are_refused_by_name() -> None:
     with pytest.raises(ValueError, match="teacher_samples.*needs imitation_teacher 'posterior'"):
         deepig.Trainer(agent_steps=100, imitation_coef=1.0, teacher_samples=128, **SMALL)
     deepig.Trainer(agent_steps=100, imitation_coef=1.0, teacher_samples=64, **SMALL)
+
+
+def test_the_posterior_teacher_is_refused_off_boxes_when_the_trainer_is_made() -> None:
+    """The posterior planner models the boxes generator with noise-free measurements; on
+    another task the trainer's config check refuses it by name, before any worker is
+    built (and so before train())."""
+    small = {**SMALL, "task": "gaussian"}
+    with pytest.raises(ValueError, match="imitation_teacher.*'posterior' cannot teach"):
+        deepig.Trainer(agent_steps=100, imitation_coef=1.0, imitation_teacher="posterior",
+                       **small)
+    with pytest.raises(ValueError, match="imitation_teacher.*noise_std"):
+        deepig.Trainer(agent_steps=100, teacher_value_coef=1.0, imitation_teacher="posterior",
+                       noise_std=0.1, **SMALL)

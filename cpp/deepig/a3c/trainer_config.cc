@@ -10,6 +10,7 @@
 #include "deepig/a3c/lr_schedule.h"
 #include "deepig/a3c/shield.h"
 #include "deepig/env/vec_env.h"
+#include "deepig/plan/box_posterior.h"
 
 namespace deepig::a3c {
 
@@ -182,6 +183,15 @@ void TrainerConfig::ValidateRollout() const {
     Fail("teacher_value_coef",
          "learns from the teacher's move values, so it needs imitation_teacher 'oracle' or "
          "'posterior' (the teachers that score their moves)");
+  }
+  if (imitation_teacher == "posterior" && (imitation_coef > 0 || teacher_value_coef > 0)) {
+    // The posterior teacher models the boxes generator only: refused here, by name, rather
+    // than when the workers build their teachers.
+    try {
+      plan::BoxPosterior::CheckTask(env);
+    } catch (const std::invalid_argument& e) {
+      Fail("imitation_teacher", std::string("'posterior' cannot teach this task: ") + e.what());
+    }
   }
   if (teacher_samples < 1 || teacher_samples > kMaxTeacherSamples) {
     Fail("teacher_samples", "must be in [1, " + std::to_string(kMaxTeacherSamples) + "], got " +

@@ -183,6 +183,15 @@ TEST(TrainerTest, RejectsBadOptions) {
   }
   c.teacher_samples = kMaxTeacherSamples;
   c.Validate();
+  // It models the boxes generator only: another task is refused by the config check.
+  c.teacher_samples = 64;
+  c.env.generator = "gaussian";
+  refuses(c, "imitation_teacher");
+  c.env.generator = "boxes";
+  c.env.noise_std = 0.1;
+  refuses(c, "imitation_teacher");
+  c.env.noise_std = 0.0;
+  c.teacher_samples = 128;
   c.imitation_teacher = "oracle";
   refuses(c, "teacher_samples");
   c.teacher_samples = 64;

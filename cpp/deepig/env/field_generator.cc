@@ -29,6 +29,17 @@ int ScaledSide(double cells, double scale, int limit) {
 
 }  // namespace
 
+BoxSides BoxSideRange(const Config& config) {
+  const double sr = config.scale_with_grid ? config.rows / 10.0 : 1.0;
+  const double sc = config.scale_with_grid ? config.cols / 10.0 : 1.0;
+  BoxSides s;
+  s.h_lo = ScaledSide(config.box_side_min, sr, config.rows);
+  s.h_hi = std::max(s.h_lo, ScaledSide(config.box_side_max, sr, config.rows));
+  s.w_lo = ScaledSide(config.box_side_min, sc, config.cols);
+  s.w_hi = std::max(s.w_lo, ScaledSide(config.box_side_max, sc, config.cols));
+  return s;
+}
+
 void ScaleToAmplitude(double amplitude, Grid* field) {
   const double lo = field->minCoeff();
   const double hi = field->maxCoeff();
@@ -79,14 +90,11 @@ int64_t FieldGenerator::Generate(Rng* rng, Grid* field, int64_t raster) const {
 void FieldGenerator::Boxes(Rng* rng, Grid* field) const {
   const Config& c = config_;
   field->setZero();
-  const int lo_h = ScaledSide(c.box_side_min, scale_rows_, c.rows);
-  const int hi_h = std::max(lo_h, ScaledSide(c.box_side_max, scale_rows_, c.rows));
-  const int lo_w = ScaledSide(c.box_side_min, scale_cols_, c.cols);
-  const int hi_w = std::max(lo_w, ScaledSide(c.box_side_max, scale_cols_, c.cols));
+  const BoxSides sides = BoxSideRange(c);
   const int n = static_cast<int>(rng->UniformInt(c.boxes_min, c.boxes_max));
   for (int b = 0; b < n; ++b) {
-    const int h = static_cast<int>(rng->UniformInt(lo_h, hi_h));
-    const int w = static_cast<int>(rng->UniformInt(lo_w, hi_w));
+    const int h = static_cast<int>(rng->UniformInt(sides.h_lo, sides.h_hi));
+    const int w = static_cast<int>(rng->UniformInt(sides.w_lo, sides.w_hi));
     const int r0 = static_cast<int>(rng->UniformInt(0, c.rows - h));
     const int c0 = static_cast<int>(rng->UniformInt(0, c.cols - w));
     const double height = rng->Uniform(c.box_height_min, c.box_height_max) * c.amplitude;

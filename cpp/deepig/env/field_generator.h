@@ -43,6 +43,15 @@ class FieldGenerator {
   Grid sqrt_k_cols_;
 };
 
+// The boxes generator's side ranges in cells, [h_lo, h_hi] rows by [w_lo, w_hi] columns:
+// box_side_min..box_side_max, scaled with the grid side when Config::scale_with_grid is
+// set, rounded, and clamped to [1, grid side]. Shared with the posterior planner
+// (plan/box_posterior.h), whose prior must be the generator's.
+struct BoxSides {
+  int h_lo, h_hi, w_lo, w_hi;
+};
+BoxSides BoxSideRange(const Config& config);
+
 // Min-max scales *field to [0, amplitude]; a constant field becomes all zeros.
 void ScaleToAmplitude(double amplitude, Grid* field);
 

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "deepig/env/field_generator.h"
+
 namespace deepig::plan {
 
 namespace {
@@ -13,12 +15,6 @@ namespace {
 // Measured values closer than this share of the amplitude are one box's height
 // (measurements are noise-free).
 constexpr double kSameShare = 1e-9;
-
-// The generator's side range (env/field_generator.cc, ScaledSide).
-int ScaledSide(double cells, double scale, int limit) {
-  const int v = static_cast<int>(std::lround(cells * scale));
-  return std::clamp(v, 1, limit);
-}
 
 }  // namespace
 
@@ -29,33 +25,41 @@ int BoxPosterior::Choice::Draw(Rng* rng) const {
   return rect[i];
 }
 
-BoxPosterior::BoxPosterior(const Config& config) : rows_(config.rows), cols_(config.cols) {
+void BoxPosterior::CheckTask(const Config& config) {
   if (config.generator_kind() != GeneratorKind::kBoxes || config.noise_std != 0.0) {
     throw std::invalid_argument(
         "planner 'posterior' models the boxes generator with noise-free measurements: "
         "it needs generator 'boxes' and noise_std 0, got generator '" +
         config.generator + "', noise_std " + std::to_string(config.noise_std));
   }
-  const double sr = config.scale_with_grid ? config.rows / 10.0 : 1.0;
-  const double sc = config.scale_with_grid ? config.cols / 10.0 : 1.0;
-  const int lo_h = ScaledSide(config.box_side_min, sr, rows_);
-  const int hi_h = std::max(lo_h, ScaledSide(config.box_side_max, sr, rows_));
-  const int lo_w = ScaledSide(config.box_side_min, sc, cols_);
-  const int hi_w = std::max(lo_w, ScaledSide(config.box_side_max, sc, cols_));
+  const BoxSides s = BoxSideRange(config);
   double placements_h = 0.0, placements_w = 0.0;
-  for (int h = lo_h; h <= hi_h; ++h) placements_h += rows_ - h + 1;
-  for (int w = lo_w; w <= hi_w; ++w) placements_w += cols_ - w + 1;
+  for (int h = s.h_lo; h <= s.h_hi; ++h) placements_h += config.rows - h + 1;
+  for (int w = s.w_lo; w <= s.w_hi; ++w) placements_w += config.cols - w + 1;
   if (placements_h * placements_w > kMaxRects) {
-    throw std::invalid_argument("planner 'posterior' enumerates every box placement: " +
-                                std::to_string(static_cast<int64_t>(placements_h * placements_w)) +
-                                " for this " + std::to_string(rows_) + "x" + std::to_string(cols_) +
-                                " grid and its box sides, more than its limit " +
-                                std::to_string(kMaxRects) +
-                                " (square grids up to 36x36 with the default sides)");
+    throw std::invalid_argument(
+        "planner 'posterior' enumerates every box placement: " +
+        std::to_string(static_cast<int64_t>(placements_h * placements_w)) + " for this " +
+        std::to_string(config.rows) + "x" + std::to_string(config.cols) +
+        " grid and its box sides, more than its limit " + std::to_string(kMaxRects) +
+        " (square grids up to 36x36 with the default sides)");
   }
-  const double sides = static_cast<double>(hi_h - lo_h + 1) * (hi_w - lo_w + 1);
-  for (int h = lo_h; h <= hi_h; ++h) {
-    for (int w = lo_w; w <= hi_w; ++w) {
+  const double lo = config.box_height_min * config.amplitude;
+  const double hi = config.box_height_max * config.amplitude;
+  if (!(hi - lo > 1e3 * kSameShare * config.amplitude)) {
+    throw std::invalid_argument(
+        "planner 'posterior' tells boxes apart by their heights, so it needs box_height_max > "
+        "box_height_min, got " +
+        std::to_string(config.box_height_min) + " and " + std::to_string(config.box_height_max));
+  }
+}
+
+BoxPosterior::BoxPosterior(const Config& config) : rows_(config.rows), cols_(config.cols) {
+  CheckTask(config);
+  const BoxSides s = BoxSideRange(config);
+  const double sides = static_cast<double>(s.h_hi - s.h_lo + 1) * (s.w_hi - s.w_lo + 1);
+  for (int h = s.h_lo; h <= s.h_hi; ++h) {
+    for (int w = s.w_lo; w <= s.w_hi; ++w) {
       const double p = 1.0 / (sides * (rows_ - h + 1) * (cols_ - w + 1));
       for (int r0 = 0; r0 + h <= rows_; ++r0) {
         for (int c0 = 0; c0 + w <= cols_; ++c0) rects_.push_back({r0, c0, h, w, p});
@@ -67,12 +71,6 @@ BoxPosterior::BoxPosterior(const Config& config) : rows_(config.rows), cols_(con
   h_lo_ = config.box_height_min * config.amplitude;
   h_hi_ = config.box_height_max * config.amplitude;
   same_ = kSameShare * config.amplitude;
-  if (!(h_hi_ - h_lo_ > 1e3 * same_)) {
-    throw std::invalid_argument(
-        "planner 'posterior' tells boxes apart by their heights, so it needs box_height_max > "
-        "box_height_min, got " +
-        std::to_string(config.box_height_min) + " and " + std::to_string(config.box_height_max));
-  }
   sat_.assign(static_cast<size_t>((rows_ + 1) * (cols_ + 1)), 0);
 }
 

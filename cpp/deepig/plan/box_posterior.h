@@ -33,7 +33,10 @@ class BoxPosterior {
 
   // Throws std::invalid_argument unless config's generator is boxes with noise_std 0
   // and box_height_max > box_height_min (heights tell the boxes apart), and for a grid
-  // with more than kMaxRects box placements.
+  // with more than kMaxRects box placements: the tasks the posterior can model, checked
+  // without building it (the trainer checks a posterior teacher's task this way).
+  static void CheckTask(const Config& config);
+  // Throws as CheckTask.
   explicit BoxPosterior(const Config& config);
 
   // Conditions on the measured cells: counts[v] > 0 marks cell v (row-major) measured

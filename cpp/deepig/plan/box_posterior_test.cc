@@ -161,6 +161,35 @@ TEST(BoxPosteriorTest, ASeenBoxCoversItsCellsAndAvoidsLowerOnes) {
   }
 }
 
+TEST(BoxPosteriorTest, ATallerBoxMayHidePartOfALowerOne) {
+  // An L of height 2 round a cell measured at 3: the fields overlap by their maximum, so
+  // a 2x2 box of height 2 under a taller box over (3, 3) explains it, and both seen
+  // boxes are kept (with boxes_min 1, a dropped one would leave N from 1).
+  Config c = Boxes(10, 10);
+  c.boxes_min = 1;
+  std::vector<int> counts(100, 0);
+  std::vector<double> vals(100, 0.0);
+  for (int v : {22, 23, 32, 33, 21, 12}) counts[v] = 1;
+  vals[22] = vals[23] = vals[32] = 2.0;
+  vals[33] = 3.0;  // 21 and 12 are floor: the lower box starts at row 2, column 2
+  BoxPosterior post(c);
+  post.Condition(counts.data(), vals.data());
+  ASSERT_EQ(post.seen_heights().size(), 2u);
+  EXPECT_EQ(post.n_first(), 2);
+  EXPECT_EQ(post.n_probs().size(), 4u);
+  Rng rng(2);
+  std::vector<double> f(100);
+  for (int i = 0; i < 300; ++i) {
+    post.Sample(&rng, f.data());
+    // The lower box spans rows 2.. and columns 2..: nothing at 2 above or left of it.
+    for (int v = 0; v < 100; ++v) {
+      if (v / 10 < 2 || v % 10 < 2) {
+        EXPECT_NE(f[v], 2.0) << v;
+      }
+    }
+  }
+}
+
 TEST(BoxPosteriorTest, MeasurementsTheGeneratorCannotMakeAreKept) {
   // An L of one height round a floor cell: no rectangle fits it; the samples keep the
   // measured cells and stay finite.

@@ -311,20 +311,13 @@ def main(argv: Optional[list[str]] = None) -> None:
     if args.numpy_episodes > 0:
         n = args.numpy_episodes
         post = BoxPosterior(config)
-        act = posterior_act(
-            post,
-            config,
-            64,
-            args.depth,
-            args.discount,
-            seed=args.seed,
-            tail="max",
-            tail_discount=args.tail_discount,
-        )
-        m = run("numpy prototype (64 samples)", act, config, n, args.seed)
-        report(m.name, m, ev["agent"].auc[:n], float(ev["meander"].auc[:n].mean()))
+        # The prototype, and with --scale-blind the same one told only the values' scale.
+        variants: list[tuple[str, Optional[float]]] = [("numpy prototype (64 samples)", None)]
         if args.scale_blind is not None:
-            blind = posterior_act(
+            variants.append((f"numpy, scale-blind ({args.scale_blind})", args.scale_blind))
+        numpy_runs = []
+        for label, blind in variants:
+            act = posterior_act(
                 post,
                 config,
                 64,
@@ -333,11 +326,13 @@ def main(argv: Optional[list[str]] = None) -> None:
                 seed=args.seed,
                 tail="max",
                 tail_discount=args.tail_discount,
-                scale_blind=args.scale_blind,
+                scale_blind=blind,
             )
-            b = run(f"numpy, scale-blind ({args.scale_blind})", blind, config, n, args.seed)
-            report(b.name, b, ev["agent"].auc[:n], float(ev["meander"].auc[:n].mean()))
-            diff = paired(b.auc, m.auc)
+            m = run(label, act, config, n, args.seed)
+            report(m.name, m, ev["agent"].auc[:n], float(ev["meander"].auc[:n].mean()))
+            numpy_runs.append(m)
+        if len(numpy_runs) == 2:
+            diff = paired(numpy_runs[1].auc, numpy_runs[0].auc)
             print(f"scale-blind - prototype, paired: {diff[0]:+.2f} ± {diff[1]:.2f}")
     if args.out is not None:
         save_summary(

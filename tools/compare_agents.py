@@ -15,10 +15,11 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Optional
+from typing import Iterator, Optional
 
 import deepig
 import numpy as np
+from deepig import _core
 
 #: The first seed of the comparison episodes: disjoint from the trainers' held-out
 #: seeds (1e9 + 7 + i) and RESULTS.md's (3 000 000 019 + i).
@@ -30,6 +31,30 @@ def load(agent: str) -> deepig.Policy:
     if agent.startswith("pretrained:"):
         return deepig.shipped.load_named(agent.split(":", 1)[1])
     return deepig.Policy.load(agent)
+
+
+def greedy_states(
+    agent: str, episodes: int, seed: int
+) -> tuple[_core.Config, Iterator[tuple[int, _core.World, int]]]:
+    """The agent's own greedy episodes of one-robot boxes (seeds ``seed + i``): its world
+    config, and (t, world, the agent's move) at every state before every cell is measured
+    (where every move ties at 0). The world is stepped by the agent's move after each
+    item, so a caller reads the world before taking the next."""
+    policy = load(agent)
+    config = policy.env_config("boxes", num_robots=1)
+
+    def states() -> Iterator[tuple[int, _core.World, int]]:
+        world = _core.World(config)
+        for i in range(episodes):
+            world.reset(seed + i)
+            state = policy.initial_state(1)
+            for t in range(config.nt):
+                actions, state = policy.act(world.observations(), state, greedy=True)
+                if world.coverage < 1.0:
+                    yield t, world, int(actions[0])
+                world.step(np.asarray(actions, dtype=np.int32))
+
+    return config, states()
 
 
 def paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:

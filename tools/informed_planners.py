@@ -40,7 +40,7 @@ from typing import Any, Callable, Optional
 import deepig
 import deepig.plots
 import numpy as np
-from compare_agents import load, paired
+from compare_agents import greedy_states, paired
 from deepig import _core
 from deepig.datasets import task_fields
 from deepig.evaluate import MethodResult
@@ -268,20 +268,12 @@ def agreement(
     best moves ``best`` gives (a :func:`greedy_moves` rule) from the same state, per window of
     ``window`` steps; steps after every cell was measured (where every move ties at 0)
     are left out."""
-    policy = load(agent)
-    config = policy.env_config("boxes", num_robots=1)
-    world = _core.World(config)
+    config, visits = greedy_states(agent, episodes, seed)
     dist = _distances(config.rows, config.cols)
     same, counted = np.zeros(config.nt), np.zeros(config.nt)
-    for i in range(episodes):
-        world.reset(seed + i)
-        state = policy.initial_state(1)
-        for t in range(config.nt):
-            actions, state = policy.act(world.observations(), state, greedy=True)
-            if world.coverage < 1.0:
-                counted[t] += 1
-                same[t] += int(actions[0]) in best(world, dist)
-            world.step(np.asarray(actions, dtype=np.int32))
+    for t, world, action in visits:
+        counted[t] += 1
+        same[t] += action in best(world, dist)
     return [
         float(same[k : k + window].sum() / max(counted[k : k + window].sum(), 1))
         for k in range(0, config.nt, window)

@@ -19,33 +19,24 @@ from typing import Optional
 
 import deepig
 import numpy as np
-from compare_agents import load
-from deepig import _core
+from compare_agents import greedy_states
 
 
 def agreement(
     agent: str, planner: str, samples: int, episodes: int, seed: int
 ) -> tuple[int, float, float]:
     """(states, planner self-agreement, agent-planner agreement) on the agent's episodes."""
-    policy = load(agent)
-    config = policy.env_config("boxes", num_robots=1)
-    world = _core.World(config)
+    config, visits = greedy_states(agent, episodes, seed)
     options = {"samples": samples} if planner == "posterior" else {}
     first = deepig.planners.make(planner, seed=11, **options).core(config)
     second = deepig.planners.make(planner, seed=22, **options).core(config)
     same = agree = states = 0
-    for i in range(episodes):
-        world.reset(seed + i)
-        state = policy.initial_state(1)
-        for _ in range(config.nt):
-            actions, state = policy.act(world.observations(), state, greedy=True)
-            if world.coverage < 1.0:
-                a1 = int(np.asarray(first.act(world))[0])
-                a2 = int(np.asarray(second.act(world))[0])
-                same += a1 == a2
-                agree += int(actions[0]) == a1
-                states += 1
-            world.step(np.asarray(actions, dtype=np.int32))
+    for _, world, action in visits:
+        a1 = int(np.asarray(first.act(world))[0])
+        a2 = int(np.asarray(second.act(world))[0])
+        same += a1 == a2
+        agree += action == a1
+        states += 1
     return states, same / max(states, 1), agree / max(states, 1)
 
 

@@ -9,8 +9,11 @@ tuned preset's egocentric view, in --rounds interleaved rounds (without, then wi
 with, then without, ...) of --seconds each; the table gives each one's median round and
 the median of the per-round ratios.
 
-    python benchmarks/teacher_cost.py [--teacher oracle|posterior] [--seconds 20] [--rounds 3] \
-        [--markdown]
+    python benchmarks/teacher_cost.py [--teacher oracle|posterior] [--samples 16 32 64 128]
+        [--seconds 20] [--rounds 3] [--markdown]
+
+With the posterior teacher, ``--samples`` gives one row per count of fields it draws
+per decision (the trainer option ``teacher_samples``), all in the same interleaved rounds.
 """
 
 from __future__ import annotations
@@ -27,7 +30,8 @@ from trainer_throughput import interleaved_rates  # noqa: E402
 
 
 def main() -> None:
-    """Command line: ``--teacher``, ``--seconds``, ``--rounds``, ``--units``, ``--markdown``."""
+    """Command line: ``--teacher``, ``--samples``, ``--seconds``, ``--rounds``, ``--units``,
+    ``--markdown``."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument(
         "--teacher",
@@ -37,22 +41,32 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--units", type=int, default=8, help="basic units per worker thread")
+    p.add_argument(
+        "--samples",
+        type=int,
+        nargs="+",
+        default=None,
+        help="posterior only: one teacher row per count of fields drawn per decision "
+        "(teacher_samples; default: the trainer's 64)",
+    )
     p.add_argument("--markdown", action="store_true")
     args = p.parse_args()
+    if args.samples is not None and args.teacher != "posterior":
+        p.error("--samples is the posterior teacher's (teacher_samples)")
     base = {"view": "egocentric"}
-    configs = {
-        "no teacher": base,
-        f"teacher {args.teacher}": {
-            **base,
-            "imitation_coef": 1.0,
-            "imitation_teacher": args.teacher,
-        },
-    }
+    teacher = {**base, "imitation_coef": 1.0, "imitation_teacher": args.teacher}
+    configs: dict[str, dict] = {"no teacher": base}
+    if args.samples is None:
+        configs[f"teacher {args.teacher}"] = teacher
+    else:
+        for k in args.samples:
+            configs[f"teacher posterior, {k} samples"] = {**teacher, "teacher_samples": k}
     names = list(configs)
     rates = interleaved_rates(configs, args.rounds, args.seconds, args.units)
-    ratio = float(np.median(np.array(rates[names[1]]) / np.array(rates[names[0]])))
     rows = [(names[0], float(np.median(rates[names[0]])), 1.0)]
-    rows.append((names[1], float(np.median(rates[names[1]])), ratio))
+    for name in names[1:]:
+        ratio = float(np.median(np.array(rates[name]) / np.array(rates[names[0]])))
+        rows.append((name, float(np.median(rates[name])), ratio))
     setup = f"{args.rounds} rounds x {args.seconds:g} s, 2 threads x {args.units} units"
     print(f"\nCPU: {cpu_name()}; {setup}")
     if args.markdown:

@@ -57,8 +57,8 @@ def cpp_training(seconds: float, units: int, config: dict) -> float:
 
 
 def interleaved_rates(configs: dict, rounds: int, seconds: float, units: int) -> dict:
-    """Agent-steps/s of :func:`cpp_training` for each of two named configs, in ``rounds``
-    interleaved rounds (A then B, then B then A, ...), printed as they come."""
+    """Agent-steps/s of :func:`cpp_training` for each named config, in ``rounds``
+    interleaved rounds (A, B, ... then ..., B, A, ...), printed as they come."""
     names = list(configs)
     rates: dict = {n: [] for n in names}
     for r in range(rounds):

@@ -226,3 +226,26 @@ def test_the_posterior_teacher_is_refused_off_boxes_when_the_trainer_is_made() -
     with pytest.raises(ValueError, match="imitation_teacher.*noise_std"):
         deepig.Trainer(agent_steps=100, teacher_value_coef=1.0, imitation_teacher="posterior",
                        noise_std=0.1, **SMALL)
+
+
+def test_a_resume_that_drops_the_posteriors_sample_count_warns(tmp_path) -> None:
+    """Resuming a run whose posterior teacher drew another count than the default, with
+    the teacher but not the count named, warns that the run draws 64 (the move-value term
+    alone counts as taught); naming the count does not. The default count named beside
+    the oracle is not recorded, as it draws nothing."""
+    import warnings
+
+    t = deepig.Trainer(agent_steps=1_000, teacher_value_coef=10.0, imitation_teacher="posterior",
+                       teacher_samples=8, out=tmp_path / "run", **SMALL)
+    t.train()
+    ckpt = tmp_path / "run" / "checkpoint.ckpt"
+    assert deepig.Policy.load(ckpt).metadata["trainer"]["teacher_samples"] == 8
+    with pytest.warns(UserWarning, match="teacher_samples=8"):
+        deepig.Trainer(resume=ckpt, agent_steps=100, teacher_value_coef=10.0,
+                       imitation_teacher="posterior", **SMALL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        deepig.Trainer(resume=ckpt, agent_steps=100, teacher_value_coef=10.0,
+                       imitation_teacher="posterior", teacher_samples=8, **SMALL)
+    t = deepig.Trainer(agent_steps=100, imitation_coef=1.0, teacher_samples=64, **SMALL)
+    assert "teacher_samples" not in t.metadata["trainer"]

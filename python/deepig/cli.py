@@ -495,7 +495,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         default=None,
         metavar="K",
         help="fields the posterior teacher draws per decision (default 64, in [1, 4096]): "
-        "more give less noisy labels at a proportional cost in teacher time",
+        "more give less noisy labels at a growing cost in teacher time (BENCHMARKS.md)",
     )
     t.add_argument(
         "--hidden",

@@ -371,23 +371,39 @@ def run_options(
     teacher = was.get("imitation_teacher") if isinstance(was, dict) else None
     imitation = merged.get("imitation_coef", 0.0)
     taught_by_teacher = isinstance(imitation, (int, float)) and imitation > 0
-    if (
-        teacher not in (None, "oracle")
-        and taught_by_teacher
-        and "imitation_teacher" not in options
-    ):
-        warnings.warn(
-            f"resume: the checkpoint was trained with imitation_teacher={teacher!r}; this "
-            "run imitates the oracle (pass imitation_teacher= / --imitation-teacher to keep "
-            "it)",
-            stacklevel=3,
-        )
     value_coef = merged.get("teacher_value_coef", 0.0)
     taught_by_values = isinstance(value_coef, (int, float)) and value_coef > 0
-    if taught_by_teacher or taught_by_values:  # the run's record names its teacher
+    taught = taught_by_teacher or taught_by_values
+    if teacher not in (None, "oracle") and taught and "imitation_teacher" not in options:
+        warnings.warn(
+            f"resume: the checkpoint was trained with imitation_teacher={teacher!r}; this "
+            "run learns from the oracle (pass imitation_teacher= / --imitation-teacher to "
+            "keep it)",
+            stacklevel=3,
+        )
+    samples = was.get("teacher_samples") if isinstance(was, dict) else None
+    default_samples = EXTRA_OPTIONS["teacher_samples"]
+    if (
+        samples not in (None, default_samples)
+        and taught
+        and merged.get("imitation_teacher") == "posterior"  # this run's teacher
+        and "teacher_samples" not in options
+    ):
+        warnings.warn(
+            f"resume: the checkpoint's posterior teacher drew teacher_samples={samples}; "
+            f"this run's draws {default_samples} (pass teacher_samples= / --teacher-samples "
+            "to keep it)",
+            stacklevel=3,
+        )
+    if taught:  # the run's record names its teacher
         merged.setdefault("imitation_teacher", EXTRA_OPTIONS["imitation_teacher"])
         if merged["imitation_teacher"] == "posterior":  # and how many fields it drew
-            merged.setdefault("teacher_samples", EXTRA_OPTIONS["teacher_samples"])
+            merged.setdefault("teacher_samples", default_samples)
+    if merged.get("imitation_teacher") != "posterior" and (
+        merged.get("teacher_samples") == default_samples
+    ):
+        # The default count named beside another teacher draws nothing: not recorded.
+        merged.pop("teacher_samples")
     return preset, merged
 
 

@@ -358,7 +358,9 @@ TEST(GradientWorkerTest, ThePosteriorTeacherDrawsTheConfiguredFields) {
     const RolloutResult r0 = w0.Rollout(), r64 = w64.Rollout(), r1 = w1.Rollout();
     EXPECT_EQ(r0.imitation, r64.imitation);
     EXPECT_EQ(MaxAbsDiff(w0.grads(), w64.grads()), 0.0);
-    EXPECT_EQ(r0.agent_steps, r1.agent_steps);  // the same worlds and sampled moves
+    // The same worlds and sampled moves: the teacher's labels change only the loss.
+    EXPECT_EQ(r0.collisions, r1.collisions);
+    EXPECT_NEAR(r1.stats.reward, r0.stats.reward, 1e-9);
     differs = std::max(differs, std::fabs(r1.imitation - r0.imitation));
   }
   EXPECT_GT(differs, 1e-6);

@@ -10,6 +10,7 @@
 #include "deepig/env/config.h"
 #include "deepig/nn/a3c_loss.h"
 #include "deepig/nn/adam.h"
+#include "deepig/plan/planner.h"
 
 namespace deepig::a3c {
 
@@ -20,9 +21,9 @@ inline constexpr double kMaxImitationCoef = 100.0;
 // The largest teacher_value_coef accepted (the teacher's move values are error
 // reductions of order 0.01-0.1, so its useful range lies higher than imitation_coef's).
 inline constexpr double kMaxTeacherValueCoef = 10000.0;
-// The most fields the posterior teacher may draw per decision (the planner's own limit at
-// its default depth 4, plan/planner.cc).
-inline constexpr int kMaxTeacherSamples = 4096;
+// The most fields the posterior teacher may draw per decision: the planner's own limit,
+// which its default depth 4 admits (plan/planner.h).
+inline constexpr int kMaxTeacherSamples = plan::kMaxPosteriorSamples;
 // The largest LSTM size accepted (its weight_hh alone is 4 x 1024 x 1024 floats, 16 MiB).
 inline constexpr int kMaxHidden = 1024;
 
@@ -77,7 +78,7 @@ struct TrainerConfig {
   // "posterior", the teachers that score their moves. 0: off.
   double teacher_value_coef = 0.0;
   // Fields the posterior teacher draws per decision (plan/planner.h, PlannerOptions::samples;
-  // [1, 4096]): more give less noisy labels at a proportional cost in teacher time. Only
+  // [1, 4096]): more give less noisy labels at a growing cost in teacher time. Only
   // with imitation_teacher "posterior"; the other teachers draw none.
   int teacher_samples = 64;
   int threads = 2;           // worker threads

@@ -58,8 +58,6 @@ void ScaleToAmplitude(double amplitude, Grid* field) {
 FieldGenerator::FieldGenerator(const Config& config)
     : config_(config), kind_(config.generator_kind()) {
   if (config.scale_with_grid) {
-    scale_rows_ = config.rows / 10.0;
-    scale_cols_ = config.cols / 10.0;
     scale_mean_ = (config.rows + config.cols) / 20.0;
   }
   if (kind_ == GeneratorKind::kGp) {

@@ -34,8 +34,6 @@ class FieldGenerator {
 
   Config config_;
   GeneratorKind kind_;
-  double scale_rows_ = 1.0;  // grid side / 10 per axis (1 when scaling is off)
-  double scale_cols_ = 1.0;
   double scale_mean_ = 1.0;
   // SE kernel on a grid is separable: K = K_rows (x) K_cols, so a sample is
   // F = S_r Z S_c^T with S S^T = K per axis (symmetric square roots, PSD-clamped).

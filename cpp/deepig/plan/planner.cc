@@ -250,8 +250,9 @@ std::unique_ptr<Planner> MakePlanner(const std::string& name, const Config& conf
   }
   if (name == "posterior") {
     CheckLookahead(name, options);
-    if (options.samples < 1 || options.samples > 4096) {
-      throw std::invalid_argument("posterior samples must be in 1..4096, got " +
+    if (options.samples < 1 || options.samples > kMaxPosteriorSamples) {
+      throw std::invalid_argument("posterior samples must be in 1.." +
+                                  std::to_string(kMaxPosteriorSamples) + ", got " +
                                   std::to_string(options.samples));
     }
     // Each decision scores samples x 4^depth sequences: at most 2^20 (16 samples at depth

@@ -34,6 +34,9 @@
 
 namespace deepig::plan {
 
+// The most fields the posterior planner may draw per decision (PlannerOptions::samples).
+inline constexpr int kMaxPosteriorSamples = 4096;
+
 struct PlannerOptions {
   uint64_t seed = 0;           // tie-breaking and the random planners
   bool has_gp = false;         // gp_entropy, gp_mi: hyperparameters are required

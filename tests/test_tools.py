@@ -372,3 +372,39 @@ def test_teacher_agreement_of_a_deterministic_planner_is_one():
         "pretrained:boxes-n1", "meander", 64, 2, 5
     )
     assert states > 100 and self_agree == 1.0 and 0.0 <= agree < 1.0
+
+
+def test_capacity_study_records_the_agents_greedy_states_and_fits_on_them(tmp_path):
+    pytest.importorskip("torch")
+    import capacity_study
+    import torch
+    from compare_agents import greedy_states
+
+    out = tmp_path / "states.npz"
+    capacity_study.collect("pretrained:boxes-n1", 2, 5, 4, out)
+    data = np.load(out)
+    _, visits = greedy_states("pretrained:boxes-n1", 2, 5)
+    expected = [(t, np.round(np.asarray(w.observations())[0, 0] * 255), a) for t, w, a in visits]
+    assert len(expected) == len(data["obs"]) > 100
+    assert [a for _, _, a in expected] == data["agent"].tolist()
+    assert [t for t, _, _ in expected] == data["step"].tolist()
+    np.testing.assert_array_equal(np.stack([o for _, o, _ in expected]), data["obs"])
+    assert set(data["teacher1"].tolist()) <= {0, 1, 2, 3}
+    assert data["episode"].tolist() == sorted(data["episode"].tolist())
+
+    result = capacity_study.fit(out, "paper", 1, 64, 1e-3, tmp_path / "m.pt", 0)
+    train, test = capacity_study.split(data)
+    assert result["train_states"] == int(train.sum()) and result["test_states"] == int(test.sum())
+    assert result["agent_teacher2"] == pytest.approx(
+        np.mean(data["agent"][test] == data["teacher2"][test])
+    )
+    # The fitted network acts by its highest logit, per robot.
+    model = capacity_study.make_model("paper")
+    model.load_state_dict(torch.load(tmp_path / "m.pt"))
+    agent = capacity_study.TorchAgent(model)
+    obs = data["obs"][:6].astype(np.float32).reshape(3, 2, 1, 42, 42) / 255
+    moves, state = agent.act(obs, agent.initial_state(3, 2))
+    with torch.no_grad():
+        logits = model(torch.from_numpy(obs.reshape(6, 1, 42, 42)))
+    assert state is None and moves.shape == (3, 2)
+    assert moves.reshape(-1).tolist() == logits.argmax(1).tolist()

@@ -86,17 +86,25 @@ void BoxPosterior::CountBelow(double level) {
   }
 }
 
-int BoxPosterior::ForbiddenIn(const Rect& r) const {
+inline int BoxPosterior::ForbiddenIn(const Rect& r) const {
   const int w = cols_ + 1;
   const int r1 = r.r0 + r.h, c1 = r.c0 + r.w;
   return sat_[r1 * w + c1] - sat_[r.r0 * w + c1] - sat_[r1 * w + r.c0] + sat_[r.r0 * w + r.c0];
+}
+
+void BoxPosterior::SetCandidates(double level) {
+  CountBelow(level);
+  candidates_.clear();
+  for (int i = 0; i < num_rects(); ++i) {
+    if (ForbiddenIn(rects_[i]) == 0) candidates_.push_back(i);
+  }
 }
 
 BoxPosterior::Choice BoxPosterior::Fitting(double level, int rmin, int rmax, int cmin, int cmax) {
   CountBelow(level);
   Choice choice;
   double cum = 0.0;
-  for (int i = 0; i < num_rects(); ++i) {
+  for (const int i : candidates_) {
     const Rect& r = rects_[i];
     if (r.r0 > rmin || r.r0 + r.h - 1 < rmax || r.c0 > cmin || r.c0 + r.w - 1 < cmax) continue;
     if (ForbiddenIn(r) > 0) continue;
@@ -124,6 +132,11 @@ void BoxPosterior::Condition(const int* counts, const double* values) {
   heights_.erase(std::unique(heights_.begin(), heights_.end(),
                              [this](double a, double b) { return std::abs(a - b) <= same_; }),
                  heights_.end());
+
+  // Every level below is at least the lowest box height (unseen boxes) or a seen height
+  // less same_ (seen boxes): the rectangles free of cells measured below that are the
+  // only ones any level admits.
+  SetCandidates(heights_.empty() ? h_lo_ : std::min(h_lo_, heights_.front() - same_));
 
   // Seen boxes: a rectangle covering the bounding box of the cells at that height and
   // no cell measured below it.

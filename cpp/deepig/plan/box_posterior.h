@@ -67,9 +67,15 @@ class BoxPosterior {
   };
   // Summed-area table of the cells measured below `level` (n_rows + 1 x n_cols + 1).
   void CountBelow(double level);
+  // How many cells of r the summed-area table counts.
   int ForbiddenIn(const Rect& r) const;
-  // The rectangles with no cell measured below `level` that cover rows [rmin, rmax] and
-  // columns [cmin, cmax] (none by default: an empty range).
+  // candidates_ = the rectangles with no cell measured below `level` (in index order):
+  // with `level` at or below every level Fitting is asked for in one Condition, the only
+  // rectangles Fitting can return, so it scans these instead of all (the floor cells
+  // measured so far rule out most placements; the choices are the same).
+  void SetCandidates(double level);
+  // The rectangles among candidates_ with no cell measured below `level` that cover rows
+  // [rmin, rmax] and columns [cmin, cmax] (none by default: an empty range).
   Choice Fitting(double level, int rmin = 1 << 30, int rmax = -1, int cmin = 1 << 30,
                  int cmax = -1);
 
@@ -81,6 +87,7 @@ class BoxPosterior {
   const int* counts_ = nullptr;
   const double* values_ = nullptr;
   std::vector<int> sat_;
+  std::vector<int> candidates_;  // rect indices, ascending (SetCandidates)
   std::vector<double> heights_;
   std::vector<Choice> seen_;    // one per seen height that a box fits
   std::vector<double> seen_h_;  // their heights

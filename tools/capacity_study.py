@@ -1,9 +1,12 @@
 """Whether a larger network could match the posterior teacher better than the shipped
 agent does (RESULTS.md, section 31): a supervised test of the network's capacity.
 
-    python tools/capacity_study.py collect pretrained:boxes-n1 --episodes 2000 \
-        --seed 19300000000 --out runs/s20/states.npz
-    python tools/capacity_study.py fit runs/s20/states.npz --model paper --out runs/s20/paper.pt
+    python tools/capacity_study.py collect pretrained:boxes-n1 --episodes 3000 \
+        --seed 19300000000 --samples 256 --out runs/s20/states.npz
+    python tools/capacity_study.py fit runs/s20/states.npz --model paper --epochs 8 \
+        --out runs/s20/paper.pt
+    python tools/capacity_study.py evaluate runs/s20/paper.pt --episodes 1000 \
+        --seed 19400000000
 
 ``collect`` runs the agent's own greedy episodes of one-robot boxes and records, at every
 state before every cell is measured, the robot's observation, the agent's move and the
@@ -13,6 +16,8 @@ the first 80% of the episodes and reports, on the rest, how often its move is th
 copy's: the same measure as for the agent and for the planner against itself. The
 observation holds every measurement the planner conditions on (docs/semantics.md), so a
 network without memory can in principle compute the planner's move from it.
+``evaluate`` runs fitted networks as greedy policies beside the shipped agent and the
+meander on the same episodes.
 """
 
 from __future__ import annotations

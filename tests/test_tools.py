@@ -375,6 +375,9 @@ def test_teacher_agreement_of_a_deterministic_planner_is_one():
 
 
 def test_capacity_study_records_the_agents_greedy_states_and_fits_on_them(tmp_path):
+    """collect stores the agent's greedy states with both planner copies' moves, fit
+    trains on copy 1 over the first episodes and scores on the rest, and a fitted
+    network acts by its highest logit."""
     pytest.importorskip("torch")
     import capacity_study
     import torch
@@ -383,24 +386,42 @@ def test_capacity_study_records_the_agents_greedy_states_and_fits_on_them(tmp_pa
     out = tmp_path / "states.npz"
     capacity_study.collect("pretrained:boxes-n1", 2, 5, 4, out)
     data = np.load(out)
-    _, visits = greedy_states("pretrained:boxes-n1", 2, 5)
-    expected = [(t, np.round(np.asarray(w.observations())[0, 0] * 255), a) for t, w, a in visits]
+    config, visits = greedy_states("pretrained:boxes-n1", 2, 5)
+    first = deepig.planners.make("posterior", seed=11, samples=4).core(config)
+    second = deepig.planners.make("posterior", seed=22, samples=4).core(config)
+    expected = []
+    for t, w, a in visits:
+        obs = np.round(np.asarray(w.observations())[0, 0] * 255)
+        moves = (int(np.asarray(first.act(w))[0]), int(np.asarray(second.act(w))[0]))
+        expected.append((t, obs, a, moves))
     assert len(expected) == len(data["obs"]) > 100
-    assert [a for _, _, a in expected] == data["agent"].tolist()
-    assert [t for t, _, _ in expected] == data["step"].tolist()
-    np.testing.assert_array_equal(np.stack([o for _, o, _ in expected]), data["obs"])
-    assert set(data["teacher1"].tolist()) <= {0, 1, 2, 3}
-    assert data["episode"].tolist() == sorted(data["episode"].tolist())
+    assert [a for _, _, a, _ in expected] == data["agent"].tolist()
+    assert [t for t, _, _, _ in expected] == data["step"].tolist()
+    assert [m[0] for *_, m in expected] == data["teacher1"].tolist()
+    assert [m[1] for *_, m in expected] == data["teacher2"].tolist()
+    np.testing.assert_array_equal(np.stack([o for _, o, _, _ in expected]), data["obs"])
+    # Episode 0 up to the second episode's first step, then episode 1.
+    starts = np.flatnonzero(data["step"] == 0)
+    assert starts.tolist() == [0, starts[1]] and starts[1] > 0
+    assert data["episode"].tolist() == [0] * starts[1] + [1] * (len(data["obs"]) - starts[1])
 
     result = capacity_study.fit(out, "paper", 1, 64, 1e-3, tmp_path / "m.pt", 0)
     train, test = capacity_study.split(data)
+    np.testing.assert_array_equal(train, data["episode"] == 0)
+    np.testing.assert_array_equal(test, data["episode"] == 1)
     assert result["train_states"] == int(train.sum()) and result["test_states"] == int(test.sum())
     assert result["agent_teacher2"] == pytest.approx(
         np.mean(data["agent"][test] == data["teacher2"][test])
     )
-    # The fitted network acts by its highest logit, per robot.
+    # The fitted network acts by its highest logit, per robot, and the reported test
+    # agreements are its moves' on the test episode.
     model = capacity_study.make_model("paper")
     model.load_state_dict(torch.load(tmp_path / "m.pt"))
+    model.eval()
+    with torch.no_grad():
+        pred = model(torch.from_numpy(data["obs"][test]).unsqueeze(1).float() / 255).argmax(1)
+    assert result["test_teacher1"] == pytest.approx(np.mean(pred.numpy() == data["teacher1"][test]))
+    assert result["test_teacher2"] == pytest.approx(np.mean(pred.numpy() == data["teacher2"][test]))
     agent = capacity_study.TorchAgent(model)
     obs = data["obs"][:6].astype(np.float32).reshape(3, 2, 1, 42, 42) / 255
     moves, state = agent.act(obs, agent.initial_state(3, 2))
@@ -408,3 +429,5 @@ def test_capacity_study_records_the_agents_greedy_states_and_fits_on_them(tmp_pa
         logits = model(torch.from_numpy(obs.reshape(6, 1, 42, 42)))
     assert state is None and moves.shape == (3, 2)
     assert moves.reshape(-1).tolist() == logits.argmax(1).tolist()
+    with pytest.raises(ValueError, match="batch"):
+        capacity_study.fit(out, "paper", 1, 10**6, 1e-3, tmp_path / "n.pt", 0)

@@ -14,8 +14,10 @@ moves of two copies of the posterior planner with different seeds (``--samples``
 each). ``fit`` trains a feed-forward network (PyTorch) on the first copy's moves over
 the first 80% of the episodes and reports, on the rest, how often its move is the second
 copy's: the same measure as for the agent and for the planner against itself. The
-observation holds every measurement the planner conditions on (docs/semantics.md), so a
-network without memory can in principle compute the planner's move from it.
+observation shows every measured cell, its value up to the min-max scale of the values
+measured so far (docs/semantics.md; RESULTS.md section 30 (v) found that scale worth
+little to the planner), so a network without memory can nearly compute the planner's
+move from it.
 ``evaluate`` runs fitted networks as greedy policies beside the shipped agent and the
 meander on the same episodes.
 """
@@ -26,7 +28,7 @@ import argparse
 import json
 import time
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Mapping, Optional
 
 import deepig
 import numpy as np
@@ -90,7 +92,7 @@ def make_model(kind: str) -> Any:
     return nn.Sequential(*layers)
 
 
-def split(data: Any) -> tuple[np.ndarray, np.ndarray]:
+def split(data: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """Train and test masks: the first 80% of the episodes train."""
     episode = data["episode"]
     cut = int(0.8 * (episode.max() + 1))
@@ -98,8 +100,9 @@ def split(data: Any) -> tuple[np.ndarray, np.ndarray]:
 
 
 def fit(states: Path, kind: str, epochs: int, batch: int, lr: float, out: Path,
-        seed: int) -> dict:
-    """Trains ``kind`` on the first planner copy's moves; returns the test agreements."""
+        seed: int) -> dict[str, Any]:
+    """Trains ``kind`` on the first planner copy's moves; returns the test agreements
+    (``train_teacher1`` on a random 50,000 of the training states)."""
     import torch
 
     torch.manual_seed(seed)
@@ -112,6 +115,11 @@ def fit(states: Path, kind: str, epochs: int, batch: int, lr: float, out: Path,
     agent = data["agent"]
     tr = np.flatnonzero(train)
     te = np.flatnonzero(test)
+    if len(tr) < batch or len(te) == 0:
+        raise ValueError(
+            f"states: {len(tr)} training and {len(te)} test states; fit needs at least "
+            f"batch={batch} training states and one test state (collect more episodes)"
+        )
     model = make_model(kind).to(memory_format=torch.channels_last)  # faster on CPU
     opt = torch.optim.Adam(model.parameters(), lr=lr)
     steps = epochs * (len(tr) // batch)
@@ -119,6 +127,7 @@ def fit(states: Path, kind: str, epochs: int, batch: int, lr: float, out: Path,
     rng = np.random.default_rng(seed)
 
     def predict(idx: np.ndarray) -> np.ndarray:
+        """The model's greedy moves at the states ``idx``."""
         model.eval()
         moves = []
         with torch.no_grad():
@@ -148,12 +157,13 @@ def fit(states: Path, kind: str, epochs: int, batch: int, lr: float, out: Path,
                "seconds": time.time() - start}
         history.append(row)
         print(json.dumps(row), flush=True)
-    train_pred = predict(tr[:50000])
+    sample = np.sort(rng.choice(tr, size=min(50000, len(tr)), replace=False))
+    train_pred = predict(sample)
     result = {
         "kind": kind, "epochs": epochs, "lr": lr, "batch": batch, "seed": seed,
         "train_states": int(len(tr)), "test_states": int(len(te)),
         "params": sum(p.numel() for p in model.parameters()),
-        "train_teacher1": float(np.mean(train_pred == data["teacher1"][tr[:50000]])),
+        "train_teacher1": float(np.mean(train_pred == data["teacher1"][sample])),
         "test_teacher1": history[-1]["test_teacher1"],
         "test_teacher2": history[-1]["test_teacher2"],
         "agent_teacher2": float(np.mean(agent[te] == y2[te])),
@@ -188,18 +198,21 @@ class TorchAgent:
         return logits.argmax(1).numpy().reshape(b, n).astype(np.int32), None
 
 
-def closed_loop(models: list[Path], episodes: int, seed: int, out: Optional[Path]) -> dict:
-    """The fitted networks as policies, with the shipped agent and the meander, on the
-    same ``episodes`` episodes (seeds ``seed + i``): AUC, ratio to the meander, and the
-    paired difference to the shipped agent."""
+def closed_loop(
+    models: list[Path], episodes: int, seed: int, out: Optional[Path],
+    incumbent: str = "pretrained:boxes-n1",
+) -> dict[str, Any]:
+    """The fitted networks as policies, with ``incumbent`` (the agent whose states they
+    were fitted on) and the meander, on the same ``episodes`` episodes (seeds ``seed +
+    i``): AUC, ratio to the meander, and the paired difference to the incumbent."""
     import torch
-    from compare_agents import paired
+    from compare_agents import load, paired
     from deepig.datasets import task_fields
 
     torch.set_num_threads(2)
-    shipped = deepig.shipped.load_named("boxes-n1")
+    shipped = load(incumbent)
     fields = {**task_fields("boxes"), **shipped.observation_fields(), "num_robots": 1}
-    agents: dict[str, Any] = {"boxes-n1": shipped, "meander": deepig.planners.make("meander")}
+    agents: dict[str, Any] = {"incumbent": shipped, "meander": deepig.planners.make("meander")}
     for path in models:
         kind = json.loads(path.with_suffix(".json").read_text())["kind"]
         model = make_model(kind)
@@ -215,11 +228,11 @@ def closed_loop(models: list[Path], episodes: int, seed: int, out: Optional[Path
     meander = float(np.mean(auc["meander"]))
     result: dict[str, Any] = {"episodes": episodes, "seed": seed}
     for name, a in auc.items():
-        mean, half = paired(a, auc["boxes-n1"])
+        mean, half = paired(a, auc["incumbent"])
         result[name] = {"auc": float(np.mean(a)), "ratio": float(np.mean(a)) / meander,
                         "vs_shipped": [mean, half]}
         print(f"{name:12s} AUC {np.mean(a):6.2f}  / meander {np.mean(a) / meander:.3f}  "
-              f"vs boxes-n1 {mean:+.2f} +- {half:.2f}")
+              f"vs incumbent {mean:+.2f} +- {half:.2f}")
     if out is not None:
         out.write_text(json.dumps(result, indent=1))
     return result
@@ -250,9 +263,11 @@ def main(argv: Optional[list[str]] = None) -> None:
     e.add_argument("--episodes", type=int, default=1000)
     e.add_argument("--seed", type=int, default=19_400_000_000)
     e.add_argument("--json", type=Path)
+    e.add_argument("--incumbent", default="pretrained:boxes-n1",
+                   help="the agent the states came from (collect's agent)")
     args = ap.parse_args(argv)
     if args.cmd == "evaluate":
-        closed_loop(args.models, args.episodes, args.seed, args.json)
+        closed_loop(args.models, args.episodes, args.seed, args.json, args.incumbent)
     elif args.cmd == "collect":
         collect(args.agent, args.episodes, args.seed, args.samples, args.out)
     else:

@@ -86,12 +86,6 @@ void BoxPosterior::CountBelow(double level) {
   }
 }
 
-inline int BoxPosterior::ForbiddenIn(const Rect& r) const {
-  const int w = cols_ + 1;
-  const int r1 = r.r0 + r.h, c1 = r.c0 + r.w;
-  return sat_[r1 * w + c1] - sat_[r.r0 * w + c1] - sat_[r1 * w + r.c0] + sat_[r.r0 * w + r.c0];
-}
-
 void BoxPosterior::SetCandidates(double level) {
   CountBelow(level);
   candidates_.clear();

@@ -68,7 +68,11 @@ class BoxPosterior {
   // Summed-area table of the cells measured below `level` (n_rows + 1 x n_cols + 1).
   void CountBelow(double level);
   // How many cells of r the summed-area table counts.
-  int ForbiddenIn(const Rect& r) const;
+  int ForbiddenIn(const Rect& r) const {
+    const int w = cols_ + 1;
+    const int r1 = r.r0 + r.h, c1 = r.c0 + r.w;
+    return sat_[r1 * w + c1] - sat_[r.r0 * w + c1] - sat_[r1 * w + r.c0] + sat_[r.r0 * w + r.c0];
+  }
   // candidates_ = the rectangles with no cell measured below `level` (in index order):
   // with `level` at or below every level Fitting is asked for in one Condition, the only
   // rectangles Fitting can return, so it scans these instead of all (the floor cells

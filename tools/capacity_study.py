@@ -56,35 +56,29 @@ def collect(agent: str, episodes: int, seed: int, samples: int, out: Path) -> No
         t2.append(int(np.asarray(second.act(world))[0]))
         episode.append(current)
         step.append(t)
+    a, b, c = (np.array(m, np.int8) for m in (agent_moves, t1, t2))
     np.savez_compressed(
-        out, obs=np.stack(obs), agent=np.array(agent_moves, np.int8),
-        teacher1=np.array(t1, np.int8), teacher2=np.array(t2, np.int8),
+        out, obs=np.stack(obs), agent=a, teacher1=b, teacher2=c,
         episode=np.array(episode, np.int32), step=np.array(step, np.int16),
         samples=samples, seed=seed, source=agent)
-    a, b, c = np.array(agent_moves), np.array(t1), np.array(t2)
     print(f"{len(obs)} states from {episodes} episodes in {time.time() - start:.0f} s; "
           f"teacher self-agreement {np.mean(b == c):.3f}, agent = teacher2 {np.mean(a == c):.3f}")
+
+
+#: (convolution filters, hidden units) of each network :func:`make_model` builds.
+MODELS = {"paper": (32, 256), "widefc": (32, 512), "wideconv": (64, 256), "wide": (64, 512)}
 
 
 def make_model(kind: str) -> Any:
     """The feed-forward networks of the study: ``paper`` is the shipped network's
     convolutions (4 x 32 filters, stride 2, 42 -> 3) and a 256-unit hidden layer in place
-    of its LSTM; ``wide`` doubles the filters and the hidden layer (``wideconv`` only the filters,
-    ``widefc`` only the hidden layer); ``fine`` adds a
-    stride-1 convolution of 32 filters before the paper's four (every input pixel seen
-    at full resolution); ``big`` is ``fine`` with 64 filters and 512 hidden units."""
+    of its LSTM; ``wide`` doubles the filters and the hidden layer, ``wideconv`` only the
+    filters, ``widefc`` only the hidden layer."""
     from torch import nn
 
-    channels, hidden, extra = {
-        "paper": (32, 256, False), "wide": (64, 512, False),
-        "fine": (32, 256, True), "big": (64, 512, True),
-        "widefc": (32, 512, False), "wideconv": (64, 256, False),
-    }[kind]
+    channels, hidden = MODELS[kind]
     layers: list[Any] = []
     cin = 1
-    if extra:
-        layers += [nn.Conv2d(1, channels, 3, stride=1, padding=1), nn.ELU()]
-        cin = channels
     for _ in range(4):
         layers += [nn.Conv2d(cin, channels, 3, stride=2, padding=1), nn.ELU()]
         cin = channels
@@ -218,13 +212,9 @@ def closed_loop(
         model = make_model(kind)
         model.load_state_dict(torch.load(path))
         agents[path.stem] = TorchAgent(model)
-    auc = {}
-    for name, agent in agents.items():
-        runs = []
-        for first in range(0, episodes, 500):
-            env = deepig.VecEnv(min(500, episodes - first), num_threads=2, **fields)
-            runs.append(deepig.planners.run_episodes(agent, env, seed=seed + first)["auc"])
-        auc[name] = np.concatenate(runs)
+    env = deepig.VecEnv(episodes, num_threads=2, **fields)
+    auc = {name: deepig.planners.run_episodes(agent, env, seed=seed)["auc"]
+           for name, agent in agents.items()}
     meander = float(np.mean(auc["meander"]))
     result: dict[str, Any] = {"episodes": episodes, "seed": seed}
     for name, a in auc.items():
@@ -250,9 +240,7 @@ def main(argv: Optional[list[str]] = None) -> None:
     c.add_argument("--out", type=Path, required=True)
     f = sub.add_parser("fit")
     f.add_argument("states", type=Path)
-    f.add_argument(
-        "--model", choices=["paper", "wide", "widefc", "wideconv", "fine", "big"], default="paper"
-    )
+    f.add_argument("--model", choices=list(MODELS), default="paper")
     f.add_argument("--epochs", type=int, default=8)
     f.add_argument("--batch", type=int, default=256)
     f.add_argument("--lr", type=float, default=1e-3)

@@ -170,6 +170,8 @@ def test_bad_input_is_a_value_error_naming_the_parameter(tmp_path):
         DistributedTrainer(minutes=1, avoidance_rule="moves")
     with pytest.raises(ValueError, match="hidden: this run.s network has an LSTM of 64 units"):
         DistributedTrainer(minutes=1, hidden=64)
+    with pytest.raises(ValueError, match="channels: this run.s network has 64 filters"):
+        DistributedTrainer(minutes=1, channels=64)
     other = tmp_path / "16x16.ckpt"
     _core.ParameterServer(16, 16).save(str(other))
     with pytest.raises(ValueError, match="resume: checkpoint is for another architecture"):

@@ -110,12 +110,12 @@ def test_python_rng_replica_reproduces_the_cpp_streams():
 # Network parameters in PyTorch.
 
 
-def _module(flat: np.ndarray, h: int, w: int, hidden: int = 256):
+def _module(flat: np.ndarray, h: int, w: int, hidden: int = 256, channels: int = 32):
     from deepig.torch_compat import actor_critic_module
 
-    module = actor_critic_module(h, w, hidden)
+    module = actor_critic_module(h, w, hidden, channels)
     state, offset = {}, 0
-    for name, shape in deepig.nn_param_specs(h, w, hidden):
+    for name, shape in deepig.nn_param_specs(h, w, hidden, channels):
         size = int(np.prod(shape))
         state[name] = torch.from_numpy(np.array(flat[offset : offset + size]).reshape(shape))
         offset += size
@@ -123,21 +123,23 @@ def _module(flat: np.ndarray, h: int, w: int, hidden: int = 256):
     return module
 
 
-def _named_slices(h: int, w: int, hidden: int = 256) -> dict[str, slice]:
+def _named_slices(h: int, w: int, hidden: int = 256, channels: int = 32) -> dict[str, slice]:
     out, offset = {}, 0
-    for name, shape in deepig.nn_param_specs(h, w, hidden):
+    for name, shape in deepig.nn_param_specs(h, w, hidden, channels):
         size = int(np.prod(shape))
         out[name] = slice(offset, offset + size)
         offset += size
     return out
 
 
-def _lively_params(seed: int, h: int, w: int, hidden: int = 256) -> np.ndarray:
+def _lively_params(
+    seed: int, h: int, w: int, hidden: int = 256, channels: int = 32
+) -> np.ndarray:
     """nn_init plus noise: a non-uniform policy, a sizeable value and a busy LSTM."""
-    p = deepig.nn_init(seed, h, w, hidden).astype(np.float64)
+    p = deepig.nn_init(seed, h, w, hidden, channels).astype(np.float64)
     rng = np.random.default_rng(seed)
     p += rng.normal(0.0, 0.05, p.shape)
-    sl = _named_slices(h, w, hidden)
+    sl = _named_slices(h, w, hidden, channels)
     p[sl["actor_linear.weight"]] *= 30.0  # logits of order 1
     p[sl["critic_linear.bias"]] = 0.3
     return p.astype(np.float32)
@@ -236,6 +238,7 @@ class Replay:
         avoidance_coef=0.0,
         avoidance_rule="reachable",
         hidden=256,
+        channels=32,
         **hyper,
     ):
         self.config, self.units, self.tmax, self.hidden = config, units, tmax, hidden
@@ -251,7 +254,7 @@ class Replay:
         # The loss clips rewards to [-max(1, collision_penalty, shield_penalty), 1]
         # (docs/semantics.md, docs/training.md).
         self.reward_min = -max(1.0, config.collision_penalty, shield_penalty)
-        self.model = _module(params, self.h_in, self.w_in, hidden)
+        self.model = _module(params, self.h_in, self.w_in, hidden, channels)
         self.worlds = []
         for u in range(units):
             c = copy.copy(config)
@@ -469,7 +472,13 @@ def _agreeing_rollouts(config, rollouts: int, **options):
     the replay's and yields ``(k, record, worker gradient, replay)``."""
     torch.set_num_threads(1)
     seed, index, units, tmax = 5, 0, 2, 3
-    params = _lively_params(3, config.obs_height, config.obs_width, options.get("hidden", 256))
+    params = _lively_params(
+        3,
+        config.obs_height,
+        config.obs_width,
+        options.get("hidden", 256),
+        options.get("channels", 32),
+    )
     worker = _core.GradientWorker(
         config, index=index, seed=seed, units_per_thread=units, tmax=tmax, **options
     )
@@ -492,6 +501,18 @@ def test_worker_gradient_with_another_lstm_size(hidden):
     grads = [grad for _, _, grad, _ in _agreeing_rollouts(config, 4, hidden=hidden)]
     specs = dict(deepig.nn_param_specs(6, 6, hidden))
     assert specs["lstm.weight_hh"] == (4 * hidden, hidden)
+    assert grads[0].size == sum(int(np.prod(s)) for s in specs.values())
+
+
+@pytest.mark.parametrize("channels", [16, 64])
+def test_worker_gradient_with_another_filter_count(channels):
+    """channels=F: the worker's convolutions have F filters (the GEMM kernels, which the
+    32-filter network's register tiles do not cover), and its gradient and loss equal the
+    torch replay's of that size over rollouts that cross an episode's end."""
+    config = deepig.make_config(rows=3, cols=3, nt=5, num_robots=2, obs_height=6, obs_width=6)
+    grads = [grad for _, _, grad, _ in _agreeing_rollouts(config, 4, channels=channels)]
+    specs = dict(deepig.nn_param_specs(6, 6, 256, channels))
+    assert specs["conv2.weight"] == (channels, channels, 3, 3)
     assert grads[0].size == sum(int(np.prod(s)) for s in specs.values())
 
 

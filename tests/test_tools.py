@@ -129,6 +129,49 @@ def test_a_widened_network_trains_at_its_new_size(tmp_path):
         deepig.Trainer(task="boxes", robots=1, resume=path, agent_steps=100, hidden=256)
 
 
+def test_widened_filters_compute_what_the_original_did(tmp_path):
+    """tools/widen_network.py --channels: convolutions of 32 filters widened to 48 give
+    the same values, log-probabilities and LSTM state over six recurrent steps; the new
+    filters are drawn but nothing reads them (the next layers' weights on them and the
+    LSTM's on their features are zero); it saves and loads at its new size; a resumed run
+    trains it at that size and grows the LSTM's weights on the new features, and asking it
+    for another count is a ValueError naming channels."""
+    from widen_network import widen_channels
+
+    rng = np.random.default_rng(5)
+    params = deepig.nn_init(6, 42, 42, 40)
+    params = params + rng.normal(0.0, 0.05, params.shape).astype(np.float32)
+    small = deepig.Policy(params, hidden=40)
+    wide = widen_channels(small, 48, seed=2)
+    assert (wide.channels, wide.hidden) == (48, 40)
+    assert wide.metadata["widened_from"] == [{"channels": 32, "seed": 2}]
+    named = wide.named_params()
+    assert named["conv1.weight"][32:].any() and not named["conv1.bias"][32:].any()
+    assert not named["conv2.weight"][:32, 32:].any() and named["conv2.weight"][32:].any()
+    assert not named["lstm.weight_ih"][:, 32 * 9 :].any()
+    s_small, s_wide = small.initial_state(8), wide.initial_state(8)
+    for _ in range(6):
+        obs = rng.random((8, 1, 42, 42), dtype=np.float32)
+        a, b = small.evaluate_outputs(obs, s_small), wide.evaluate_outputs(obs, s_wide)
+        np.testing.assert_allclose(b["log_probs"], a["log_probs"], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(b["value"], a["value"], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(b["h"], a["h"], rtol=1e-5, atol=1e-6)
+        s_small, s_wide = (a["h"], a["c"]), (b["h"], b["c"])
+    path = wide.save(tmp_path / "wide.ckpt")
+    back = deepig.Policy.load(path)
+    assert back.channels == 48 and np.array_equal(back.params, wide.params)
+    with pytest.raises(ValueError, match="channels"):
+        widen_channels(small, 31)
+    trainer = deepig.Trainer(
+        task="boxes", robots=1, resume=path, agent_steps=3000, threads=1, units=2, eval_episodes=1
+    )
+    trained = trainer.train()
+    assert trained.channels == 48
+    assert np.abs(trained.named_params()["lstm.weight_ih"][:, 32 * 9 :]).max() > 0
+    with pytest.raises(ValueError, match="channels: the checkpoint's convolutions have 48"):
+        deepig.Trainer(task="boxes", robots=1, resume=path, agent_steps=100, channels=32)
+
+
 # --- tools/informed_planners.py -------------------------------------------------------
 
 

@@ -178,12 +178,13 @@ def test_policy_act_batched_and_decentralised():
         policy.act(obs, policy.initial_state(3))
 
 
-@pytest.mark.parametrize("hidden", [256, 40])
-def test_policy_to_torch_reproduces_cpp_outputs(hidden):
-    """The torch twin computes the C++ network's outputs, at the paper's LSTM size and at
-    another one."""
+@pytest.mark.parametrize(("hidden", "channels"), [(256, 32), (40, 32), (256, 64)])
+def test_policy_to_torch_reproduces_cpp_outputs(hidden, channels):
+    """The torch twin computes the C++ network's outputs, at the paper's size, at another
+    LSTM size and at another filter count."""
     torch = pytest.importorskip("torch", reason="policy_to_torch needs torch (pip install torch)")
-    policy = Policy(deepig.nn_init(7, 42, 42, hidden), hidden=hidden)
+    params = deepig.nn_init(7, 42, 42, hidden, channels)
+    policy = Policy(params, hidden=hidden, channels=channels)
     module = deepig.policy_to_torch(policy)
     rng = np.random.default_rng(1)
     obs = rng.random((5, 1, 42, 42), dtype=np.float32)
@@ -333,6 +334,51 @@ def test_hidden_sets_the_lstm_size_end_to_end(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert Policy.load(cli / "checkpoint.ckpt").hidden == 20
+
+
+def test_channels_sets_the_filter_count_end_to_end(tmp_path):
+    """channels=F trains a network of F filters per convolution: the trainer, its
+    checkpoint, the loaded policy and its evaluation all have F, and so has the network of
+    ``deepig train --channels F``; bad counts are errors naming channels, in the trainer
+    and in Policy (the Ray trainer refuses other counts: test_distributed.py)."""
+    t = deepig.Trainer(
+        task="boxes",
+        robots=2,
+        agent_steps=1500,
+        channels=40,
+        out=tmp_path,
+        eval_episodes=1,
+        progress=False,
+        **SMALL,
+    )
+    assert t.train().channels == 40
+    loaded = Policy.load(tmp_path / "checkpoint.ckpt")
+    assert loaded.channels == 40 and loaded.hidden == 256
+    specs = deepig.nn_param_specs(10, 10, 256, 40)
+    assert loaded.params.size == sum(int(np.prod(s)) for _, s in specs)
+    assert dict(specs)["conv3.weight"] == (40, 40, 3, 3)
+    assert np.isfinite(loaded.evaluate(episodes=2)["auc"]).all()
+    with pytest.raises(ValueError, match=r"channels must be in \[1, 256\]"):
+        Policy(loaded.params, 10, 10, channels=0)
+    with pytest.raises(ValueError, match="params"):
+        Policy(loaded.params, 10, 10)  # 32 filters need fewer parameters
+    for bad in (0, 257):
+        with pytest.raises(ValueError, match="channels"):
+            deepig.Trainer(task="boxes", agent_steps=100, channels=bad, progress=False)
+    with pytest.raises(TypeError, match="channels"):
+        deepig.Trainer(task="boxes", agent_steps=100, channels=2.5, progress=False)
+    with pytest.raises(ValueError, match="channels"):
+        deepig.nn_init(0, 42, 42, 256, 0)
+    cli = tmp_path / "cli"
+    r = subprocess.run(
+        [sys.executable, "-m", "deepig.cli", "train", "--task", "boxes", "--rows", "5"]
+        + ["--agent-steps", "300", "--eval-episodes", "1", "--channels", "8", "--out", str(cli)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    assert Policy.load(cli / "checkpoint.ckpt").channels == 8
 
 
 def test_one_evaluation_loop_for_policies_and_planners():

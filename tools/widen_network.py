@@ -1,7 +1,10 @@
-"""Widens a trained network's LSTM without changing what it computes (Net2Net-style).
+"""Widens a trained network's LSTM or convolutions without changing what it computes
+(Net2Net-style).
 
     python tools/widen_network.py python/deepig/agents/boxes-n1.ckpt --hidden 512 \
         --out runs/s12/boxes-n1-h512.ckpt
+    python tools/widen_network.py python/deepig/agents/boxes-n1.ckpt --channels 64 \
+        --out runs/s21/boxes-n1-c64.ckpt
     deepig train --task boxes --robots 1 --resume runs/s12/boxes-n1-h512.ckpt ...
     python tools/widen_network.py RUN/checkpoint.ckpt --use 256   # are the new units used?
 
@@ -10,6 +13,9 @@ signal from the first step) and zero outgoing weights: nothing reads them yet, n
 the old units (their recurrent weights from the new units are zero) nor the policy and
 value heads. The widened network's actions, values and log-probabilities therefore equal
 the original's on every input, and training then grows the outgoing weights from zero.
+Likewise for the convolutions (``--channels``): each layer's new filters get weights drawn
+as at initialisation and zero biases, and what reads them (the next layer's weights on
+the new input channels, the LSTM's input weights on the new features) is zero.
 This is how RESULTS.md's learning study (section 22) asks whether the network's size
 holds an agent at its plateau without starting it again from scratch (docs/training.md,
 "Network size").
@@ -27,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from deepig import Policy, World
 from deepig._checks import check_int, check_seed
-from deepig.policy import MAX_HIDDEN
+from deepig.policy import MAX_CHANNELS, MAX_HIDDEN
 
 # The LSTM's four gates, in PyTorch's order (input, forget, cell, output), are the row
 # blocks of weight_ih, weight_hh and the biases.
@@ -74,7 +80,54 @@ def widen(policy: Policy, hidden: int, seed: int = 0) -> Policy:
     history = metadata.get("widened_from")
     history = list(history) if isinstance(history, list) else []
     metadata["widened_from"] = [*history, {"hidden": old, "seed": int(seed)}]
-    return Policy(flat, policy.in_height, policy.in_width, metadata, hidden=hidden)
+    return Policy(
+        flat, policy.in_height, policy.in_width, metadata, hidden=hidden, channels=policy.channels
+    )
+
+
+def widen_channels(policy: Policy, channels: int, seed: int = 0) -> Policy:
+    """``policy`` with ``channels`` filters (at least its own) in every convolution layer,
+    computing the same outputs: the new filters' weights are drawn U(+-sqrt(6 / (fan_in +
+    fan_out))) from ``seed`` (the reference initialisation's bound), their biases and every
+    weight that reads them are zero."""
+    if not isinstance(policy, Policy):
+        raise TypeError(f"policy must be a deepig.Policy, got {type(policy).__name__}")
+    old = policy.channels
+    channels = check_int("channels", channels, old, MAX_CHANNELS)
+    rng = np.random.default_rng(check_seed("seed", seed))
+    out: dict[str, np.ndarray] = {}
+    for name, w in policy.named_params().items():
+        if name.startswith("conv") and name.endswith(".weight"):  # (old, in, 3, 3)
+            inputs = 1 if w.shape[1] == 1 else channels
+            bound = np.sqrt(6.0 / (9 * inputs + 9 * channels))
+            new = rng.uniform(-bound, bound, (channels, inputs, 3, 3))
+            new[:old, : w.shape[1]] = w
+            new[:old, w.shape[1] :] = 0.0  # the old filters do not read the new channels
+            out[name] = new
+        elif name.startswith("conv") and name.endswith(".bias"):
+            out[name] = np.concatenate([w, np.zeros(channels - old)])
+        elif name == "lstm.weight_ih":  # (4 hidden, old x h x w) -> (4 hidden, new x h x w)
+            plane = w.shape[1] // old  # features are channel-major, as PyTorch flattens
+            new = np.zeros((w.shape[0], channels * plane))
+            new[:, : old * plane] = w
+            out[name] = new
+        else:
+            out[name] = w
+    flat = np.concatenate([v.astype(np.float32).ravel() for v in out.values()])
+    metadata = dict(policy.metadata)
+    if isinstance(metadata.get("trainer"), dict) and "channels" in metadata["trainer"]:
+        metadata["trainer"] = {**metadata["trainer"], "channels": channels}
+    history = metadata.get("widened_from")
+    history = list(history) if isinstance(history, list) else []
+    metadata["widened_from"] = [*history, {"channels": old, "seed": int(seed)}]
+    return Policy(
+        flat,
+        policy.in_height,
+        policy.in_width,
+        metadata,
+        hidden=policy.hidden,
+        channels=channels,
+    )
 
 
 def new_unit_use(
@@ -115,10 +168,12 @@ def new_unit_use(
 
 
 def main() -> None:
-    """Command line: a checkpoint, ``--hidden``, ``--seed``, ``--out``; or ``--use OLD``."""
+    """Command line: a checkpoint, ``--hidden`` and/or ``--channels``, ``--seed``,
+    ``--out``; or ``--use OLD``."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint", type=Path)
     ap.add_argument("--hidden", type=int, help="the new LSTM size")
+    ap.add_argument("--channels", type=int, help="the new filters per convolution layer")
     ap.add_argument("--seed", type=int, default=0, help="draws the new units' weights")
     ap.add_argument("--out", type=Path)
     ap.add_argument(
@@ -139,16 +194,23 @@ def main() -> None:
             f"others in {100 * use['greedy_changed']:.1f}% of {use['robot_steps']:.0f} steps"
         )
         return
-    if args.hidden is None or args.out is None:
-        ap.error("--hidden and --out are required (or --use OLD)")
+    if (args.hidden is None and args.channels is None) or args.out is None:
+        ap.error("--out and --hidden or --channels are required (or --use OLD)")
     try:
         policy = Policy.load(args.checkpoint)
-        wide = widen(policy, args.hidden, args.seed)
+        wide = policy
+        if args.hidden is not None:
+            wide = widen(wide, args.hidden, args.seed)
+        if args.channels is not None:
+            wide = widen_channels(wide, args.channels, args.seed)
     except (ValueError, TypeError) as e:
         ap.error(str(e))
     wide.save(args.out)
     size = f"{wide.params.size:,} parameters"
-    print(f"LSTM {policy.hidden} -> {wide.hidden} units ({size}) -> {args.out}")
+    print(
+        f"LSTM {policy.hidden} -> {wide.hidden} units, {policy.channels} -> {wide.channels} "
+        f"filters ({size}) -> {args.out}"
+    )
 
 
 if __name__ == "__main__":

@@ -5,8 +5,9 @@
 // them by up to 30%, so the minimum over calls spread across rounds is what repeats; run
 // two builds alternately and compare minima. Shapes: a chunk of 4 samples (as the
 // network runs them) of the first layer (1 x 42 x 42 -> 32 x 21 x 21) and of the
-// 32-channel layers (21 -> 11, 11 -> 6, 6 -> 3).
-//   cmake --build build/bench --target conv_kernels && build/bench/conv_kernels [calls]
+// 32-channel layers (21 -> 11, 11 -> 6, 6 -> 3); with a second argument F, the same layers
+// with F filters (F output channels, and F inputs after the first layer).
+//   cmake --build build/bench --target conv_kernels && build/bench/conv_kernels [calls] [F]
 // Prints, per layer, microseconds and GFLOP/s of the forward (with ELU), the backward
 // without the input gradient (ELU gradient and weight gradient) and the input gradient
 // (the difference of the backward with and without it).
@@ -53,20 +54,22 @@ void FillInterior(const deepig::nn::PaddedConvShape& s, bool input, deepig::Rng*
 int main(int argc, char** argv) {
   using deepig::nn::PaddedConvShape;
   const int calls = argc > 1 ? std::max(1, std::atoi(argv[1])) : 3000;
+  const int filters = argc > 2 ? std::max(1, std::atoi(argv[2])) : 32;
   deepig::Rng rng(7);
   struct Layer {
     int in_ch, in_hw;
   };
-  for (const Layer& layer : {Layer{1, 42}, Layer{32, 21}, Layer{32, 11}, Layer{32, 6}}) {
+  for (const Layer& layer :
+       {Layer{1, 42}, Layer{filters, 21}, Layer{filters, 11}, Layer{filters, 6}}) {
     PaddedConvShape s;
     s.batch = 4;
     s.in_ch = layer.in_ch;
-    s.out_ch = 32;
+    s.out_ch = filters;
     s.in_h = s.in_w = layer.in_hw;
     deepig::AlignedVector<float> in(s.in_size(), 0.0f), out(s.out_size(), 0.0f),
         dout(s.out_size(), 0.0f), din(s.in_size(), 0.0f), weight(s.weight_size()),
-        wf(s.weight_size()), wb(s.weight_size()), dweight(s.weight_size(), 0.0f), bias(32, 0.01f),
-        dbias(32, 0.0f), scratch(s.backward_scratch_size());
+        wf(s.weight_size()), wb(s.weight_size()), dweight(s.weight_size(), 0.0f),
+        bias(filters, 0.01f), dbias(filters, 0.0f), scratch(s.backward_scratch_size());
     FillInterior(s, true, &rng, in.data());
     FillInterior(s, false, &rng, dout.data());
     for (auto& w : weight) w = static_cast<float>(rng.Uniform(-0.1, 0.1));
@@ -95,11 +98,11 @@ int main(int argc, char** argv) {
           },
           per_round, &both);
     }
-    const double flop = 2.0 * static_cast<double>(s.pixels()) * 32 * 9 * s.in_ch;
+    const double flop = 2.0 * static_cast<double>(s.pixels()) * filters * 9 * s.in_ch;
     std::printf(
         "%2d x %2d x %2d: forward %6.2f us (%3.0f GFLOP/s), weight gradient %6.2f us (%3.0f)",
         s.in_ch, s.in_h, s.in_w, fwd * 1e6, flop / fwd * 1e-9, wgrad * 1e6, flop / wgrad * 1e-9);
-    if (s.in_ch == 32) {
+    if (s.in_ch > 1) {
       std::printf(", input gradient %6.2f us (%3.0f)", (both - wgrad) * 1e6,
                   flop / (both - wgrad) * 1e-9);
     }

@@ -64,8 +64,8 @@ uint64_t SeedFrom(const py::handle& h) {
   return v.cast<uint64_t>();
 }
 
-nn::ActorCriticConfig NetConfigFrom(py::ssize_t in_height, py::ssize_t in_width,
-                                    py::ssize_t hidden) {
+nn::ActorCriticConfig NetConfigFrom(py::ssize_t in_height, py::ssize_t in_width, py::ssize_t hidden,
+                                    py::ssize_t channels) {
   if (in_height < 1 || in_width < 1 || in_height > 4096 || in_width > 4096) {
     throw py::value_error("in_height and in_width must be in [1, 4096], got " +
                           std::to_string(in_height) + " x " + std::to_string(in_width));
@@ -74,10 +74,15 @@ nn::ActorCriticConfig NetConfigFrom(py::ssize_t in_height, py::ssize_t in_width,
     throw py::value_error("hidden must be in [1, " + std::to_string(a3c::kMaxHidden) + "], got " +
                           std::to_string(hidden));
   }
+  if (channels < 1 || channels > a3c::kMaxChannels) {
+    throw py::value_error("channels must be in [1, " + std::to_string(a3c::kMaxChannels) +
+                          "], got " + std::to_string(channels));
+  }
   nn::ActorCriticConfig cfg;
   cfg.in_height = static_cast<int>(in_height);
   cfg.in_width = static_cast<int>(in_width);
   cfg.hidden = static_cast<int>(hidden);
+  cfg.channels = static_cast<int>(channels);
   return cfg;
 }
 

@@ -33,6 +33,7 @@ py::dict CheckpointToDict(const a3c::Checkpoint& ck) {
   d["in_height"] = ck.net.in_height;
   d["in_width"] = ck.net.in_width;
   d["hidden"] = ck.net.hidden;
+  d["channels"] = ck.net.channels;
   py::array_t<float> p(static_cast<py::ssize_t>(ck.params.size()));
   std::copy(ck.params.begin(), ck.params.end(), p.mutable_data());
   d["params"] = p;
@@ -69,9 +70,10 @@ void RequireFiniteArray(const float* v, size_t n, const char* name, double limit
 
 class PyPolicy {
  public:
-  PyPolicy(const py::handle& params, int in_height, int in_width, uint64_t seed, int hidden)
+  PyPolicy(const py::handle& params, int in_height, int in_width, uint64_t seed, int hidden,
+           int channels)
       : rng_(seed) {
-    const nn::ActorCriticConfig net = NetConfigFrom(in_height, in_width, hidden);
+    const nn::ActorCriticConfig net = NetConfigFrom(in_height, in_width, hidden, channels);
     const nn::ActorCriticLayout layout(net);
     const FloatArray p = FlatParams(params, layout.num_params(), "params");
     policy_ = std::make_unique<a3c::Policy>(net, std::vector<float>(p.data(), p.data() + p.size()));
@@ -234,15 +236,17 @@ void InitA3c(py::module_& mod) {
       },
       "The trainer options that belong to Adam (the parameter server's), not to a rollout.");
   mod.attr("MAX_HIDDEN") = a3c::kMaxHidden;
+  mod.attr("MAX_CHANNELS") = a3c::kMaxChannels;
   mod.attr("MAX_TEACHER_SAMPLES") = a3c::kMaxTeacherSamples;
   mod.attr("IMITATION_TEACHERS") = py::cast(a3c::TeacherNames());
   mod.attr("LR_SCHEDULES") = py::cast(a3c::LrScheduleNames());
   mod.attr("SHIELD_RULES") = py::cast(a3c::ShieldRuleNames());
   mod.attr("AVOIDANCE_RULES") = py::cast(a3c::AvoidanceRuleNames());
   py::class_<PyPolicy>(mod, "Policy", "A trained actor-critic for batched acting.")
-      .def(py::init<const py::handle&, int, int, uint64_t, int>(), py::arg("params"),
+      .def(py::init<const py::handle&, int, int, uint64_t, int, int>(), py::arg("params"),
            py::arg("in_height") = 42, py::arg("in_width") = 42, py::arg("seed") = 0,
-           py::arg("hidden") = a3c::TrainerConfig{}.hidden)
+           py::arg("hidden") = a3c::TrainerConfig{}.hidden,
+           py::arg("channels") = a3c::TrainerConfig{}.channels)
       .def("act", &PyPolicy::Act, py::arg("observations"), py::arg("h"), py::arg("c"),
            py::arg("greedy") = true,
            "(actions, h, c, value, log_probs) for observations (..., 1, H, W).")
@@ -254,6 +258,8 @@ void InitA3c(py::module_& mod) {
                                return a;
                              })
       .def_property_readonly("hidden", [](const PyPolicy& p) { return p.policy().hidden(); })
+      .def_property_readonly("channels",
+                             [](const PyPolicy& p) { return p.policy().net().channels; })
       .def_property_readonly("in_height",
                              [](const PyPolicy& p) { return p.policy().net().in_height; })
       .def_property_readonly("in_width",
@@ -361,9 +367,9 @@ void InitA3c(py::module_& mod) {
   mod.def(
       "save_policy_checkpoint",
       [](const std::string& path, const py::handle& params, int in_height, int in_width,
-         const std::string& metadata, int hidden) {
+         const std::string& metadata, int hidden, int channels) {
         a3c::Checkpoint ck;
-        ck.net = NetConfigFrom(in_height, in_width, hidden);
+        ck.net = NetConfigFrom(in_height, in_width, hidden, channels);
         const FloatArray p =
             FlatParams(params, nn::ActorCriticLayout(ck.net).num_params(), "params");
         ck.params.assign(p.data(), p.data() + p.size());
@@ -373,6 +379,7 @@ void InitA3c(py::module_& mod) {
       },
       py::arg("path"), py::arg("params"), py::arg("in_height") = 42, py::arg("in_width") = 42,
       py::arg("metadata") = "", py::arg("hidden") = a3c::TrainerConfig{}.hidden,
+      py::arg("channels") = a3c::TrainerConfig{}.channels,
       "Writes a policy-only checkpoint atomically.");
 
   py::class_<a3c::Trainer>(mod, "Trainer", "The C++ MR-A3C trainer.")
@@ -446,7 +453,10 @@ void InitA3c(py::module_& mod) {
       .def_property_readonly("env_steps", &a3c::Trainer::env_steps)
       .def_property_readonly("wall_seconds", &a3c::Trainer::wall_seconds)
       .def_property_readonly(
-          "hidden", [](const a3c::Trainer& t) { return t.config().hidden; }, "LSTM size");
+          "hidden", [](const a3c::Trainer& t) { return t.config().hidden; }, "LSTM size")
+      .def_property_readonly(
+          "channels", [](const a3c::Trainer& t) { return t.config().channels; },
+          "convolution filters per layer");
 }
 
 }  // namespace deepig::bindings

@@ -53,10 +53,12 @@ py::ssize_t StateWidth(const FloatArray& state, py::ssize_t batch, const char* n
 void InitNn(py::module_& mod) {
   mod.def(
       "nn_param_specs",
-      [](const py::object& h, const py::object& w, const py::object& hidden) {
+      [](const py::object& h, const py::object& w, const py::object& hidden,
+         const py::object& channels) {
         const nn::ActorCriticLayout layout(
             NetConfigFrom(IntArg(h, "in_height", 1, 4096), IntArg(w, "in_width", 1, 4096),
-                          IntArg(hidden, "hidden", 1, a3c::kMaxHidden)));
+                          IntArg(hidden, "hidden", 1, a3c::kMaxHidden),
+                          IntArg(channels, "channels", 1, a3c::kMaxChannels)));
         py::list out;
         for (const auto& p : layout.params()) {
           py::tuple shape(p.shape.size());
@@ -67,17 +69,19 @@ void InitNn(py::module_& mod) {
       },
       py::arg("in_height") = 42, py::arg("in_width") = 42,
       py::arg("hidden") = a3c::TrainerConfig{}.hidden,
+      py::arg("channels") = a3c::TrainerConfig{}.channels,
       "The network's parameter tensors in order, as (name, shape) pairs: the names, shapes "
       "and order of the PyTorch ActorCritic's named_parameters(). The flat parameter vector "
       "is their concatenation (each tensor row-major).");
 
   mod.def(
       "nn_init",
-      [](const py::object& seed, const py::object& h, const py::object& w,
-         const py::object& hidden) {
+      [](const py::object& seed, const py::object& h, const py::object& w, const py::object& hidden,
+         const py::object& channels) {
         const nn::ActorCritic<float> net(
             NetConfigFrom(IntArg(h, "in_height", 1, 4096), IntArg(w, "in_width", 1, 4096),
-                          IntArg(hidden, "hidden", 1, a3c::kMaxHidden)));
+                          IntArg(hidden, "hidden", 1, a3c::kMaxHidden),
+                          IntArg(channels, "channels", 1, a3c::kMaxChannels)));
         FloatArray out({static_cast<py::ssize_t>(net.num_params())});
         const uint64_t s = SeedFrom(seed);
         float* p = out.mutable_data();
@@ -89,13 +93,14 @@ void InitNn(py::module_& mod) {
       },
       py::arg("seed"), py::arg("in_height") = 42, py::arg("in_width") = 42,
       py::arg("hidden") = a3c::TrainerConfig{}.hidden,
+      py::arg("channels") = a3c::TrainerConfig{}.channels,
       "The reference initialisation (ikostrikov/pytorch-a3c) as flat float32 parameters, "
       "deterministic in seed.");
 
   mod.def(
       "nn_forward",
       [](const py::object& params_obj, const py::object& obs_obj, const py::object& h_obj,
-         const py::object& c_obj) {
+         const py::object& c_obj, const py::object& channels) {
         FloatArray obs = AsFloat(obs_obj, "obs");
         if (obs.ndim() != 4 || obs.shape(0) < 1 || obs.shape(1) != 1 || obs.shape(2) < 1 ||
             obs.shape(3) < 1) {
@@ -105,7 +110,8 @@ void InitNn(py::module_& mod) {
         const py::ssize_t batch = obs.shape(0);
         FloatArray h = AsFloat(h_obj, "h"), c = AsFloat(c_obj, "c");
         const nn::ActorCritic<float> net(
-            NetConfigFrom(obs.shape(2), obs.shape(3), StateWidth(h, batch, "h")));
+            NetConfigFrom(obs.shape(2), obs.shape(3), StateWidth(h, batch, "h"),
+                          IntArg(channels, "channels", 1, a3c::kMaxChannels)));
         FloatArray params = FlatParams(params_obj, net.layout().num_params(), "params");
         const py::ssize_t hid = net.hidden(), na = net.actions();
         RequireShape(h, {batch, hid}, "h", "B x hidden");
@@ -124,6 +130,7 @@ void InitNn(py::module_& mod) {
         return py::make_tuple(value, log_probs, h_out, c_out);
       },
       py::arg("params"), py::arg("obs"), py::arg("h"), py::arg("c"),
+      py::arg("channels") = a3c::TrainerConfig{}.channels,
       "One step of the network for B robots: obs (B, 1, H, W) (H, W select the layout), "
       "h, c (B, hidden) (their width selects the LSTM's size; the paper's is 256). Returns (value "
       "(B,), log_probs (B, 4), h_out, c_out), float32.");
@@ -133,7 +140,7 @@ void InitNn(py::module_& mod) {
       [](const py::object& params_obj, const py::object& obs_obj, const py::object& h0_obj,
          const py::object& c0_obj, const py::object& actions_obj, const py::object& rewards_obj,
          bool done, double gamma, double gae_lambda, double value_coef, double entropy_coef,
-         double collision_penalty) {
+         double collision_penalty, const py::object& channels) {
         // Shapes: T and B from actions.
         py::array actions_arr;
         try {
@@ -161,7 +168,8 @@ void InitNn(py::module_& mod) {
         }
         FloatArray h0 = AsFloat(h0_obj, "h0"), c0 = AsFloat(c0_obj, "c0");
         const nn::ActorCritic<float> net(
-            NetConfigFrom(obs.shape(3), obs.shape(4), StateWidth(h0, batch, "h0")));
+            NetConfigFrom(obs.shape(3), obs.shape(4), StateWidth(h0, batch, "h0"),
+                          IntArg(channels, "channels", 1, a3c::kMaxChannels)));
         FloatArray params = FlatParams(params_obj, net.layout().num_params(), "params");
         const py::ssize_t hid = net.hidden(), na = net.actions();
         RequireShape(h0, {batch, hid}, "h0", "B x hidden");
@@ -220,6 +228,7 @@ void InitNn(py::module_& mod) {
       py::arg("gae_lambda") = nn::A3cHyper{}.gae_lambda,
       py::arg("value_coef") = nn::A3cHyper{}.value_coef,
       py::arg("entropy_coef") = nn::A3cHyper{}.entropy_coef, py::arg("collision_penalty") = 1.0,
+      py::arg("channels") = a3c::TrainerConfig{}.channels,
       "The A3C loss of one rollout of T steps for B robots and its gradient by BPTT (the "
       "classic pytorch-a3c train.py loss, rewards clipped to [-max(1, collision_penalty), 1] "
       "as the trainer clips them, summed over robots). "

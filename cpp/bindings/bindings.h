@@ -73,9 +73,10 @@ std::vector<Grid> RastersFrom(const py::handle& obj, const std::string& name);
 uint64_t SeedFrom(const py::handle& h);
 
 // The actor-critic for observations of in_height x in_width with an LSTM of `hidden`
-// units (ValueError outside [1, 4096] and [1, a3c::kMaxHidden]).
-nn::ActorCriticConfig NetConfigFrom(py::ssize_t in_height, py::ssize_t in_width,
-                                    py::ssize_t hidden);
+// units and `channels` filters per convolution (ValueError outside [1, 4096],
+// [1, a3c::kMaxHidden] and [1, a3c::kMaxChannels]).
+nn::ActorCriticConfig NetConfigFrom(py::ssize_t in_height, py::ssize_t in_width, py::ssize_t hidden,
+                                    py::ssize_t channels = 32);
 
 // Optional GP hyperparameters: None gives nullptr; a (lengthscale, sigma_f, sigma_n)
 // tuple is validated (ValueError naming `name`) into *storage, which is returned.

@@ -11,6 +11,7 @@ import numpy.typing as npt
 
 NUM_ACTIONS: int
 MAX_HIDDEN: int
+MAX_CHANNELS: int
 MAX_TEACHER_SAMPLES: int
 IMITATION_TEACHERS: list[str]
 LR_SCHEDULES: list[str]
@@ -260,6 +261,7 @@ class Policy:
         in_width: int = 42,
         seed: int = 0,
         hidden: int = 256,
+        channels: int = 32,
     ) -> None: ...
     def act(
         self, observations: npt.ArrayLike, h: npt.ArrayLike, c: npt.ArrayLike, greedy: bool = True
@@ -268,6 +270,8 @@ class Policy:
     def params(self) -> np.ndarray: ...
     @property
     def hidden(self) -> int: ...
+    @property
+    def channels(self) -> int: ...
     @property
     def in_height(self) -> int: ...
     @property
@@ -289,6 +293,8 @@ class Trainer:
     def wall_seconds(self) -> float: ...
     @property
     def hidden(self) -> int: ...
+    @property
+    def channels(self) -> int: ...
 
 class GradientWorker:
     """MR-A3C basic units and a local network: one rollout's clipped gradient."""
@@ -403,15 +409,20 @@ def save_policy_checkpoint(
     in_width: int = 42,
     metadata: str = "",
     hidden: int = 256,
+    channels: int = 32,
 ) -> None: ...
 def nn_param_specs(
-    in_height: int = 42, in_width: int = 42, hidden: int = 256
+    in_height: int = 42, in_width: int = 42, hidden: int = 256, channels: int = 32
 ) -> list[tuple[str, tuple[int, ...]]]: ...
 def nn_init(
-    seed: int, in_height: int = 42, in_width: int = 42, hidden: int = 256
+    seed: int, in_height: int = 42, in_width: int = 42, hidden: int = 256, channels: int = 32
 ) -> np.ndarray: ...
 def nn_forward(
-    params: npt.ArrayLike, obs: npt.ArrayLike, h: npt.ArrayLike, c: npt.ArrayLike
+    params: npt.ArrayLike,
+    obs: npt.ArrayLike,
+    h: npt.ArrayLike,
+    c: npt.ArrayLike,
+    channels: int = 32,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]: ...
 def nn_rollout_loss_and_grad(
     params: npt.ArrayLike,
@@ -426,6 +437,7 @@ def nn_rollout_loss_and_grad(
     value_coef: float = 0.5,
     entropy_coef: float = 0.01,
     collision_penalty: float = 1.0,
+    channels: int = 32,
 ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]: ...
 def nn_adam_step(
     params: npt.ArrayLike,

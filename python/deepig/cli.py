@@ -144,7 +144,7 @@ def _train(args: argparse.Namespace) -> int:
         "max_grad_norm",
         "tmax",
         "reward_scale",
-        *EXTRA_OPTIONS,  # each has its flag (--epochs ... --avoidance-rule, --hidden)
+        *EXTRA_OPTIONS,  # each has its flag (--epochs ... --avoidance-rule, --hidden, --channels)
     ):
         value = getattr(args, name)
         if value is not None:
@@ -504,6 +504,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         metavar="H",
         help="LSTM size (default 256, the paper's); a resumed run takes its checkpoint's "
         '(tools/widen_network.py widens one; docs/training.md, "Network size")',
+    )
+    t.add_argument(
+        "--channels",
+        type=int,
+        default=None,
+        metavar="F",
+        help="filters of each convolution layer (default 32, the paper's; in [1, 256]); a "
+        "resumed run takes its checkpoint's (tools/widen_network.py --channels widens one)",
     )
     t.add_argument(
         "--ray",

@@ -424,13 +424,15 @@ class DistributedTrainer(RunFiles):
                     "(deepig.Trainer); preset='teacher' turns it on, so pass another preset "
                     "(or imitation_coef=0) here"
                 )
-        if "hidden" in options:
-            size = check_option("hidden", options.pop("hidden"))
-            if size != EXTRA_OPTIONS["hidden"]:
+        for key, what in (("hidden", "an LSTM of {} units"), ("channels", "{} filters")):
+            if key not in options:
+                continue
+            size = check_option(key, options.pop(key))
+            if size != EXTRA_OPTIONS[key]:
                 raise ValueError(
-                    f"hidden: this run's network has an LSTM of {size} units (the caller's or "
-                    f"the resumed checkpoint's); the Ray trainer trains the paper's "
-                    f"{EXTRA_OPTIONS['hidden']} only, other sizes train with deepig.Trainer"
+                    f"{key}: this run's network has {what.format(size)} (the caller's or the "
+                    f"resumed checkpoint's); the Ray trainer trains the paper's "
+                    f"{EXTRA_OPTIONS[key]} only, other sizes train with deepig.Trainer"
                 )
         unsupported = {"threads", "units_per_thread", "eval_greedy"} & set(options)
         if unsupported:

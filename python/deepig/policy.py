@@ -66,6 +66,9 @@ SHIELD_RULES: tuple[str, ...] = tuple(_core.SHIELD_RULES)
 #: one, the paper's 256 (the C++ trainer's default; docs/training.md, "Network size").
 MAX_HIDDEN: int = _core.MAX_HIDDEN
 DEFAULT_HIDDEN: int = _core.trainer_defaults()["hidden"]
+#: The most convolution filters per layer, and the default, the paper's 32.
+MAX_CHANNELS: int = _core.MAX_CHANNELS
+DEFAULT_CHANNELS: int = _core.trainer_defaults()["channels"]
 
 
 def check_choice(name: str, value: Any, choices: Sequence[str]) -> str:
@@ -117,12 +120,14 @@ class Policy:
         metadata: Optional[dict[str, Any]] = None,
         seed: int = 0,
         hidden: int = DEFAULT_HIDDEN,
+        channels: int = DEFAULT_CHANNELS,
     ) -> None:
         """Wraps flat float32 parameters in the PyTorch ActorCritic's order, for a network
-        with an LSTM of ``hidden`` units."""
+        with an LSTM of ``hidden`` units and ``channels`` filters per convolution."""
         in_height = check_int("in_height", in_height, 1, 4096)
         in_width = check_int("in_width", in_width, 1, 4096)
         hidden = check_int("hidden", hidden, 1, MAX_HIDDEN)
+        channels = check_int("channels", channels, 1, MAX_CHANNELS)
         seed = check_seed("seed", seed)
         if metadata is not None and not isinstance(metadata, dict):
             raise TypeError(f"metadata must be a dict, got {type(metadata).__name__}")
@@ -130,7 +135,7 @@ class Policy:
             flat = np.asarray(params, np.float32)
         except (TypeError, ValueError):
             raise TypeError("params must be a 1-D array of numbers") from None
-        self._core = _core.Policy(flat, in_height, in_width, seed, hidden)
+        self._core = _core.Policy(flat, in_height, in_width, seed, hidden, channels)
         self.metadata: dict[str, Any] = dict(metadata or {})
         # The shield as saved (metadata["shield"]); else on for a policy trained through
         # it, unless told otherwise.
@@ -225,6 +230,11 @@ class Policy:
         return self._core.hidden
 
     @property
+    def channels(self) -> int:
+        """Filters of each convolution layer (the paper's: 32)."""
+        return self._core.channels
+
+    @property
     def params(self) -> np.ndarray:
         """A copy of the flat float32 parameter vector."""
         return self._core.params
@@ -238,7 +248,9 @@ class Policy:
         """Parameters by PyTorch name (conv1.weight, ..., actor_linear.bias)."""
         flat = self.params
         out, offset = {}, 0
-        for name, shape in _core.nn_param_specs(self.in_height, self.in_width, self.hidden):
+        for name, shape in _core.nn_param_specs(
+            self.in_height, self.in_width, self.hidden, self.channels
+        ):
             size = int(np.prod(shape))
             out[name] = flat[offset : offset + size].reshape(shape)
             offset += size
@@ -316,6 +328,7 @@ class Policy:
             self.in_width,
             json.dumps(self.metadata),
             self.hidden,
+            self.channels,
         )
         return path
 
@@ -333,7 +346,15 @@ class Policy:
         metadata.setdefault("updates", ck["updates"])
         metadata.setdefault("env_steps", ck["env_steps"])
         metadata.setdefault("wall_seconds", ck["wall_seconds"])
-        return cls(ck["params"], ck["in_height"], ck["in_width"], metadata, seed, ck["hidden"])
+        return cls(
+            ck["params"],
+            ck["in_height"],
+            ck["in_width"],
+            metadata,
+            seed,
+            ck["hidden"],
+            ck["channels"],
+        )
 
     def env_config(self, task: Optional[str] = None, **config: Any) -> _core.Config:
         """The environment this policy is evaluated in (:meth:`evaluate`): its own task

@@ -17,7 +17,14 @@ from deepig._checks import check_bool, check_float, check_int, check_seed
 from deepig.config import config_dict, make_config
 from deepig.curves import plot_run_curve
 from deepig.datasets import dataset_record, task_fields
-from deepig.policy import MAX_HIDDEN, Policy, check_choice, check_shield_rule, trained_env
+from deepig.policy import (
+    MAX_CHANNELS,
+    MAX_HIDDEN,
+    Policy,
+    check_choice,
+    check_shield_rule,
+    trained_env,
+)
 from deepig.tensorboard import TensorBoardLogger
 
 #: The C++ trainer's defaults (``TrainerConfig::Fields()``, where each is written once).
@@ -84,6 +91,7 @@ EXTRA_OPTIONS: dict[str, Any] = {
         "teacher_value_coef",
         "teacher_samples",
         "hidden",
+        "channels",
     )
 }
 
@@ -126,6 +134,8 @@ def check_option(key: str, value: Any) -> Any:
         return check_choice(key, value, LR_SCHEDULES)
     if key == "hidden":
         return check_int(key, value, 1, MAX_HIDDEN)
+    if key == "channels":
+        return check_int(key, value, 1, MAX_CHANNELS)
     if key == "teacher_samples":
         return check_int(key, value, 1, MAX_TEACHER_SAMPLES)
     if isinstance(default, bool):
@@ -235,18 +245,20 @@ def out_lock(out: Path) -> Iterator[None]:
         f.close()
 
 
-def checkpoint_metadata(path: Union[str, Path]) -> tuple[dict[str, Any], int]:
-    """The JSON metadata of a checkpoint (``{}`` if it has none) and its network's LSTM
-    size; ``ValueError`` if there is no checkpoint at ``path``."""
+def checkpoint_metadata(path: Union[str, Path]) -> tuple[dict[str, Any], dict[str, int]]:
+    """The JSON metadata of a checkpoint (``{}`` if it has none) and its network's size
+    (``{"hidden": LSTM units, "channels": convolution filters}``); ``ValueError`` if there
+    is no checkpoint at ``path``."""
     if not Path(path).is_file():
         raise ValueError(f"resume: no checkpoint at {str(path)!r}")
     ck = _core.load_checkpoint(str(path))
-    text, hidden = ck["metadata"], int(ck["hidden"])
+    text = ck["metadata"]
+    size = {"hidden": int(ck["hidden"]), "channels": int(ck["channels"])}
     try:
         meta = json.loads(text) if text else {}
     except (ValueError, TypeError):  # not JSON, or not UTF-8 (bytes)
-        return {}, hidden
-    return (meta if isinstance(meta, dict) else {}), hidden
+        return {}, size
+    return (meta if isinstance(meta, dict) else {}), size
 
 
 def resolve_preset(
@@ -298,16 +310,17 @@ def run_options(
     """The preset a run uses and its options: the preset's, overridden by the caller's
     (both trainers)."""
     # The checkpoint is read once.
-    trained, hidden = checkpoint_metadata(resume) if resume is not None else (None, None)
+    trained, size = checkpoint_metadata(resume) if resume is not None else (None, None)
     env = trained_env(trained) if trained is not None else None
     preset = resolve_preset(preset, trained, options)
     merged = {**preset_options(preset), **options}
-    if hidden is not None:  # the network's size is the checkpoint's
-        asked = check_option("hidden", merged["hidden"]) if "hidden" in merged else hidden
-        merged["hidden"] = hidden
-        if asked != hidden:
+    what = {"hidden": "LSTM has {} units", "channels": "convolutions have {} filters"}
+    for key, had in (size or {}).items():  # the network's size is the checkpoint's
+        asked = check_option(key, merged[key]) if key in merged else had
+        merged[key] = had
+        if asked != had:
             raise ValueError(
-                f"hidden: the checkpoint's LSTM has {hidden} units, this run asks for {asked}; "
+                f"{key}: the checkpoint's {what[key].format(had)}, this run asks for {asked}; "
                 "resume it at its own size, or widen it first (tools/widen_network.py)"
             )
     check_view(merged, options, task, env)
@@ -564,7 +577,8 @@ class Trainer(RunFiles):
             its rule, ``"intent"`` or ``"positions"``, ``avoidance_coef``: the weight of
             the learned-avoidance term, -log P(safe move), ``avoidance_rule``: which moves
             are safe, ``"reachable"`` or ``"moves"``, ``hidden``: the LSTM's size, 1 to
-            1024, default 256, the paper's, a resumed run's the checkpoint's;
+            1024, default 256, the paper's, a resumed run's the checkpoint's; ``channels``:
+            the filters of each convolution, 1 to 256, default 32, the paper's, likewise;
             docs/training.md) and
             environment config fields (``rows``, ``reward_mode``, ``noise_std``, ``view``,
             ...); they override the preset's.
@@ -689,6 +703,7 @@ class Trainer(RunFiles):
             c.obs_width,
             self.metadata,
             hidden=self._trainer.hidden,
+            channels=self._trainer.channels,
         )
 
     @property

@@ -156,6 +156,14 @@ TEST(CheckpointTest, RejectsTruncatedCorruptedForeignAndOtherArchitecture) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("LSTM 24"), std::string::npos) << e.what();
   }
+  // Likewise the filters of the convolutions.
+  nn::ActorCriticConfig wide;
+  wide.channels = 48;
+  SaveCheckpoint(path, Sample(wide));
+  const Checkpoint loaded_wide = LoadCheckpoint(path);
+  EXPECT_EQ(loaded_wide.net.channels, 48);
+  EXPECT_NO_THROW(RequireNetwork(loaded_wide, wide));
+  EXPECT_THROW(RequireNetwork(loaded_wide, nn::ActorCriticConfig{}), std::invalid_argument);
   std::remove(path.c_str());
 }
 

@@ -17,14 +17,6 @@ namespace deepig::a3c {
 
 namespace {
 
-nn::ActorCriticConfig NetFor(const TrainerConfig& config) {
-  nn::ActorCriticConfig net;
-  net.in_height = config.env.obs_height;
-  net.in_width = config.env.obs_width;
-  net.hidden = config.hidden;
-  return net;
-}
-
 // The validated config, with the loss's reward clip widened to the environment's
 // collision penalty or the shield's, whichever is larger (nn::RewardMinFor).
 TrainerConfig Validated(const TrainerConfig& config) {
@@ -39,7 +31,7 @@ TrainerConfig Validated(const TrainerConfig& config) {
 
 GradientWorker::GradientWorker(const TrainerConfig& config, int index)
     : config_(Validated(config)),
-      model_(NetFor(config)),
+      model_(config.Net()),
       units_(config.units_per_thread),
       robots_(config.env.num_robots),
       batch_(units_ * robots_),

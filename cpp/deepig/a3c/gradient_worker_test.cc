@@ -400,6 +400,27 @@ TEST(GradientWorkerTest, TheLstmSizeIsTheConfigs) {
   EXPECT_TRUE(std::isfinite(norm));
 }
 
+// channels is the convolutions' filter count: the worker's network has that layout (a
+// count the register tiles do not take, so the GEMM kernels run) and a finite gradient.
+TEST(GradientWorkerTest, TheFilterCountIsTheConfigs) {
+  TrainerConfig c = Small(2);
+  c.channels = 48;
+  GradientWorker worker(c, 0);
+  nn::ActorCriticConfig net = NetOf(c);
+  ASSERT_EQ(net.channels, 48);
+  const size_t n = nn::ActorCriticLayout(net).num_params();
+  ASSERT_EQ(worker.num_params(), n);
+  net.channels = 32;
+  ASSERT_NE(nn::ActorCriticLayout(net).num_params(), n);
+  const RolloutResult r = worker.Rollout();
+  EXPECT_GT(r.agent_steps, 0);
+  ASSERT_EQ(worker.grads().size(), n);
+  double norm = 0;
+  for (float g : worker.grads()) norm += static_cast<double>(g) * g;
+  EXPECT_GT(norm, 0.0);
+  EXPECT_TRUE(std::isfinite(norm));
+}
+
 TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
   TrainerConfig c = Small(1);
   c.avoidance_rule = "nearest";
@@ -456,6 +477,11 @@ TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
   for (int bad : {0, kMaxHidden + 1}) {
     c = Small(1);
     c.hidden = bad;
+    EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
+  }
+  for (int bad : {0, kMaxChannels + 1}) {
+    c = Small(1);
+    c.channels = bad;
     EXPECT_THROW(GradientWorker(c, 0), std::invalid_argument);
   }
   // A budget is the trainer's business, not a worker's.

@@ -41,13 +41,7 @@ inline Config Grid(int robots, double eta = 0.0) {
 }
 
 // The actor-critic that trains on c's observations.
-inline nn::ActorCriticConfig NetOf(const TrainerConfig& c) {
-  nn::ActorCriticConfig net;
-  net.in_height = c.env.obs_height;
-  net.in_width = c.env.obs_width;
-  net.hidden = c.hidden;
-  return net;
-}
+inline nn::ActorCriticConfig NetOf(const TrainerConfig& c) { return c.Net(); }
 
 // An untrained policy on c's observations, its parameters initialised from `seed`.
 inline Policy RandomPolicy(const Config& c, uint64_t seed = 7) {

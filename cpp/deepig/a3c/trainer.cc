@@ -23,9 +23,7 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
 
 Trainer::Trainer(const TrainerConfig& config) : config_(config) {
   config_.Validate();
-  net_.in_height = config_.env.obs_height;
-  net_.in_width = config_.env.obs_width;
-  net_.hidden = config_.hidden;
+  net_ = config_.Net();
   nn::ActorCritic<float> model(net_);
   std::vector<float> init(model.num_params());
   model.Initialize(config_.seed, init.data());

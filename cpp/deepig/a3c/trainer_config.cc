@@ -1,5 +1,6 @@
 #include "deepig/a3c/trainer_config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -34,11 +35,12 @@ void RequireInRange(const std::string& field, double v, double lo, double hi) {
 }
 
 // One thread's rollout: its environments plus, per robot-step, the observation and the
-// network's stored activations (~24 floats per input pixel) and LSTM state (~16 floats
-// per LSTM unit: gates, cell and hidden state and their copies).
+// network's stored activations (~24 floats per input pixel with 32 filters, in proportion
+// to the filters) and LSTM state (~16 floats per LSTM unit: gates, cell and hidden state
+// and their copies).
 double RolloutBytes(const TrainerConfig& c) {
   const double plane = static_cast<double>(c.env.obs_height) * c.env.obs_width;
-  const double per_step = plane * 4.0 * 24.0 + 64.0 * c.hidden;
+  const double per_step = plane * 4.0 * 24.0 * std::max(1.0, c.channels / 32.0) + 64.0 * c.hidden;
   return VecEnv::BytesNeeded(c.env, c.units_per_thread) +
          static_cast<double>(c.units_per_thread) * c.env.num_robots * (c.tmax + 1) * per_step;
 }
@@ -55,6 +57,8 @@ const std::vector<FieldSpec<TrainerConfig>>& TrainerConfig::Fields() {
       DEEPIG_FIELD_AS(TrainerConfig, "reward_scale", hyper.reward_scale,
                       "the clipped reward is multiplied by it in the loss"),
       DEEPIG_FIELD_AS(TrainerConfig, "hidden", hidden, "LSTM size (paper: 256)"),
+      DEEPIG_FIELD_AS(TrainerConfig, "channels", channels,
+                      "convolution filters per layer (paper: 32)"),
       DEEPIG_FIELD_AS(TrainerConfig, "lr", adam.lr, "Adam learning rate"),
       DEEPIG_FIELD_AS(TrainerConfig, "lr_schedule", lr_schedule,
                       "the learning rate over a train() call: constant, linear or cosine"),
@@ -133,13 +137,23 @@ const std::vector<std::string>& TrainerConfig::RolloutOptionNames() {
                                                  "imitation_teacher",
                                                  "teacher_value_coef",
                                                  "teacher_samples",
-                                                 "hidden"};
+                                                 "hidden",
+                                                 "channels"};
   return names;
 }
 
 const std::vector<std::string>& TrainerConfig::AdamOptionNames() {
   static const std::vector<std::string> names = {"lr", "beta1", "beta2", "eps"};
   return names;
+}
+
+nn::ActorCriticConfig TrainerConfig::Net() const {
+  nn::ActorCriticConfig net;
+  net.in_height = env.obs_height;
+  net.in_width = env.obs_width;
+  net.hidden = hidden;
+  net.channels = channels;
+  return net;
 }
 
 void TrainerConfig::ValidateRollout() const {
@@ -155,6 +169,10 @@ void TrainerConfig::ValidateRollout() const {
   if (hidden < 1 || hidden > kMaxHidden) {
     Fail("hidden",
          "must be in [1, " + std::to_string(kMaxHidden) + "], got " + std::to_string(hidden));
+  }
+  if (channels < 1 || channels > kMaxChannels) {
+    Fail("channels",
+         "must be in [1, " + std::to_string(kMaxChannels) + "], got " + std::to_string(channels));
   }
   if (epochs < 1 || epochs > 100) Fail("epochs", "must be in [1, 100]");
   RequireInRange("clip_ratio", clip_ratio, 1e-6, 10.0);

@@ -9,6 +9,7 @@
 #include "deepig/common/fields.h"
 #include "deepig/env/config.h"
 #include "deepig/nn/a3c_loss.h"
+#include "deepig/nn/actor_critic.h"
 #include "deepig/nn/adam.h"
 #include "deepig/plan/planner.h"
 
@@ -26,6 +27,9 @@ inline constexpr double kMaxTeacherValueCoef = 10000.0;
 inline constexpr int kMaxTeacherSamples = plan::kMaxPosteriorSamples;
 // The largest LSTM size accepted (its weight_hh alone is 4 x 1024 x 1024 floats, 16 MiB).
 inline constexpr int kMaxHidden = 1024;
+// The most convolution filters accepted (a 3x3 layer of 256 x 256 is 590k weights; the
+// 32-filter network runs register tiles, other counts GEMM kernels: nn/conv3x3s2.h).
+inline constexpr int kMaxChannels = 256;
 
 struct TrainerConfig {
   Config env;           // the task (generator, robots, grid, reward mode, ...)
@@ -39,6 +43,9 @@ struct TrainerConfig {
   // (docs/training.md, "Network size"). A checkpoint records it, and a run resumes only a
   // checkpoint of its own size.
   int hidden = 256;
+  // Filters of each convolution layer (paper Fig. 4: 32); like hidden, recorded in
+  // checkpoints, and a run resumes only a checkpoint of its own count.
+  int channels = 32;
   double max_grad_norm = 50.0;
   int tmax = 20;  // forward steps per rollout
   // Several epochs per rollout (docs/training.md): 1 is A3C (Table I); E > 1 learns E
@@ -103,6 +110,9 @@ struct TrainerConfig {
   // Every option but env and eval_seed_base under its Python name (common/fields.h):
   // the trainer's option dict and deepig.TABLE_I's defaults come from this table.
   static const std::vector<FieldSpec<TrainerConfig>>& Fields();
+
+  // The actor-critic that trains on env's observations, with hidden and channels.
+  nn::ActorCriticConfig Net() const;
 
   // Throws std::invalid_argument naming the offending option.
   void Validate() const;

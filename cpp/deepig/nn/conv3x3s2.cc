@@ -26,10 +26,15 @@ void AddTapMajor(const PaddedConvShape& s, const T* dwt, T* acc) {
 }
 
 // Which kernels a shape runs: the register tiles need float, 32 output channels and 1 or
-// 32 input channels (the network's shapes); everything else runs the plain loops.
+// 32 input channels (the paper's network); other float shapes run the GEMM kernels
+// (conv3x3s2_gemm.cc) and double the plain loops.
 template <typename T>
 bool UseTiles(const PaddedConvShape& s) {
   return std::is_same_v<T, float> && s.out_ch == 32 && (s.in_ch == 1 || s.in_ch == 32);
+}
+template <typename T>
+bool UseGemm(const PaddedConvShape& s) {
+  return std::is_same_v<T, float> && !UseTiles<T>(s) && GemmTakes(s);
 }
 
 }  // namespace
@@ -60,6 +65,10 @@ void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward
       }
       return;
     }
+    if (UseGemm<T>(s)) {
+      ForwardGemm(s, in, forward_w, bias, out);
+      return;
+    }
   }
   ForwardGeneric(s, in, forward_w, bias, out);
 }
@@ -67,15 +76,23 @@ void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward
 void Conv3x3S2EluForwardWith(ConvVariant variant, const PaddedConvShape& s, const float* in,
                              const float* forward_w, const float* bias, float* out) {
   const bool tiles = UseTiles<float>(s);
-  if (variant == ConvVariant::kAuto)
-    variant = tiles ? ConvVariant::kUniformReuse : ConvVariant::kPlain;
-  if (variant != ConvVariant::kPlain && !tiles) {
+  if (variant == ConvVariant::kAuto) {
+    variant = tiles ? ConvVariant::kUniformReuse
+                    : (GemmTakes(s) ? ConvVariant::kGemm : ConvVariant::kPlain);
+  }
+  if (variant == ConvVariant::kGemm && !GemmTakes(s)) {
+    throw std::invalid_argument("conv3x3s2: the GEMM variant needs at most 2048 input channels");
+  }
+  if ((variant == ConvVariant::kTiles || variant == ConvVariant::kUniformReuse) && !tiles) {
     throw std::invalid_argument(
         "conv3x3s2: the tiled variants need 32 output channels and 1 or 32 input channels");
   }
   switch (variant) {
     case ConvVariant::kPlain:
       ForwardGeneric(s, in, forward_w, bias, out);
+      return;
+    case ConvVariant::kGemm:
+      ForwardGemm(s, in, forward_w, bias, out);
       return;
     case ConvVariant::kTiles:
       if (s.in_ch == 1) {
@@ -139,6 +156,14 @@ void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, c
     for (int k = 0; k < co; ++k) dbias[k] += d[k];
   });
   std::fill(dwt, dwt + s.weight_size(), T(0));
+  if constexpr (std::is_same_v<T, float>) {
+    if (UseGemm<T>(s)) {
+      WeightGradGemm(s, in, dz, dwt);
+      AddTapMajor(s, dwt, dweight_acc);
+      if (din != nullptr) DataGradGemm(s, dz, backward_w, din);
+      return;
+    }
+  }
   WeightGradGeneric(s, in, dz, dwt);
   AddTapMajor(s, dwt, dweight_acc);
   if (din != nullptr) DataGradGeneric(s, dz, backward_w, din);

@@ -8,8 +8,9 @@
 // keeps the general channel-major Conv2d, the reference these kernels are tested against
 // (conv3x3s2_test.cc). For float with 32 output channels and 1 or 32 input channels (the
 // network's shapes) the kernels are hand-blocked register tiles written on simd.h's
-// vectors (no im2col, no GEMM packing); every other case runs plain loops with the same
-// results up to rounding.
+// vectors (no im2col, no GEMM packing); float with other channel counts (a network of 64
+// filters) copies blocks of windows into a matrix and multiplies it with RowGemm; double
+// runs plain loops. All have the same results up to rounding.
 //
 // Conventions as in layers.h: nothing is allocated (scratch is passed in); backward
 // functions ADD into the parameter gradients they are given (the input gradient din is
@@ -58,10 +59,11 @@ void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward
 // The forward's implementations, by name (docs/architecture.md, "How to add a kernel
 // variant"): kPlain, the plain loops (any type and channel counts: the reference of the
 // others); kTiles, the register tiles computing every window; kUniformReuse, the tiles
-// computing each uniform window once (the same bits as kTiles). kAuto is the dispatcher's
-// own choice: kUniformReuse where the tiles apply (float, 32 outputs, 1 or 32 inputs),
-// kPlain elsewhere.
-enum class ConvVariant { kAuto, kPlain, kTiles, kUniformReuse };
+// computing each uniform window once (the same bits as kTiles); kGemm, blocks of windows
+// multiplied by RowGemm (up to 2048 input channels). kAuto is the dispatcher's own
+// choice: kUniformReuse where the tiles apply (float, 32 outputs, 1 or 32 inputs), kGemm
+// elsewhere.
+enum class ConvVariant { kAuto, kPlain, kTiles, kUniformReuse, kGemm };
 
 // Conv3x3S2EluForward by the named variant, for tests and benchmarks; std::invalid_argument
 // when the tiles are asked for on a shape they do not cover.

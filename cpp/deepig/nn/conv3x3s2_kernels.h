@@ -7,6 +7,7 @@
 //   conv3x3s2_uniform32.cc  forward, 32 input channels, the same reuse
 //   conv3x3s2_wgrad.cc      the ELU's gradient and the weight gradients (one / 32 inputs)
 //   conv3x3s2_dgrad.cc      the data gradient (32 inputs)
+//   conv3x3s2_gemm.cc       every other channel count: windows copied into blocks, RowGemm
 // conv3x3s2.cc picks among them (Conv3x3S2EluForward, ..., and the named variants of
 // ConvForwardVariant for tests and benchmarks).
 #ifndef DEEPIG_NN_CONV3X3S2_KERNELS_H_
@@ -468,6 +469,15 @@ void EluGradTiled(const PaddedConvShape& s, const float* out, const float* dout,
                   float* dbias);
 // Data gradient, 32 input channels (conv3x3s2_dgrad.cc).
 void DataGradTiled(const PaddedConvShape& s, const float* dz, const float* wb, float* din);
+
+// The GEMM kernels (conv3x3s2_gemm.cc), for float and any channel counts up to 2048
+// inputs and outputs (GemmTakes): forward with ELU; dwt [tap][in][out] += the weight
+// gradient from dz [pixels][out]; din = the data gradient (overwritten, border included).
+bool GemmTakes(const PaddedConvShape& s);
+void ForwardGemm(const PaddedConvShape& s, const float* in, const float* wf, const float* bias,
+                 float* out);
+void WeightGradGemm(const PaddedConvShape& s, const float* in, const float* dz, float* dwt);
+void DataGradGemm(const PaddedConvShape& s, const float* dz, const float* wb, float* din);
 
 }  // namespace deepig::nn::conv3x3s2_detail
 

@@ -219,7 +219,7 @@ TEST_P(Conv3x3S2Test, DoubleMatchesReference) {
 }
 
 // Float runs the register tiles (simd.h) where the shape allows (32 output channels, 1 or 32 input
-// channels) and the plain loops otherwise.
+// channels) and the GEMM kernels otherwise.
 TEST_P(Conv3x3S2Test, FloatMatchesReference) {
   CheckAgainstReference<float>(GetParam().shape, 2e-5);
 }
@@ -242,9 +242,13 @@ INSTANTIATE_TEST_SUITE_P(
         Case{Shape(2, 32, 32, 3, 3), "out2x2"}, Case{Shape(2, 1, 32, 1, 1), "in1x1"},
         Case{Shape(2, 32, 32, 9, 30), "wide_9x30"}, Case{Shape(1, 1, 32, 50, 7), "tall_50x7"},
         Case{Shape(5, 32, 32, 5, 14), "out3x7"},
-        // Shapes the tiles do not take: the plain loops.
+        // Shapes the tiles do not take: the GEMM kernels for float, the plain loops for
+        // double. The 64-filter network's layers; blocks of windows that end inside an
+        // image (conv2 at batch 3: 363 pixels, blocks of 32), odd channel counts.
         Case{Shape(2, 3, 5, 7, 6), "generic_3_to_5"}, Case{Shape(2, 16, 32, 8, 8), "generic_in16"},
-        Case{Shape(2, 32, 8, 6, 6), "generic_out8"}),
+        Case{Shape(2, 32, 8, 6, 6), "generic_out8"}, Case{Shape(3, 1, 64, 42, 42), "conv1_64"},
+        Case{Shape(3, 64, 64, 21, 21), "conv2_64"}, Case{Shape(3, 64, 64, 6, 6), "conv4_64"},
+        Case{Shape(2, 64, 48, 9, 30), "in64_out48"}, Case{Shape(1, 7, 33, 5, 5), "in7_out33"}),
     [](const ::testing::TestParamInfo<Case>& p) { return std::string(p.param.name); });
 
 // The forward of random weights on the picture `in` (CBHW) with the reuse of uniform
@@ -355,8 +359,8 @@ TEST(Conv3x3S2VariantTest, EveryVariantMatchesThePlainLoops) {
     std::vector<float> plain(s.out_size(), 0.0f);
     Conv3x3S2EluForwardWith(ConvVariant::kPlain, s, in.data(), wf.data(), bias.data(),
                             plain.data());
-    for (const ConvVariant v :
-         {ConvVariant::kAuto, ConvVariant::kTiles, ConvVariant::kUniformReuse}) {
+    for (const ConvVariant v : {ConvVariant::kAuto, ConvVariant::kTiles, ConvVariant::kUniformReuse,
+                                ConvVariant::kGemm}) {
       std::vector<float> out(s.out_size(), 0.0f);
       Conv3x3S2EluForwardWith(v, s, in.data(), wf.data(), bias.data(), out.data());
       for (size_t i = 0; i < out.size(); ++i) {
@@ -370,6 +374,14 @@ TEST(Conv3x3S2VariantTest, EveryVariantMatchesThePlainLoops) {
   std::vector<float> buf(other.in_size() + other.out_size() + other.weight_size() + 32, 0.0f);
   EXPECT_THROW(Conv3x3S2EluForwardWith(ConvVariant::kTiles, other, buf.data(), buf.data(),
                                        buf.data(), buf.data()),
+               std::invalid_argument);
+  // More input channels than the GEMM kernels' blocks hold (a window of 9 x 2049 values).
+  PaddedConvShape huge;
+  huge.in_ch = 2049;
+  huge.in_h = huge.in_w = 1;
+  huge.out_ch = 1;
+  EXPECT_THROW(Conv3x3S2EluForwardWith(ConvVariant::kGemm, huge, buf.data(), buf.data(), buf.data(),
+                                       buf.data()),
                std::invalid_argument);
 }
 

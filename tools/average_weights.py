@@ -35,7 +35,7 @@ def average(paths: list[Path]) -> Policy:
         raise ValueError("paths: give at least one checkpoint")
     # In training order (the agent-step counter), whatever the files are called.
     policies = sorted((Policy.load(p) for p in paths), key=_steps)
-    shapes = {(p.in_height, p.in_width, p.hidden, p.params.size) for p in policies}
+    shapes = {(p.in_height, p.in_width, p.hidden, p.channels, p.params.size) for p in policies}
     if len(shapes) != 1:
         raise ValueError(f"paths: the checkpoints hold networks of different sizes: {shapes}")
     mean = np.mean(np.stack([p.params.astype(np.float64) for p in policies]), axis=0)
@@ -46,7 +46,12 @@ def average(paths: list[Path]) -> Policy:
         "env_steps": [_steps(p) for p in policies],
     }
     return Policy(
-        mean.astype(np.float32), last.in_height, last.in_width, metadata, hidden=last.hidden
+        mean.astype(np.float32),
+        last.in_height,
+        last.in_width,
+        metadata,
+        hidden=last.hidden,
+        channels=last.channels,
     )
 
 

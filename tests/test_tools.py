@@ -162,6 +162,14 @@ def test_widened_filters_compute_what_the_original_did(tmp_path):
     assert back.channels == 48 and np.array_equal(back.params, wide.params)
     with pytest.raises(ValueError, match="channels"):
         widen_channels(small, 31)
+    # From one filter, whose second layer also has one input channel.
+    one = deepig.Policy(deepig.nn_init(3, 42, 42, 40, 1), hidden=40, channels=1)
+    three = widen_channels(one, 3, seed=1)
+    assert three.named_params()["conv2.weight"].shape == (3, 3, 3, 3)
+    obs = rng.random((4, 1, 42, 42), dtype=np.float32)
+    a = one.evaluate_outputs(obs, one.initial_state(4))
+    b = three.evaluate_outputs(obs, three.initial_state(4))
+    np.testing.assert_allclose(b["log_probs"], a["log_probs"], rtol=1e-5, atol=1e-6)
     trainer = deepig.Trainer(
         task="boxes", robots=1, resume=path, agent_steps=3000, threads=1, units=2, eval_episodes=1
     )

@@ -98,7 +98,7 @@ def widen_channels(policy: Policy, channels: int, seed: int = 0) -> Policy:
     out: dict[str, np.ndarray] = {}
     for name, w in policy.named_params().items():
         if name.startswith("conv") and name.endswith(".weight"):  # (old, in, 3, 3)
-            inputs = 1 if w.shape[1] == 1 else channels
+            inputs = 1 if name == "conv1.weight" else channels
             bound = np.sqrt(6.0 / (9 * inputs + 9 * channels))
             new = rng.uniform(-bound, bound, (channels, inputs, 3, 3))
             new[:old, : w.shape[1]] = w

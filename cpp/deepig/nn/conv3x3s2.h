@@ -49,9 +49,9 @@ template <typename T>
 void PackConv3x3S2Weights(const PaddedConvShape& s, const T* weight, T* forward_w, T* backward_w);
 
 // Interior of `out` = ELU(conv(in) + bias), ELU with alpha 1; the border of `out` is not
-// written (keep it zero). `in` must have a zero border. For float with 32 outputs, a
-// window whose taps all hold the same values (bit for bit) is computed once per such value
-// and copied, with the same bits as computing it (Conv3x3S2EluForwardEveryWindow).
+// written (keep it zero). `in` must have a zero border. For float, a window whose taps all
+// hold the same values (bit for bit) is computed once per such value and copied; with 32
+// outputs (the tiles) with the same bits as computing it (Conv3x3S2EluForwardEveryWindow).
 template <typename T>
 void Conv3x3S2EluForward(const PaddedConvShape& s, const T* in, const T* forward_w, const T* bias,
                          T* out);
@@ -72,7 +72,8 @@ void Conv3x3S2EluForwardWith(ConvVariant variant, const PaddedConvShape& s, cons
 
 // The same for float, computing every window in place (the tiled kernels without the
 // reuse of uniform windows): what the reuse is tested against, bit for bit. For tests and
-// benchmarks.
+// benchmarks; shapes the tiles do not take run Conv3x3S2EluForward (the GEMM kernels, with
+// their reuse).
 void Conv3x3S2EluForwardEveryWindow(const PaddedConvShape& s, const float* in,
                                     const float* forward_w, const float* bias, float* out);
 
@@ -83,8 +84,9 @@ void Conv3x3S2EluForwardEveryWindow(const PaddedConvShape& s, const float* in,
 //   dbias += dL/dbias, din (padded, may be nullptr) = dL/din in its interior, overwritten
 //   (din needs no zeroing); its border is left holding values of no meaning (ignore it).
 // `scratch` holds backward_scratch_size() elements. For float with 32 inputs and outputs,
-// the weight gradient sums the dz of the windows whose nine taps hold one vector before
-// multiplying by that vector (the same sum in another order).
+// and for the GEMM kernels' shapes, the weight gradient sums the dz of the windows whose
+// nine taps hold one vector before multiplying by that vector (the same sum in another
+// order).
 template <typename T>
 void Conv3x3S2EluBackward(const PaddedConvShape& s, const T* in, const T* out, const T* dout,
                           const T* backward_w, T* dweight_acc, T* dbias, T* din, T* scratch);

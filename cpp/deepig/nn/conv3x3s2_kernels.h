@@ -470,8 +470,8 @@ void EluGradTiled(const PaddedConvShape& s, const float* out, const float* dout,
 // Data gradient, 32 input channels (conv3x3s2_dgrad.cc).
 void DataGradTiled(const PaddedConvShape& s, const float* dz, const float* wb, float* din);
 
-// The GEMM kernels (conv3x3s2_gemm.cc), for float and any channel counts up to 2048
-// inputs and outputs (GemmTakes): forward with ELU; dwt [tap][in][out] += the weight
+// The GEMM kernels (conv3x3s2_gemm.cc), for float with up to 2048 input channels (and
+// 18432 outputs; GemmTakes): forward with ELU; dwt [tap][in][out] += the weight
 // gradient from dz [pixels][out]; din = the data gradient (overwritten, border included).
 bool GemmTakes(const PaddedConvShape& s);
 void ForwardGemm(const PaddedConvShape& s, const float* in, const float* wf, const float* bias,

@@ -72,17 +72,24 @@ def widen(policy: Policy, hidden: int, seed: int = 0) -> Policy:
             out[name] = new
         else:  # the convolutions and the heads' biases
             out[name] = w
-    flat = np.concatenate([v.astype(np.float32).ravel() for v in out.values()])
+    return _widened(policy, out, "hidden", old, hidden, seed)
+
+
+def _widened(
+    policy: Policy, params: dict[str, np.ndarray], key: str, old: int, new: int, seed: int
+) -> Policy:
+    """The policy of the widened ``params`` (by name, in order), ``key`` (``hidden`` or
+    ``channels``) grown from ``old`` to ``new``: the size it was trained at is history now,
+    and each widening is recorded in turn in ``metadata["widened_from"]``."""
+    flat = np.concatenate([v.astype(np.float32).ravel() for v in params.values()])
     metadata = dict(policy.metadata)
-    # The size it was trained at is history now; each widening is recorded in turn.
-    if isinstance(metadata.get("trainer"), dict) and "hidden" in metadata["trainer"]:
-        metadata["trainer"] = {**metadata["trainer"], "hidden": hidden}
+    if isinstance(metadata.get("trainer"), dict) and key in metadata["trainer"]:
+        metadata["trainer"] = {**metadata["trainer"], key: new}
     history = metadata.get("widened_from")
     history = list(history) if isinstance(history, list) else []
-    metadata["widened_from"] = [*history, {"hidden": old, "seed": int(seed)}]
-    return Policy(
-        flat, policy.in_height, policy.in_width, metadata, hidden=hidden, channels=policy.channels
-    )
+    metadata["widened_from"] = [*history, {key: old, "seed": int(seed)}]
+    size = {"hidden": policy.hidden, "channels": policy.channels, key: new}
+    return Policy(flat, policy.in_height, policy.in_width, metadata, **size)
 
 
 def widen_channels(policy: Policy, channels: int, seed: int = 0) -> Policy:
@@ -113,21 +120,7 @@ def widen_channels(policy: Policy, channels: int, seed: int = 0) -> Policy:
             out[name] = new
         else:
             out[name] = w
-    flat = np.concatenate([v.astype(np.float32).ravel() for v in out.values()])
-    metadata = dict(policy.metadata)
-    if isinstance(metadata.get("trainer"), dict) and "channels" in metadata["trainer"]:
-        metadata["trainer"] = {**metadata["trainer"], "channels": channels}
-    history = metadata.get("widened_from")
-    history = list(history) if isinstance(history, list) else []
-    metadata["widened_from"] = [*history, {"channels": old, "seed": int(seed)}]
-    return Policy(
-        flat,
-        policy.in_height,
-        policy.in_width,
-        metadata,
-        hidden=policy.hidden,
-        channels=channels,
-    )
+    return _widened(policy, out, "channels", old, channels, seed)
 
 
 def new_unit_use(

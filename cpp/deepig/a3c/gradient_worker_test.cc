@@ -380,16 +380,15 @@ TEST(GradientWorkerTest, TheImitationTermEntersEveryPpoEpoch) {
   EXPECT_NEAR(again.teacher_prob, first.teacher_prob, 1e-6 * first.teacher_prob);
 }
 
-// hidden is the LSTM's size: the worker's network and its gradient have that layout.
-TEST(GradientWorkerTest, TheLstmSizeIsTheConfigs) {
-  TrainerConfig c = Small(2);
-  c.hidden = 12;
+// A worker of config c (a network size other than the default's, which `other` sets
+// back) has c's layout, not the default's, and a rollout gives a finite, non-zero
+// gradient of that layout.
+void ExpectTheConfigsLayout(const TrainerConfig& c, void (*other)(nn::ActorCriticConfig* net)) {
   GradientWorker worker(c, 0);
-  nn::ActorCriticConfig net = testing::NetOf(c);
-  ASSERT_EQ(net.hidden, 12);
+  nn::ActorCriticConfig net = NetOf(c);
   const size_t n = nn::ActorCriticLayout(net).num_params();
   ASSERT_EQ(worker.num_params(), n);
-  net.hidden = 256;
+  other(&net);
   ASSERT_NE(nn::ActorCriticLayout(net).num_params(), n);
   const RolloutResult r = worker.Rollout();
   EXPECT_GT(r.agent_steps, 0);
@@ -400,25 +399,21 @@ TEST(GradientWorkerTest, TheLstmSizeIsTheConfigs) {
   EXPECT_TRUE(std::isfinite(norm));
 }
 
+// hidden is the LSTM's size: the worker's network and its gradient have that layout.
+TEST(GradientWorkerTest, TheLstmSizeIsTheConfigs) {
+  TrainerConfig c = Small(2);
+  c.hidden = 12;
+  ASSERT_EQ(NetOf(c).hidden, 12);
+  ExpectTheConfigsLayout(c, [](nn::ActorCriticConfig* net) { net->hidden = 256; });
+}
+
 // channels is the convolutions' filter count: the worker's network has that layout (a
 // count the register tiles do not take, so the GEMM kernels run) and a finite gradient.
 TEST(GradientWorkerTest, TheFilterCountIsTheConfigs) {
   TrainerConfig c = Small(2);
   c.channels = 48;
-  GradientWorker worker(c, 0);
-  nn::ActorCriticConfig net = NetOf(c);
-  ASSERT_EQ(net.channels, 48);
-  const size_t n = nn::ActorCriticLayout(net).num_params();
-  ASSERT_EQ(worker.num_params(), n);
-  net.channels = 32;
-  ASSERT_NE(nn::ActorCriticLayout(net).num_params(), n);
-  const RolloutResult r = worker.Rollout();
-  EXPECT_GT(r.agent_steps, 0);
-  ASSERT_EQ(worker.grads().size(), n);
-  double norm = 0;
-  for (float g : worker.grads()) norm += static_cast<double>(g) * g;
-  EXPECT_GT(norm, 0.0);
-  EXPECT_TRUE(std::isfinite(norm));
+  ASSERT_EQ(NetOf(c).channels, 48);
+  ExpectTheConfigsLayout(c, [](nn::ActorCriticConfig* net) { net->channels = 32; });
 }
 
 TEST(GradientWorkerTest, RejectsBadRolloutOptions) {
